@@ -1,0 +1,94 @@
+"""The ``kitpipe`` command: one subcommand per stage, each handled by its own module.
+
+Each command module defines ``configure(parser)`` (its arguments) and ``run(args) -> int``.
+Command modules keep heavy imports inside ``run`` so that ``kitpipe --help`` stays fast.
+
+Exit codes: 0 ok, 1 no plan / check failed, 2 usage, 3 input error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import sys
+from collections.abc import Sequence
+from typing import Any, Protocol, cast
+
+from kitpipe import __version__
+from kitpipe.errors import KitpipeError, UsageError
+
+EXIT_OK = 0
+EXIT_FAILED = 1
+EXIT_USAGE = 2
+EXIT_INPUT = 3
+
+# name -> (module defining configure/run, one-line help)
+COMMANDS: dict[str, tuple[str, str]] = {
+    "inspect": ("kitpipe.ontology.commands", "load a workstation file and summarise it"),
+}
+
+
+class CommandModule(Protocol):
+    def configure(self, parser: argparse.ArgumentParser) -> None: ...
+
+    def run(self, args: argparse.Namespace) -> int: ...
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The full argument parser, with every subcommand."""
+    parser = argparse.ArgumentParser(
+        prog="kitpipe",
+        description="Knowledge-driven robotic kitting: ontology → PDDL → plan → CRCL → score.",
+        epilog="Exit codes: 0 ok, 1 no plan or check failed, 2 usage error, 3 input error.",
+    )
+    parser.add_argument("--version", action="version", version=f"kitpipe {__version__}")
+    parser.add_argument("--debug", action="store_true", help="show tracebacks of errors")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, (module_name, help_text) in COMMANDS.items():
+        module = cast(CommandModule, importlib.import_module(module_name))
+        command_parser = sub.add_parser(name, help=help_text, description=help_text)
+        command_parser.add_argument(
+            "--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS
+        )
+        module.configure(command_parser)
+        command_parser.set_defaults(_module=module)
+    return parser
+
+
+def print_json(data: Any) -> None:
+    """Print data as JSON on standard output (the format of every ``--json`` option)."""
+    json.dump(data, sys.stdout, indent=2, sort_keys=False)
+    sys.stdout.write("\n")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; return the exit code."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse exits 2 on usage errors, 0 on --help
+        return int(exc.code or 0)
+    if args.command is None:
+        parser.print_help()
+        return EXIT_USAGE
+    module = cast(CommandModule, args._module)
+    try:
+        return module.run(args)
+    except UsageError as exc:
+        if args.debug:
+            raise
+        print(f"kitpipe {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KitpipeError as exc:
+        if args.debug:
+            raise
+        print(f"kitpipe {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_INPUT
+    except KeyboardInterrupt:
+        print(f"kitpipe {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

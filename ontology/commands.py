@@ -1,0 +1,49 @@
+"""``kitpipe inspect FILE``: load any kind of workstation file and summarise it."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("file", help="NIST kitting XML, kitpipe OWL or NIST OWL functional syntax")
+    parser.add_argument("--json", action="store_true", help="print the summary as JSON")
+
+
+def summary(ws: Any) -> dict[str, Any]:
+    """The JSON summary of a workstation (the format of ``kitpipe inspect --json``)."""
+    return {
+        "workstation": ws.name,
+        "length_unit": ws.length_unit,
+        "angle_unit": ws.angle_unit,
+        "weight_unit": ws.weight_unit,
+        "objects": len(ws.objects),
+        "counts": ws.class_counts(),
+        "kit_designs": {
+            d.name: {"kit_tray_sku": d.kit_tray_sku, "parts": d.part_counts()}
+            for d in ws.kit_designs.values()
+        },
+        "skus": list(ws.skus),
+    }
+
+
+def run(args: argparse.Namespace) -> int:
+    from kitpipe.cli import EXIT_OK, print_json
+    from kitpipe.ontology import load_workstation
+
+    ws = load_workstation(args.file)
+    data = summary(ws)
+    if args.json:
+        print_json(data)
+        return EXIT_OK
+    print(f"workstation {data['workstation']} ({ws.source})")
+    print(f"  units: length {ws.length_unit}, angle {ws.angle_unit}, weight {ws.weight_unit}")
+    print(f"  {data['objects']} solid objects:")
+    for cls, n in data["counts"].items():
+        print(f"    {n:6d} {cls}")
+    print(f"  {len(data['skus'])} SKUs: {', '.join(data['skus'])}")
+    for name, design in data["kit_designs"].items():
+        parts = ", ".join(f"{n} x {sku}" for sku, n in design["parts"].items())
+        print(f"  kit design {name}: tray {design['kit_tray_sku']}; {parts}")
+    return EXIT_OK

@@ -1,0 +1,78 @@
+"""Load a workstation from any of the four kinds of file, and write it back.
+
+Kinds: NIST kitting XML (kitting.xsd), kitpipe's OWL instance files (RDF/XML), NIST's OWL
+functional-syntax instance files, and (written only) NIST XML and kitpipe OWL.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from kitpipe.errors import OntologyError
+from kitpipe.ontology.node import Node
+from kitpipe.ontology.schema import KittingSchema, load_schema
+from kitpipe.ontology.validate import check_workstation
+from kitpipe.ontology.workstation import Workstation
+
+
+def detect_format(data: bytes) -> str:
+    """``nist-xml``, ``owl`` (RDF/XML) or ``nist-owl`` (functional syntax), from the content."""
+    head = data[:65536].lstrip()
+    if head.startswith(b"Prefix(") or b"\nOntology(" in head or head.startswith(b"//"):
+        return "nist-owl"
+    if b"rdf:RDF" in head or b"http://www.w3.org/1999/02/22-rdf-syntax-ns#" in head:
+        return "owl"
+    if b"urn:kitting" in head:
+        return "nist-xml"
+    if head.startswith(b"<"):
+        return "nist-xml"
+    return "unknown"
+
+
+def read_tree(path: str | Path, *, schema: KittingSchema | None = None) -> Node:
+    """The node tree of a workstation file of any supported kind."""
+    schema = schema or load_schema()
+    try:
+        data = Path(path).read_bytes()
+    except OSError as exc:
+        raise OntologyError(f"cannot read: {exc.strerror}", path=path) from None
+    kind = detect_format(data)
+    if kind == "nist-xml":
+        from kitpipe.ontology.nist_xml import parse_kitting_xml
+
+        return parse_kitting_xml(data, source=path, schema=schema)
+    if kind == "owl":
+        from kitpipe.ontology.owl_instances import parse_owl_instances
+
+        return parse_owl_instances(data, source=path, schema=schema)
+    if kind == "nist-owl":
+        from kitpipe.ontology.nist_owl import parse_nist_owl
+
+        return parse_nist_owl(data.decode("utf-8", errors="replace"), source=path, schema=schema)
+    raise OntologyError(
+        "not a kitting file (expected NIST kitting XML, OWL RDF/XML, or OWL functional syntax)",
+        path=path,
+    )
+
+
+def load_workstation(path: str | Path, *, schema: KittingSchema | None = None) -> Workstation:
+    """Load and check a workstation from a NIST XML, kitpipe OWL or NIST OWL file."""
+    schema = schema or load_schema()
+    root = read_tree(path, schema=schema)
+    return check_workstation(Workstation(root, schema=schema, source=str(path)))
+
+
+def write_workstation(ws: Workstation, path: str | Path) -> None:
+    """Write a workstation as NIST XML (``.xml``) or kitpipe OWL (``.owl``), by extension."""
+    suffix = Path(path).suffix.lower()
+    if suffix == ".xml":
+        from kitpipe.ontology.nist_xml import render_kitting_xml
+
+        text = render_kitting_xml(ws.root, schema=ws.schema)
+    elif suffix in (".owl", ".rdf"):
+        from kitpipe.ontology.owl_instances import render_owl_instances
+
+        text = render_owl_instances(ws.root, schema=ws.schema)
+    else:
+        raise OntologyError("unknown output format (use .xml or .owl)", path=path)
+    Path(path).write_text(text, encoding="utf-8")

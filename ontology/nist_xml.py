@@ -1,0 +1,165 @@
+"""NIST's kitting instance XML (kitting.xsd, namespace ``urn:kitting``): read (validated) and write.
+
+The one module of the ontology stage that uses lxml. External entities, DTDs and network
+access are disabled in every parser.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+from importlib import resources
+from pathlib import Path
+
+from lxml import etree
+
+from kitpipe.errors import OntologyError
+from kitpipe.ontology.node import Node, Value
+from kitpipe.ontology.schema import ClassDef, FieldDef, KittingSchema, load_schema
+
+KITTING_XML_NS = "urn:kitting"
+XSI_NS = "http://www.w3.org/2001/XMLSchema-instance"
+XSI_TYPE = f"{{{XSI_NS}}}type"
+_NS = f"{{{KITTING_XML_NS}}}"
+
+
+def xml_parser() -> etree.XMLParser:
+    """An XML parser that resolves no entity, loads no DTD and never touches the network."""
+    return etree.XMLParser(
+        resolve_entities=False, no_network=True, load_dtd=False, huge_tree=True, remove_comments=True
+    )
+
+
+@cache
+def _kitting_xsd() -> etree.XMLSchema:
+    path = resources.files("kitpipe.ontology").joinpath("schemas/kitting.xsd")
+    doc = etree.parse(str(path), xml_parser())
+    return etree.XMLSchema(doc)
+
+
+def parse_xml_document(data: bytes, source: str | Path) -> etree._ElementTree:
+    """Parse XML bytes; a malformed file gives its path, line and column."""
+    try:
+        return etree.ElementTree(etree.fromstring(data, xml_parser()))
+    except etree.XMLSyntaxError as exc:
+        line, column = exc.position
+        raise OntologyError(
+            f"malformed XML: {exc.msg}", path=source, line=line, column=column
+        ) from None
+
+
+def validate_kitting_xml(doc: etree._ElementTree, source: str | Path) -> None:
+    """Validate against kitting.xsd; a violation gives the element path and the rule."""
+    schema = _kitting_xsd()
+    if schema.validate(doc):
+        return
+    err = schema.error_log[0]
+    path = err.path or ""
+    path = path.replace("{urn:kitting}", "")
+    raise OntologyError(
+        f"not valid against kitting.xsd at {path}: {err.message}", path=source, line=err.line
+    )
+
+
+def is_kitting_xml(data: bytes) -> bool:
+    head = data[:4096]
+    return b"urn:kitting" in head and b"<" in head and b"KittingWorkstation" in data[:65536]
+
+
+def parse_kitting_xml(
+    data: bytes, *, source: str | Path = "<string>", schema: KittingSchema | None = None
+) -> Node:
+    """Read a NIST kitting instance file into its node tree (validated against kitting.xsd)."""
+    schema = schema or load_schema()
+    doc = parse_xml_document(data, source)
+    root = doc.getroot()
+    if etree.QName(root).localname != schema.root_element:
+        raise OntologyError(
+            f"root element is {etree.QName(root).localname!r}, expected {schema.root_element!r}",
+            path=source,
+            line=root.sourceline,
+        )
+    validate_kitting_xml(doc, source)
+    return _Reader(schema, source).node(root, schema.root_class)
+
+
+class _Reader:
+    def __init__(self, schema: KittingSchema, source: str | Path) -> None:
+        self.schema = schema
+        self.source = source
+        self._fields: dict[str, dict[str, FieldDef]] = {}
+
+    def fields_of(self, cls: str) -> dict[str, FieldDef]:
+        found = self._fields.get(cls)
+        if found is None:
+            found = {f.element: f for f in self.schema.cls(cls).fields}
+            self._fields[cls] = found
+        return found
+
+    def node(self, element: etree._Element, declared: str) -> Node:
+        xsi = element.get(XSI_TYPE)
+        cls = declared
+        if xsi is not None:
+            cls = xsi.split(":")[-1]
+            cls = cls[:-4] if cls.endswith("Type") else cls
+        if cls not in self.schema.classes:
+            raise OntologyError(
+                f"class {cls!r} is not in the kitting ontology",
+                path=self.source,
+                line=element.sourceline,
+            )
+        fields = self.fields_of(cls)
+        values: list[tuple[str, Value]] = []
+        for child in element:
+            if not isinstance(child.tag, str):
+                continue
+            tag = child.tag[len(_NS) :] if child.tag.startswith(_NS) else child.tag
+            fdef = fields.get(tag)
+            if fdef is None:
+                raise OntologyError(
+                    f"{cls} has no property {tag!r} in the kitting ontology",
+                    path=self.source,
+                    line=child.sourceline,
+                )
+            if fdef.kind == "object":
+                values.append((tag, self.node(child, fdef.range)))
+            else:
+                values.append((tag, (child.text or "").strip()))
+        return Node(cls, tuple(values), element.sourceline)
+
+
+def render_kitting_xml(root: Node, *, schema: KittingSchema | None = None) -> str:
+    """Write a node tree as a NIST kitting instance file (valid against kitting.xsd)."""
+    schema = schema or load_schema()
+    nsmap = {None: KITTING_XML_NS, "xsi": XSI_NS}
+    top = etree.Element(f"{_NS}{schema.root_element}", nsmap=nsmap)
+    top.set(f"{{{XSI_NS}}}schemaLocation", f"{KITTING_XML_NS} kitting.xsd")
+    _fill(top, root, schema)
+    etree.indent(top, space="  ")
+    body = etree.tostring(top, encoding="unicode")
+    return '<?xml version="1.0" encoding="UTF-8"?>\n' + body + "\n"
+
+
+def _fill(element: etree._Element, node: Node, schema: KittingSchema) -> None:
+    cdef: ClassDef = schema.cls(node.cls)
+    by_element = {f.element: f for f in cdef.fields}
+    for tag, value in node.fields:
+        child = etree.SubElement(element, f"{_NS}{tag}")
+        if isinstance(value, Node):
+            fdef = by_element.get(tag)
+            if fdef is None or value.cls != fdef.range or schema.cls(value.cls).abstract:
+                child.set(XSI_TYPE, f"{value.cls}Type")
+            _fill(child, value, schema)
+        else:
+            child.text = value
+
+
+def load_kitting_xml(path: str | Path) -> Node:
+    try:
+        data = Path(path).read_bytes()
+    except OSError as exc:
+        raise OntologyError(f"cannot read: {exc.strerror}", path=path) from None
+    return parse_kitting_xml(data, source=path)
+
+
+def write_kitting_xml(root: Node, path: str | Path) -> None:
+    Path(path).write_text(render_kitting_xml(root), encoding="utf-8")

@@ -1,0 +1,135 @@
+"""The one module that talks to rdflib: reads the schema from kitting.owl, and OWL instance files.
+
+rdflib's exceptions are turned into OntologyError here.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from rdflib import Graph, Literal, Namespace, URIRef
+from rdflib.collection import Collection
+from rdflib.namespace import OWL, RDF, RDFS, XSD
+
+from kitpipe.errors import OntologyError
+from kitpipe.ontology.schema import KITTING_NS, ClassDef, Datatype, FieldDef, KittingSchema
+
+KIT = Namespace(KITTING_NS)
+
+
+def parse_graph(source: str | Path, *, data: str | None = None) -> Graph:
+    """Parse an RDF/XML (or Turtle) file into a graph, with a clear error on failure."""
+    g = Graph()
+    fmt = "turtle" if str(source).endswith((".ttl", ".turtle")) else "xml"
+    try:
+        if data is not None:
+            g.parse(data=data, format=fmt, publicID=str(source))
+        else:
+            g.parse(str(source), format=fmt)
+    except Exception as exc:  # rdflib raises many unrelated types (SAX, BadSyntax, ...)
+        line = getattr(exc, "getLineNumber", lambda: None)()
+        column = getattr(exc, "getColumnNumber", lambda: None)()
+        message = getattr(exc, "getMessage", lambda: str(exc))()
+        raise OntologyError(
+            f"not readable as OWL ({fmt}): {message}", path=source, line=line, column=column
+        ) from None
+    return g
+
+
+def local(term: Any) -> str:
+    text = str(term)
+    for sep in ("#", "/"):
+        if sep in text:
+            return text.rsplit(sep, 1)[1]
+    return text
+
+
+def schema_from_owl(path: str) -> KittingSchema:
+    """Build the KittingSchema from the classes and annotated properties of an OWL file."""
+    g = parse_graph(path)
+    parents: dict[str, str | None] = {}
+    abstract: set[str] = set()
+    for c in g.subjects(RDF.type, OWL.Class):
+        if not isinstance(c, URIRef):
+            continue
+        name = local(c)
+        parent = g.value(c, RDFS.subClassOf)
+        parents[name] = local(parent) if isinstance(parent, URIRef) else None
+        if (c, RDFS.comment, Literal("abstract")) in g:
+            abstract.add(name)
+    datatypes: dict[str, Datatype] = {}
+    for d in g.subjects(RDF.type, RDFS.Datatype):
+        if not isinstance(d, URIRef):
+            continue
+        eq = g.value(d, OWL.equivalentClass)
+        values: tuple[str, ...] = ()
+        base = "string"
+        if eq is not None:
+            one_of = g.value(eq, OWL.oneOf)
+            if one_of is not None:
+                values = tuple(str(v) for v in Collection(g, one_of))
+                base = "NMTOKEN"
+            on = g.value(eq, OWL.onDatatype)
+            if on is not None:
+                base = local(on)
+        datatypes[local(d)] = Datatype(local(d), base, values)
+    own: dict[str, list[tuple[int, FieldDef]]] = {name: [] for name in parents}
+    for prop in set(g.subjects(KIT.xmlElement, None)):
+        pname = local(prop)
+        domain = g.value(prop, RDFS.domain)
+        rng = g.value(prop, RDFS.range)
+        if domain is None or rng is None:
+            raise OntologyError("property without domain or range", path=path, name=pname)
+        owner = local(domain)
+        if owner not in own:
+            raise OntologyError(f"domain {owner!r} is not a class", path=path, name=pname)
+        if (prop, KIT.byName, None) in g:
+            kind = "reference"
+        elif (prop, RDF.type, OWL.ObjectProperty) in g:
+            kind = "object"
+        else:
+            kind = "data"
+        max_text = str(g.value(prop, KIT.maxOccurs, default=Literal("1")))
+        min_value = g.value(prop, KIT.minOccurs, default=Literal(1))
+        position = g.value(prop, KIT.position, default=Literal(999))
+        fdef = FieldDef(
+            prop=pname,
+            element=str(g.value(prop, KIT.xmlElement)),
+            owner=owner,
+            kind=kind,
+            range=local(rng),
+            min_occurs=int(min_value),
+            max_occurs=None if max_text == "unbounded" else int(max_text),
+        )
+        own[owner].append((int(position), fdef))
+    for items in own.values():
+        items.sort(key=lambda item: (item[0], item[1].element))
+
+    classes: dict[str, ClassDef] = {}
+
+    def build(name: str, seen: tuple[str, ...] = ()) -> ClassDef:
+        if name in classes:
+            return classes[name]
+        if name in seen:
+            raise OntologyError("class hierarchy has a cycle", path=path, name=name)
+        parent = parents.get(name)
+        if parent is not None and parent not in parents:
+            raise OntologyError(f"superclass {parent!r} is not defined", path=path, name=name)
+        inherited = build(parent, (*seen, name)).fields if parent else ()
+        classes[name] = ClassDef(
+            name, parent, name in abstract, inherited + tuple(f for _, f in own[name])
+        )
+        return classes[name]
+
+    for name in sorted(parents):
+        build(name)
+    roots = [(local(s), str(o)) for s, o in g.subject_objects(KIT.rootElement)]
+    if len(roots) != 1:
+        raise OntologyError("exactly one class must carry kit:rootElement", path=path)
+    ordered = {n: classes[n] for n in sorted(classes)}
+    return KittingSchema(ordered, datatypes, roots[0][0], roots[0][1], path)
+
+
+XSD_LITERAL_TYPES = {"decimal": XSD.decimal, "boolean": XSD.boolean, "string": XSD.string}
+__all__ = ["KIT", "XSD_LITERAL_TYPES", "local", "parse_graph", "schema_from_owl"]
