@@ -1,4 +1,4 @@
-"""kitpipe: knowledge-driven robotic kitting, from an ontology and a goal to a scored robot program."""
+"""kitpipe: knowledge-driven robotic kitting, from an ontology and a goal to a scored program."""
 
 from __future__ import annotations
 

@@ -26,6 +26,7 @@ EXIT_INPUT = 3
 # name -> (module defining configure/run, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
     "inspect": ("kitpipe.ontology.commands", "load a workstation file and summarise it"),
+    "goal": ("kitpipe.ontology.goal_commands", "write the goal state of an order"),
 }
 
 

@@ -6,6 +6,7 @@ NIST OWL functional syntax), ``write_workstation(ws, path)``, ``load_goal`` and 
 
 from __future__ import annotations
 
+from kitpipe.ontology.goal import Goal, KitGoal, load_goal, order_goal, parse_order
 from kitpipe.ontology.io import load_workstation, read_tree, write_workstation
 from kitpipe.ontology.node import Node
 from kitpipe.ontology.pose import Pose
@@ -13,7 +14,9 @@ from kitpipe.ontology.schema import KittingSchema, load_schema
 from kitpipe.ontology.workstation import KitDesign, Shape, Sku, Slot, SolidObject, Workstation
 
 __all__ = [
+    "Goal",
     "KitDesign",
+    "KitGoal",
     "KittingSchema",
     "Node",
     "Pose",
@@ -22,8 +25,11 @@ __all__ = [
     "Slot",
     "SolidObject",
     "Workstation",
+    "load_goal",
     "load_schema",
     "load_workstation",
+    "order_goal",
+    "parse_order",
     "read_tree",
     "write_workstation",
 ]

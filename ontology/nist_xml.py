@@ -25,7 +25,11 @@ _NS = f"{{{KITTING_XML_NS}}}"
 def xml_parser() -> etree.XMLParser:
     """An XML parser that resolves no entity, loads no DTD and never touches the network."""
     return etree.XMLParser(
-        resolve_entities=False, no_network=True, load_dtd=False, huge_tree=True, remove_comments=True
+        resolve_entities=False,
+        no_network=True,
+        load_dtd=False,
+        huge_tree=True,
+        remove_comments=True,
     )
 
 

@@ -87,11 +87,15 @@ class _Builder:
             if isinstance(o, URIRef) and str(o).startswith(self.kit)
         ]
         if not classes:
-            raise OntologyError("individual has no kitting class", path=self.source, name=local(subject))
+            raise OntologyError(
+                "individual has no kitting class", path=self.source, name=local(subject)
+            )
         for cls in classes:
             if cls not in self.schema.classes:
                 raise OntologyError(
-                    f"unknown class {cls!r} in the kitting ontology", path=self.source, name=local(subject)
+                    f"unknown class {cls!r} in the kitting ontology",
+                    path=self.source,
+                    name=local(subject),
                 )
         # the most specific of its classes
         classes.sort(key=lambda c: -len(self.schema.ancestors(c)))

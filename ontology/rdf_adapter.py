@@ -30,7 +30,8 @@ def parse_graph(source: str | Path, *, data: str | None = None) -> Graph:
     except Exception as exc:  # rdflib raises many unrelated types (SAX, BadSyntax, ...)
         line = getattr(exc, "getLineNumber", lambda: None)()
         column = getattr(exc, "getColumnNumber", lambda: None)()
-        message = getattr(exc, "getMessage", lambda: str(exc))()
+        error = exc
+        message = getattr(exc, "getMessage", lambda: str(error))()
         raise OntologyError(
             f"not readable as OWL ({fmt}): {message}", path=source, line=line, column=column
         ) from None
@@ -99,10 +100,10 @@ def schema_from_owl(path: str) -> KittingSchema:
             owner=owner,
             kind=kind,
             range=local(rng),
-            min_occurs=int(min_value),
+            min_occurs=int(str(min_value)),
             max_occurs=None if max_text == "unbounded" else int(max_text),
         )
-        own[owner].append((int(position), fdef))
+        own[owner].append((int(str(position)), fdef))
     for items in own.values():
         items.sort(key=lambda item: (item[0], item[1].element))
 

@@ -26,7 +26,7 @@ class FieldDef:
     element: str  # XML element name
     owner: str  # the class that declares it
     kind: str  # "data" | "object" (a nested thing) | "reference" (a thing named by its Name)
-    range: str  # class name (object/reference) or datatype name (data: "decimal", "LengthUnitType", ...)
+    range: str  # class (object, reference) or datatype (data: "decimal", "LengthUnitType", ...)
     min_occurs: int
     max_occurs: int | None  # None: unbounded
 

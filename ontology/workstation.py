@@ -131,7 +131,7 @@ class Workstation:
     def _index(self) -> tuple[dict[str, Node], dict[str, str | None]]:
         cached = self.__dict__.get("_index_cache")
         if cached is not None:
-            return cached  # type: ignore[no-any-return]
+            return cached
         nodes: dict[str, Node] = {}
         parent: dict[str, str | None] = {}
         is_solid = self.schema.is_a
@@ -258,7 +258,8 @@ class Workstation:
                 break
             if current in seen:
                 raise OntologyError(
-                    "RefObject chain has a cycle: " + " -> ".join([*(o.name for o in chain), current]),
+                    "RefObject chain has a cycle: "
+                    + " -> ".join([*(o.name for o in chain), current]),
                     path=self.source,
                     name=name,
                 )
@@ -331,7 +332,9 @@ class Workstation:
                 if isinstance(ref, Node) and ref.name is not None:
                     pose = pose_of(ref, ref.name)
                     slots.append(Slot(ref.name, ref.text("SkuName") or "", pose or IDENTITY))
-            out[value.name] = KitDesign(value.name, value.text("KitTraySkuName") or "", tuple(slots))
+            out[value.name] = KitDesign(
+                value.name, value.text("KitTraySkuName") or "", tuple(slots)
+            )
         return out
 
     def kit_design(self, name: str) -> KitDesign:

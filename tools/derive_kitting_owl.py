@@ -1,4 +1,4 @@
-"""Derive ontology/kitting.owl from NIST's kitting.xsd (run once; the OWL file is then edited by hand).
+"""Derive ontology/kitting.owl from NIST's kitting.xsd (run once; then kitting.owl is the source).
 
 Every complexType becomes an OWL class (``FooType`` -> ``Foo``) under its base type; every
 element of a type's sequence becomes a property ``has<Class>_<Element>`` with domain and range,
@@ -86,7 +86,13 @@ def main(xsd_path: str, out_path: str) -> None:
                 if not isinstance(facet.tag, str):
                     continue
                 f = BNode()
-                g.add((f, XSD[etree.QName(facet).localname], Literal(facet.get("value"), datatype=XSD[base])))
+                g.add(
+                    (
+                        f,
+                        XSD[etree.QName(facet).localname],
+                        Literal(facet.get("value"), datatype=XSD[base]),
+                    )
+                )
                 items.append(f)
             Collection(g, facets, items)
             g.add((eq, OWL.withRestrictions, facets))

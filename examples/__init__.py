@@ -1,0 +1,35 @@
+"""kitpipe.examples: the embedded example workstations.
+
+``a2b1c1`` (the default) is NIST's example workstation with one kit design, in kitpipe's OWL;
+``three_designs`` has three kit designs and vacuum and finger grippers; ``large`` has supplies for
+120 kits of one design.
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+from kitpipe.errors import UsageError
+
+DEFAULT_EXAMPLE = "a2b1c1"
+EXAMPLES = ("a2b1c1", "three_designs", "large")
+
+
+def example_path(name: str = DEFAULT_EXAMPLE, kind: str = "init") -> Path:
+    """The file of an embedded example: ``kind`` is ``init`` or ``goal``."""
+    if name not in EXAMPLES:
+        raise UsageError(f"unknown example {name!r} (examples: {', '.join(EXAMPLES)})")
+    path = Path(str(resources.files("kitpipe.examples").joinpath(f"{name}/{kind}.owl")))
+    if not path.exists():
+        raise UsageError(f"example {name!r} has no {kind} file")
+    return path
+
+
+def resolve_workstation(argument: str | None) -> Path:
+    """A workstation argument: a file path, or the name of an embedded example."""
+    if argument is None:
+        return example_path(DEFAULT_EXAMPLE)
+    if argument in EXAMPLES and not Path(argument).exists():
+        return example_path(argument)
+    return Path(argument)

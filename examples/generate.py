@@ -1,0 +1,610 @@
+"""Build kitting workstations from a compact description (for examples, tests and benchmarks).
+
+``build_workstation(spec)`` lays out a NIST-style workstation: a changing station with one holder
+per spare end effector, a work table, a box of empty kit trays (or several), one box receiving
+the kits of each design, and parts trays holding the parts, all on a gantry's floor.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from kitpipe.ontology.edit import pose_location
+from kitpipe.ontology.node import Node, Value
+from kitpipe.ontology.pose import IDENTITY, Pose
+from kitpipe.ontology.workstation import Workstation
+
+
+@dataclass(frozen=True)
+class PartSpec:
+    sku: str
+    length: float
+    width: float
+    height: float
+    end_effector: str
+    weight: float = 0.18
+
+
+@dataclass(frozen=True)
+class EffectorSpec:
+    name: str
+    cls: str  # "VacuumEffectorSingleCup" | "GripperEffector" | ...
+    description: str
+    max_load: float = 0.5
+    cup_diameter: float = 0.04
+    length: float = 0.05
+    on_robot: bool = False
+
+
+@dataclass(frozen=True)
+class DesignSpec:
+    name: str
+    parts: tuple[tuple[str, int], ...]  # (part sku, count)
+    kits: int  # how many kits the supplies allow
+    box_capacity: int
+
+
+@dataclass(frozen=True)
+class WorkstationSpec:
+    name: str
+    parts: tuple[PartSpec, ...]
+    effectors: tuple[EffectorSpec, ...]
+    designs: tuple[DesignSpec, ...]
+    tray_effector: str
+    parts_per_tray: int = 2
+    trays_per_box: int = 12
+    extra_parts: dict[str, int] = field(default_factory=dict)
+
+
+def _f(x: float) -> str:
+    return f"{x:.6f}"
+
+
+def _box_shape(
+    name: str, description: str, length: float, width: float, height: float, top: bool
+) -> Node:
+    return Node(
+        "BoxyShape",
+        (
+            ("Name", name),
+            ("Description", description),
+            ("Length", _f(length)),
+            ("Width", _f(width)),
+            ("Height", _f(height)),
+            ("HasTop", "true" if top else "false"),
+        ),
+    )
+
+
+def _loc(name: str, ref: str, pose: Pose, cls: str = "PoseOnlyLocation") -> tuple[str, Value]:
+    return ("PrimaryLocation", pose_location(cls, f"{name}_pose", ref, pose))
+
+
+def _at(x: float, y: float, z: float = 0.0) -> Pose:
+    return Pose((x, y, z))
+
+
+def _sku(
+    name: str, description: str, shape: Node, weight: float, effectors: tuple[str, ...]
+) -> Node:
+    return Node(
+        "StockKeepingUnit",
+        (
+            ("Name", name),
+            ("Description", description),
+            ("Shape", shape),
+            ("Weight", _f(weight)),
+            *(("EndEffectorName", e) for e in effectors),
+        ),
+    )
+
+
+def _effector(spec: EffectorSpec, ref: str) -> Node:
+    fields: list[tuple[str, Value]] = [
+        ("Name", spec.name),
+        (
+            "PrimaryLocation",
+            pose_location(
+                "PoseOnlyLocation",
+                f"{spec.name}_pose",
+                ref,
+                Pose((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 0.0, -1.0)),
+            ),
+        ),
+        ("Description", spec.description),
+        ("Weight", _f(0.02)),
+        ("MaximumLoadWeight", _f(spec.max_load)),
+    ]
+    if spec.cls.startswith("VacuumEffector"):
+        fields += [("CupDiameter", _f(spec.cup_diameter)), ("Length", _f(spec.length))]
+        if spec.cls == "VacuumEffectorMultiCup":
+            fields += [("ArrayNumber", "4"), ("ArrayRadius", _f(0.05))]
+    return Node(spec.cls, tuple(fields))
+
+
+def build_workstation(spec: WorkstationSpec) -> Workstation:
+    """A complete, consistent workstation for the given description."""
+    ws = spec.name
+    kit_tray_sku = "stock_keeping_unit_kit_tray"
+    parts_tray_sku = "stock_keeping_unit_parts_tray"
+    box_sku = "stock_keeping_unit_kit_box"
+    serial = iter(range(1, 10**9))
+
+    # SKUs
+    skus = [
+        _sku(
+            p.sku,
+            f"SKU for {p.sku}",
+            _box_shape(f"shape_{p.sku}", f"Shape of {p.sku}", p.length, p.width, p.height, True),
+            p.weight,
+            (p.end_effector,),
+        )
+        for p in spec.parts
+    ]
+    tray_cols = max(1, math.ceil(spec.parts_per_tray / 2))
+    pmax_l = max(p.length for p in spec.parts)
+    pmax_w = max(p.width for p in spec.parts)
+    tray_l = max(0.6, tray_cols * (pmax_l + 0.05) + 0.05)
+    tray_w = max(0.3, 2 * (pmax_w + 0.05) + 0.05) if spec.parts_per_tray > 1 else 0.3
+    skus += [
+        _sku(
+            kit_tray_sku,
+            "SKU for KitTrays",
+            _box_shape("shape_kit_tray", "Shape of KitTrays", 0.5, 0.3, 0.15, False),
+            0.2,
+            (spec.tray_effector,),
+        ),
+        _sku(
+            box_sku,
+            "SKU for Boxes for Kits and KitTrays",
+            _box_shape(
+                "shape_kit_box", "Shape of boxes to hold kits and kit trays", 0.9, 0.7, 0.8, False
+            ),
+            1.2,
+            (),
+        ),
+        _sku(
+            parts_tray_sku,
+            "SKU for PartsTrays",
+            _box_shape("shape_parts_tray", "Shape of PartsTrays", tray_l, tray_w, 0.2, False),
+            0.2,
+            (spec.tray_effector,),
+        ),
+    ]
+
+    # kit designs: slots in a 2-row grid on the kit tray
+    designs = []
+    for d in spec.designs:
+        slots = [s for s, n in d.parts for _ in range(n)]
+        cols = max(1, math.ceil(len(slots) / 2))
+        refs = []
+        counters: dict[str, int] = {}
+        for i, sku in enumerate(slots):
+            row, col = divmod(i, cols)
+            x = (col - (cols - 1) / 2) * (0.5 / cols)
+            y = 0.07 if row == 0 else -0.07
+            counters[sku] = counters.get(sku, 0) + 1
+            short = sku.removeprefix("stock_keeping_unit_")
+            name = f"part_ref_and_pose_{d.name.removeprefix('kit_design_')}_{short}_{counters[sku]}"
+            loc = pose_location("PartRefAndPose", name, sku, _at(x, y))
+            refs.append(
+                (
+                    "PartRefAndPose",
+                    Node("PartRefAndPose", (("Name", name), ("SkuName", sku), *loc.fields[2:])),
+                )
+            )
+        designs.append(
+            (
+                "KitDesign",
+                Node("KitDesign", (("Name", d.name), ("KitTraySkuName", kit_tray_sku), *refs)),
+            )
+        )
+
+    # changing station: a holder for every effector not on the robot
+    holders: list[tuple[str, Value]] = []
+    spare = [e for e in spec.effectors if not e.on_robot]
+    for i, e in enumerate(spare):
+        hname = f"{e.name}_holder"
+        x = (i - (len(spare) - 1) / 2) * 0.25
+        holders.append(
+            (
+                "EndEffectorHolders",
+                Node(
+                    "EndEffectorHolder",
+                    (
+                        ("Name", hname),
+                        _loc(hname, "changing_station_1", _at(x, 0.0, 0.49991)),
+                        (
+                            "InternalShape",
+                            _box_shape(
+                                f"shape_{hname}", f"Shape of {hname}", 0.08, 0.08, 0.001, True
+                            ),
+                        ),
+                        ("EndEffector", _effector(e, hname)),
+                    ),
+                ),
+            )
+        )
+    station = Node(
+        "EndEffectorChangingStation",
+        (
+            ("Name", "changing_station_1"),
+            _loc("changing_station", ws, _at(8.5, 1.0)),
+            (
+                "Base",
+                Node(
+                    "MechanicalComponent",
+                    (
+                        ("Name", "changing_station_base"),
+                        _loc("changing_station_base", "changing_station_1", IDENTITY),
+                        (
+                            "InternalShape",
+                            _box_shape(
+                                "shape_changing_station_base",
+                                "Shape of base of changing station",
+                                max(0.42, 0.25 * len(spare) + 0.1),
+                                0.1,
+                                0.5,
+                                True,
+                            ),
+                        ),
+                    ),
+                ),
+            ),
+            *holders,
+        ),
+    )
+
+    objects: list[tuple[str, Value]] = []
+    # boxes of empty kit trays
+    total_kits = sum(d.kits for d in spec.designs)
+    n_boxes = max(1, math.ceil(total_kits / spec.trays_per_box))
+    tray_index = 0
+    for b in range(n_boxes):
+        name = "empty_kit_tray_supply" if n_boxes == 1 else f"empty_kit_tray_supply_{b + 1}"
+        box_name = "empty_kit_tray_box" if n_boxes == 1 else f"empty_kit_tray_box_{b + 1}"
+        trays = []
+        for k in range(spec.trays_per_box):
+            if tray_index >= total_kits:
+                break
+            tray_index += 1
+            layer, cell = divmod(k, 2)
+            y = 0.0 if spec.trays_per_box == 1 else (0.175 if cell == 0 else -0.175)
+            tname = f"kit_tray_{tray_index}"
+            trays.append(
+                (
+                    "KitTrays",
+                    Node(
+                        "KitTray",
+                        (
+                            ("Name", tname),
+                            _loc(tname, box_name, _at(0.0, y, 0.0001 + layer * 0.15)),
+                            ("SkuName", kit_tray_sku),
+                            ("SerialNumber", str(next(serial))),
+                        ),
+                    ),
+                )
+            )
+        if total_kits == 1:
+            trays = [
+                (
+                    "KitTrays",
+                    Node(
+                        "KitTray",
+                        (
+                            ("Name", "kit_tray_1"),
+                            _loc("kit_tray_1", box_name, _at(0.0, 0.0, 0.0001)),
+                            ("SkuName", kit_tray_sku),
+                            ("SerialNumber", str(next(serial))),
+                        ),
+                    ),
+                )
+            ]
+        objects.append(
+            (
+                "Object",
+                Node(
+                    "LargeBoxWithEmptyKitTrays",
+                    (
+                        ("Name", name),
+                        _loc(name, ws, _at(1.5, 1.0 - b * 1.0)),
+                        (
+                            "LargeContainer",
+                            Node(
+                                "LargeContainer",
+                                (
+                                    ("Name", box_name),
+                                    _loc(box_name, name, IDENTITY),
+                                    ("SkuName", box_sku),
+                                    ("SerialNumber", str(next(serial))),
+                                ),
+                            ),
+                        ),
+                        *trays,
+                    ),
+                ),
+            )
+        )
+    # boxes receiving finished kits, one row per design
+    for di, d in enumerate(spec.designs):
+        short = d.name.removeprefix("kit_design_")
+        n = max(1, math.ceil(d.kits / d.box_capacity))
+        for b in range(n):
+            name = (
+                "finished_kit_receiver"
+                if len(spec.designs) == 1 and n == 1
+                else f"finished_kit_receiver_{short}_{b + 1}"
+            )
+            box_name = (
+                "finished_kit_box"
+                if len(spec.designs) == 1 and n == 1
+                else f"finished_kit_box_{short}_{b + 1}"
+            )
+            objects.append(
+                (
+                    "Object",
+                    Node(
+                        "LargeBoxWithKits",
+                        (
+                            ("Name", name),
+                            _loc(name, ws, _at(2.5 + b * 1.0, 1.0 - di * 1.0)),
+                            (
+                                "LargeContainer",
+                                Node(
+                                    "LargeContainer",
+                                    (
+                                        ("Name", box_name),
+                                        _loc(box_name, name, IDENTITY),
+                                        ("SkuName", box_sku),
+                                        ("SerialNumber", str(next(serial))),
+                                    ),
+                                ),
+                            ),
+                            ("KitDesignName", d.name),
+                            ("Capacity", str(d.box_capacity)),
+                        ),
+                    ),
+                )
+            )
+    # parts trays with parts
+    need: dict[str, int] = {}
+    for d in spec.designs:
+        for sku, count in d.parts:
+            need[sku] = need.get(sku, 0) + count * d.kits
+    for sku, extra in spec.extra_parts.items():
+        need[sku] = need.get(sku, 0) + extra
+    tray_no = 0
+    for p in spec.parts:
+        count = need.get(p.sku, 0)
+        short = p.sku.removeprefix("stock_keeping_unit_").removeprefix("part_")
+        made = 0
+        t = 0
+        while made < count:
+            t += 1
+            tray_no += 1
+            sname = (
+                f"part_{short}_supply"
+                if count <= spec.parts_per_tray
+                else f"part_{short}_supply_{t}"
+            )
+            tname = (
+                f"part_{short}_tray" if count <= spec.parts_per_tray else f"part_{short}_tray_{t}"
+            )
+            parts = []
+            for k in range(min(spec.parts_per_tray, count - made)):
+                made += 1
+                row, col = k % 2, k // 2
+                x = (col - (tray_cols - 1) / 2) * (pmax_l + 0.05)
+                y = 0.1 if row == 0 else -0.1
+                pname = f"part_{short}_{made}"
+                parts.append(
+                    (
+                        "Part",
+                        Node(
+                            "Part",
+                            (
+                                ("Name", pname),
+                                _loc(pname, sname, _at(x, y, 0.0001), "PoseLocationIn"),
+                                ("SkuName", p.sku),
+                                ("SerialNumber", f"{short}{made}"),
+                            ),
+                        ),
+                    )
+                )
+            px = 4.5 + (tray_no - 1) % 4 * 1.0
+            py = 1.0 - (tray_no - 1) // 4 * 0.8
+            objects.append(
+                (
+                    "Object",
+                    Node(
+                        "PartsTrayWithParts",
+                        (
+                            ("Name", sname),
+                            _loc(sname, ws, _at(px + 1.0, py)),
+                            (
+                                "PartsTray",
+                                Node(
+                                    "PartsTray",
+                                    (
+                                        ("Name", tname),
+                                        _loc(tname, sname, IDENTITY),
+                                        ("SkuName", parts_tray_sku),
+                                        ("SerialNumber", str(next(serial))),
+                                    ),
+                                ),
+                            ),
+                            *parts,
+                        ),
+                    ),
+                )
+            )
+
+    on_robot = [e for e in spec.effectors if e.on_robot]
+    robot_fields: list[tuple[str, Value]] = [
+        ("Name", "robot_1"),
+        _loc("robot", ws, _at(0.25, 0.0, 2.0)),
+        ("Description", "gantry robot"),
+    ]
+    if on_robot:
+        robot_fields.append(("EndEffector", _effector(on_robot[0], "robot_1")))
+    robot_fields += [
+        ("MaximumLoadWeight", _f(7.0)),
+        (
+            "WorkVolume",
+            Node(
+                "BoxVolume",
+                (
+                    ("Name", "box_volume_1"),
+                    (
+                        "MaximumPoint",
+                        Node(
+                            "Point",
+                            (
+                                ("Name", "point_max"),
+                                ("X", _f(10.0)),
+                                ("Y", _f(3.0)),
+                                ("Z", _f(2.5)),
+                            ),
+                        ),
+                    ),
+                    (
+                        "MinimumPoint",
+                        Node(
+                            "Point",
+                            (
+                                ("Name", "point_min"),
+                                ("X", _f(0.0)),
+                                ("Y", _f(-3.0)),
+                                ("Z", _f(0.0)),
+                            ),
+                        ),
+                    ),
+                ),
+            ),
+        ),
+    ]
+    root = Node(
+        "KittingWorkstation",
+        (
+            ("Name", ws),
+            (
+                "PrimaryLocation",
+                Node(
+                    "RelativeLocationIn",
+                    (
+                        ("Name", "relative_location_in_1"),
+                        ("RefObject", ws),
+                        ("Description", f"{ws} is in {ws}"),
+                    ),
+                ),
+            ),
+            ("AngleUnit", "degree"),
+            ("ChangingStation", station),
+            *designs,
+            ("LengthUnit", "meter"),
+            *objects,
+            ("Robot", Node("Robot", tuple(robot_fields))),
+            *(("Sku", s) for s in skus),
+            ("WeightUnit", "kilogram"),
+            (
+                "WorkTable",
+                Node(
+                    "WorkTable",
+                    (
+                        ("Name", "work_table_1"),
+                        _loc("work_table", ws, _at(4.0, 1.0)),
+                        (
+                            "InternalShape",
+                            _box_shape(
+                                "shape_work_table", "Shape of the work table", 1.6, 0.8, 0.5, True
+                            ),
+                        ),
+                    ),
+                ),
+            ),
+        ),
+    )
+    return Workstation(root)
+
+
+PART_A = PartSpec("stock_keeping_unit_part_a", 0.10, 0.08, 0.15, "part_gripper")
+PART_B = PartSpec("stock_keeping_unit_part_b", 0.12, 0.08, 0.15, "part_gripper")
+PART_C = PartSpec("stock_keeping_unit_part_c", 0.15, 0.08, 0.15, "part_gripper")
+SMALL_VACUUM = EffectorSpec(
+    "part_gripper", "VacuumEffectorSingleCup", "small single cup vacuum effector", 0.4, 0.04, 0.025
+)
+LARGE_VACUUM = EffectorSpec(
+    "tray_gripper",
+    "VacuumEffectorSingleCup",
+    "large single cup vacuum effector",
+    0.5,
+    0.08,
+    0.1,
+    on_robot=True,
+)
+
+
+def three_designs_spec() -> WorkstationSpec:
+    """Three kit designs; parts handled by a vacuum cup or by a two-finger gripper."""
+    peg = PartSpec("stock_keeping_unit_part_peg", 0.04, 0.04, 0.12, "finger_gripper", 0.05)
+    gear = PartSpec("stock_keeping_unit_part_gear", 0.09, 0.09, 0.03, "part_gripper", 0.12)
+    return WorkstationSpec(
+        name="kitting_workstation_3",
+        parts=(PART_A, PART_B, peg, gear),
+        effectors=(
+            SMALL_VACUUM,
+            EffectorSpec("finger_gripper", "GripperEffector", "two-finger parallel gripper", 0.6),
+            LARGE_VACUUM,
+        ),
+        designs=(
+            DesignSpec(
+                "kit_design_a2b1",
+                (("stock_keeping_unit_part_a", 2), ("stock_keeping_unit_part_b", 1)),
+                2,
+                6,
+            ),
+            DesignSpec(
+                "kit_design_peg2gear2",
+                (("stock_keeping_unit_part_peg", 2), ("stock_keeping_unit_part_gear", 2)),
+                2,
+                6,
+            ),
+            DesignSpec(
+                "kit_design_a1peg1gear1",
+                (
+                    ("stock_keeping_unit_part_a", 1),
+                    ("stock_keeping_unit_part_peg", 1),
+                    ("stock_keeping_unit_part_gear", 1),
+                ),
+                2,
+                6,
+            ),
+        ),
+        tray_effector="tray_gripper",
+        parts_per_tray=4,
+    )
+
+
+def large_spec(kits: int = 120) -> WorkstationSpec:
+    """One design of four parts (a2b1c1) and supplies for ``kits`` kits."""
+    return WorkstationSpec(
+        name="kitting_workstation_large",
+        parts=(PART_A, PART_B, PART_C),
+        effectors=(SMALL_VACUUM, LARGE_VACUUM),
+        designs=(
+            DesignSpec(
+                "kit_design_a2b1c1",
+                (
+                    ("stock_keeping_unit_part_a", 2),
+                    ("stock_keeping_unit_part_b", 1),
+                    ("stock_keeping_unit_part_c", 1),
+                ),
+                kits,
+                12,
+            ),
+        ),
+        tray_effector="tray_gripper",
+        parts_per_tray=20,
+        trays_per_box=10,
+    )
