@@ -175,15 +175,11 @@ def _kit_offsets(
     bw = box_shape.width if box_shape and box_shape.width else tw
     cols = max(1, math.floor(bl / tl + 1e-9))
     rows = max(1, math.floor(bw / tw + 1e-9))
-    tallest = (
-        max(
-            (ws.skus[s.sku].shape.height or 0.0)
-            for s in design.slots
-            if ws.skus.get(s.sku) and ws.skus[s.sku].shape
-        )
-        if design.slots
-        else 0.0
-    )
+    heights = [0.0]
+    for slot in design.slots:
+        shape = ws.skus[slot.sku].shape if slot.sku in ws.skus else None
+        heights.append(shape.height or 0.0 if shape else 0.0)
+    tallest = max(heights)
     layer_height = th + tallest
     poses = []
     for index in range(start, total):
@@ -285,13 +281,11 @@ def order_goal(ws: Workstation, order: Mapping[str, int]) -> Goal:
         ]
         if remaining:
             continue
-        tray = node.child("PartsTray")
-        if tray is None or tray.name is None or ptwp.ref_object is None:
+        parts_tray = node.child("PartsTray")
+        if parts_tray is None or parts_tray.name is None or ptwp.ref_object is None:
             continue
-        pose = (ptwp.pose or IDENTITY).compose(ws.object(tray.name).pose or IDENTITY)
-        replace[ptwp.name] = relocate(tray, ptwp.ref_object, pose, schema)
+        pose = (ptwp.pose or IDENTITY).compose(ws.object(parts_tray.name).pose or IDENTITY)
+        replace[ptwp.name] = relocate(parts_tray, ptwp.ref_object, pose, schema)
     root = rebuild(ws.root, replace=replace, insert=insert, schema=schema)
-    # the emptied PartsTrayWithParts node was replaced by its PartsTray: fix the class of
-    # the field it sits in (an Object of the workstation keeps its field, with xsi:type)
     state = Workstation(root, schema=schema, source=None)
     return Goal(state, tuple(kits))

@@ -8,9 +8,10 @@ are typed literals. Several values of one property keep their order through ``ki
 from __future__ import annotations
 
 from pathlib import Path
+from xml.sax.saxutils import escape
 
-from rdflib import Graph, Literal, Namespace, URIRef
-from rdflib.namespace import OWL, RDF, XSD
+from rdflib import Graph, Literal, URIRef
+from rdflib.namespace import RDF, XSD
 
 from kitpipe.errors import OntologyError
 from kitpipe.ontology.node import Node, Value
@@ -29,38 +30,59 @@ def _datatype(schema: KittingSchema, fdef: FieldDef) -> URIRef:
 def render_owl_instances(
     root: Node, *, schema: KittingSchema | None = None, base: str | None = None
 ) -> str:
-    """Write a node tree as an OWL ontology of individuals importing kitting.owl."""
+    """Write a node tree as an OWL ontology of individuals importing kitting.owl (RDF/XML).
+
+    The output is deterministic: individuals in document order, properties in schema order.
+    """
     schema = schema or load_schema()
-    ns = Namespace(base or f"{INSTANCE_BASE}{root.name}#")
-    g = Graph()
-    g.bind("kit", KIT)
-    g.bind("owl", OWL)
-    g.bind("", ns)
-    onto = URIRef(str(ns).rstrip("#"))
-    g.add((onto, RDF.type, OWL.Ontology))
-    g.add((onto, OWL.imports, URIRef(str(KIT).rstrip("#"))))
+    ns = base or f"{INSTANCE_BASE}{root.name}#"
+    kit = str(KIT)
+    xsd = str(XSD)
+    out = [
+        '<?xml version="1.0" encoding="utf-8"?>',
+        "<rdf:RDF",
+        '  xmlns:rdf="http://www.w3.org/1999/02/22-rdf-syntax-ns#"',
+        '  xmlns:rdfs="http://www.w3.org/2000/01/rdf-schema#"',
+        '  xmlns:owl="http://www.w3.org/2002/07/owl#"',
+        f'  xmlns:kit="{kit}"',
+        f'  xml:base="{escape(ns.rstrip("#"))}">',
+        f'  <owl:Ontology rdf:about="{escape(ns.rstrip("#"))}">',
+        f'    <owl:imports rdf:resource="{escape(kit.rstrip("#"))}"/>',
+        "  </owl:Ontology>",
+        f'  <owl:AnnotationProperty rdf:about="{kit}sequence"/>',
+    ]
+    sequence: dict[str, int] = {}  # position of a thing among several values of one property
     for node in root.walk():
-        subject = ns[node.name or ""]
-        g.add((subject, RDF.type, OWL.NamedIndividual))
-        g.add((subject, RDF.type, KIT[node.cls]))
-        by_element = {f.element: f for f in schema.cls(node.cls).fields}
+        cdef = schema.cls(node.cls)
         counts: dict[str, int] = {}
         for element, value in node.fields:
-            fdef = by_element[element]
+            if isinstance(value, Node) and value.name:
+                fdef = cdef.field(element)
+                if fdef is not None and fdef.multiple:
+                    counts[element] = counts.get(element, 0) + 1
+                    sequence[value.name] = counts[element]
+    for node in root.walk():
+        out.append(f'  <owl:NamedIndividual rdf:about="#{escape(node.name or "")}">')
+        out.append(f'    <rdf:type rdf:resource="{kit}{node.cls}"/>')
+        by_element = {f.element: f for f in schema.cls(node.cls).fields}
+        for element, value in node.fields:
             if element == "Name":
                 continue  # the individual's IRI carries the name
-            pred = KIT[fdef.prop]
+            fdef = by_element[element]
+            tag = f"kit:{fdef.prop}"
             if isinstance(value, Node):
-                g.add((subject, pred, ns[value.name or ""]))
-                if fdef.multiple:
-                    counts[element] = counts.get(element, 0) + 1
-                    g.add((ns[value.name or ""], KIT.sequence, Literal(counts[element])))
+                out.append(f'    <{tag} rdf:resource="#{escape(value.name or "")}"/>')
             elif fdef.kind == "reference":
-                g.add((subject, pred, ns[value]))
+                out.append(f'    <{tag} rdf:resource="#{escape(value)}"/>')
             else:
-                g.add((subject, pred, Literal(value, datatype=_datatype(schema, fdef))))
-    g.add((KIT.sequence, RDF.type, OWL.AnnotationProperty))
-    return g.serialize(format="pretty-xml")
+                dt = _datatype(schema, fdef)
+                out.append(f'    <{tag} rdf:datatype="{dt}">{escape(value)}</{tag}>')
+        if node.name in sequence:
+            position = sequence[node.name]
+            out.append(f'    <kit:sequence rdf:datatype="{xsd}integer">{position}</kit:sequence>')
+        out.append("  </owl:NamedIndividual>")
+    out.append("</rdf:RDF>")
+    return "\n".join(out) + "\n"
 
 
 def parse_owl_instances(
@@ -101,6 +123,10 @@ class _Builder:
         classes.sort(key=lambda c: -len(self.schema.ancestors(c)))
         return classes[0]
 
+    def _sequence(self, subject: URIRef) -> int:
+        value = self.g.value(subject, KIT.sequence)
+        return int(str(value)) if isinstance(value, Literal) else 0
+
     def root(self) -> Node:
         roots = list(self.g.subjects(RDF.type, KIT[self.schema.root_class]))
         if len(roots) != 1:
@@ -134,7 +160,7 @@ class _Builder:
             objects = list(self.g.objects(subject, KIT[fdef.prop]))
             if fdef.kind == "object":
                 children = [o for o in objects if isinstance(o, URIRef)]
-                children.sort(key=lambda o: (int(self.g.value(o, KIT.sequence) or 0), local(o)))
+                children.sort(key=lambda o: (self._sequence(o), local(o)))
                 for child in children:
                     values.append((fdef.element, self.node(child, seen | {name})))
             elif fdef.kind == "reference":
