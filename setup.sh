@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# Set kitpipe up on a fresh Debian machine and run the main job on the embedded default example.
+#
+#   ./setup.sh            install everything (system packages when run as root, a Python venv in
+#                         .venv with kitpipe, all planners and the test tools), then run the main job
+#   ./setup.sh --no-run   install only
+#
+# System packages (when root and apt-get exist): mariadb-server (database tests), chromium and
+# chromium-driver (viewer tests), a Java runtime (the ENHSP planner), poppler-utils.
+set -euo pipefail
+cd "$(dirname "$0")"
+
+run_main=yes
+[ "${1:-}" = "--no-run" ] && run_main=no
+
+if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+  need=()
+  command -v mariadbd >/dev/null 2>&1 || command -v mysqld >/dev/null 2>&1 || need+=(mariadb-server)
+  command -v chromium >/dev/null 2>&1 || need+=(chromium)
+  command -v chromedriver >/dev/null 2>&1 || need+=(chromium-driver)
+  command -v java >/dev/null 2>&1 || need+=(default-jre-headless)
+  command -v pdftotext >/dev/null 2>&1 || need+=(poppler-utils)
+  if [ ${#need[@]} -gt 0 ]; then
+    echo "setup: installing system packages: ${need[*]}"
+    export DEBIAN_FRONTEND=noninteractive
+    apt-get update -qq
+    apt-get install -y -qq --no-install-recommends "${need[@]}" >/dev/null
+  fi
+fi
+
+python=${PYTHON:-python3}
+if [ ! -x .venv/bin/python ]; then
+  echo "setup: creating .venv"
+  "$python" -m venv .venv
+fi
+.venv/bin/python -m pip install -q --upgrade pip
+echo "setup: installing kitpipe with all planners and the test tools"
+.venv/bin/python -m pip install -q -e ".[planners,cluster,dev]"
+
+if [ "$run_main" = yes ]; then
+  echo "setup: running the main job on the embedded default example"
+  exec .venv/bin/kitpipe run
+fi
