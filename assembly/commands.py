@@ -1,0 +1,85 @@
+"""``kitpipe sequence``: order the placement of a structure's pieces for one or several robots."""
+
+from __future__ import annotations
+
+import argparse
+
+ALGORITHM_CHOICES = ("ihs", "backtracking", "astar", "optimal", "distance")
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "file",
+        metavar="FILE",
+        help="structure (.struct), SALBP precedence graph (.IN2, .alb) or TSPLIB .sop",
+    )
+    parser.add_argument(
+        "--robots",
+        "-k",
+        type=int,
+        default=2,
+        metavar="K",
+        help="robots working in parallel (default 2)",
+    )
+    parser.add_argument(
+        "--algorithm",
+        "-a",
+        choices=ALGORITHM_CHOICES,
+        default="optimal",
+        help="sequencing algorithm (default optimal)",
+    )
+    parser.add_argument(
+        "--time-limit",
+        type=float,
+        default=10.0,
+        metavar="S",
+        help="time limit in seconds (default 10)",
+    )
+    parser.add_argument(
+        "--bound",
+        type=int,
+        default=None,
+        metavar="C",
+        help="IHS: fixed depth bound (default adaptive)",
+    )
+    parser.add_argument("--json", action="store_true", help="print the result as JSON")
+
+
+def run(args: argparse.Namespace) -> int:
+    from kitpipe.assembly.formats import load_structure
+    from kitpipe.assembly.solve import sequence
+    from kitpipe.cli import EXIT_FAILED, EXIT_OK, print_json
+    from kitpipe.errors import UsageError
+
+    if args.robots < 1:
+        raise UsageError(f"--robots must be at least 1, not {args.robots}")
+    if args.time_limit < 0:
+        raise UsageError(f"--time-limit must not be negative, not {args.time_limit}")
+    if args.bound is not None and args.bound < 1:
+        raise UsageError(f"--bound must be at least 1, not {args.bound}")
+    structure = load_structure(args.file)
+    result = sequence(
+        structure,
+        algorithm=args.algorithm,
+        robots=args.robots,
+        time_limit_s=args.time_limit,
+        bound=args.bound,
+    )
+    if args.json:
+        print_json(result.to_json())
+    else:
+        proof = "optimal" if result.optimal else f"lower bound {result.lower_bound:g}"
+        pieces = len(structure.pieces)
+        print(f"{structure.name}: {pieces} pieces, {result.algorithm}, {result.robots} robot(s)")
+        if result.status == "no-sequence":
+            print(f"no sequence found within {args.time_limit:g} s")
+            return EXIT_FAILED
+        print(
+            f"{result.num_windows} windows ({proof}); {result.time_s:.3f} s"
+            + (" (time limit reached)" if result.status == "timeout" else "")
+        )
+        if result.cost is not None:
+            print(f"travel cost {result.cost:g}")
+        for t, window in enumerate(result.windows, start=1):
+            print(f"  {t:>4}: {' '.join(str(p) for p in window)}")
+    return EXIT_FAILED if result.status == "no-sequence" else EXIT_OK
