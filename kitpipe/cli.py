@@ -27,6 +27,7 @@ EXIT_INPUT = 3
 COMMANDS: dict[str, tuple[str, str]] = {
     "inspect": ("kitpipe.ontology.commands", "load a workstation file and summarise it"),
     "goal": ("kitpipe.ontology.goal_commands", "write the goal state of an order"),
+    "sequence": ("kitpipe.assembly.commands", "sequence the assembly of a structure for k robots"),
 }
 
 
