@@ -1,0 +1,38 @@
+"""kitpipe.pddl: PDDL domains and problems generated from the SOAP ontology, and any PDDL read.
+
+task = build_task(ws, goal, variant="classical" | "numeric" | "counted")
+write_pddl(task, out_dir)            # domain.pddl, problem.pddl
+task = read_pddl(domain_path, problem_path)
+steps = plan_to_steps(task, up_plan)  # PlanStep(action, args, params) in ontology names
+"""
+
+from __future__ import annotations
+
+from kitpipe.pddl.names import NameMap
+from kitpipe.pddl.reader import load_pddl, parse_pddl
+from kitpipe.pddl.steps import PlanStep
+from kitpipe.pddl.task import (
+    PlanningTask,
+    build_task,
+    plan_to_steps,
+    read_pddl,
+    render_pddl,
+    steps_to_plan,
+    validate_plan,
+    write_pddl,
+)
+
+__all__ = [
+    "NameMap",
+    "PlanStep",
+    "PlanningTask",
+    "build_task",
+    "load_pddl",
+    "parse_pddl",
+    "plan_to_steps",
+    "read_pddl",
+    "render_pddl",
+    "steps_to_plan",
+    "validate_plan",
+    "write_pddl",
+]

@@ -1,0 +1,69 @@
+"""Plans of the counted-parts encoding, mapped back to named parts.
+
+In the counted encoding a vessel holds *n parts of a SKU* and a kit *lacks n parts of a SKU*;
+its plans say which SKU moves from which vessel to which kit, never which part. The mapping
+replays the plan: a part taken from a vessel is the part the goal puts in the kit the robot
+next places a part in, if that part is in this vessel; otherwise the vessel's first remaining
+part of the SKU (workstation order). The steps come out in the classical actions' signatures,
+so that the plan can be checked against the classical task of the same workstation and goal.
+"""
+
+from __future__ import annotations
+
+from kitpipe.errors import PddlError
+from kitpipe.ontology.soap import load_soap
+from kitpipe.pddl.problem import CountedParts
+from kitpipe.pddl.steps import PlanStep
+
+_PART_ACTIONS = ("look-for-part", "take-part", "place-part")
+
+
+def _next_kit(steps: tuple[PlanStep, ...], start: int, robot: str) -> str | None:
+    for step in steps[start:]:
+        if step.action == "place-part" and step.arg("robot") == robot:
+            return step.arg("kit")
+    return None
+
+
+def name_parts(steps: tuple[PlanStep, ...], counted: CountedParts) -> tuple[PlanStep, ...]:
+    """The steps with named parts, in the classical signatures of the part actions."""
+    classical = load_soap().domain("classical")
+    signature = {a: tuple(p.name for p in classical.action(a).parameters) for a in _PART_ACTIONS}
+    remaining = {(v, s): list(parts) for v, s, parts in counted.stock}
+    wanted = {(k, s): list(parts) for k, s, parts in counted.wanted}
+    located: dict[str, str] = {}  # robot -> part it has located
+    held: dict[str, str] = {}  # robot -> part it holds
+    out: list[PlanStep] = []
+    for i, step in enumerate(steps):
+        if step.action not in _PART_ACTIONS:
+            out.append(step)
+            continue
+        robot, sku = step.arg("robot"), step.arg("sku")
+        if step.action == "look-for-part":
+            vessel = step.arg("vessel")
+            pool = remaining.get((vessel, sku), [])
+            if not pool:
+                raise PddlError(f"step {i + 1}: no part of {sku} left in {vessel}", name=vessel)
+            kit = _next_kit(steps, i + 1, robot)
+            goal_parts = wanted.get((kit, sku), []) if kit is not None else []
+            part = next((p for p in goal_parts if p in pool), pool[0])
+            located[robot] = part
+        elif step.action == "take-part":
+            part = located.pop(robot, "")
+            pool = remaining.get((step.arg("vessel"), sku), [])
+            if part not in pool:
+                raise PddlError(f"step {i + 1}: take-part without look-for-part", name=robot)
+            pool.remove(part)
+            held[robot] = part
+        else:
+            part = held.pop(robot, "")
+            if not part:
+                raise PddlError(f"step {i + 1}: place-part without take-part", name=robot)
+            goal_parts = wanted.get((step.arg("kit"), sku), [])
+            if part in goal_parts:
+                goal_parts.remove(part)
+        values = dict(zip(step.params, step.args, strict=True))
+        values["part"] = part
+        params = signature[step.action]
+        out.append(PlanStep(step.action, tuple(values[p] for p in params), params))
+    return tuple(out)

@@ -1,0 +1,418 @@
+"""The facts of a planning problem, from a workstation and a goal (pure data, no planner library).
+
+``problem_facts(ws, goal, domain)`` gives the typed objects, the initial atoms and numeric
+values, and the goal atoms, all over ontology names. Each predicate of SOAP has one rule here
+saying when it holds in a workstation; a predicate without a rule is an error, so that a
+domain never silently starts from a wrong state.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+from kitpipe.errors import PddlError
+from kitpipe.ontology.goal import Goal, KitGoal
+from kitpipe.ontology.soap import Domain, PlanningType
+from kitpipe.ontology.workstation import Workstation
+
+Atom = tuple[str, tuple[str, ...]]
+COUNT_TYPE = "Count"
+SKU_TYPE = "StockKeepingUnit"
+
+# The classes whose objects hold others as far as planning is concerned: the first of them
+# met going up an object's RefObject chain is where the object "is".
+_CONTAINERS = (
+    "Kit",
+    "WorkTable",
+    "EndEffector",
+    "Robot",
+    "LargeBoxWithEmptyKitTrays",
+    "LargeBoxWithKits",
+    "PartsTrayWithParts",
+    "PartsTray",
+    "PartsBin",
+)
+
+
+def count_name(n: int) -> str:
+    """The object standing for the number ``n`` in the counted-parts encoding."""
+    return f"count_{n}"
+
+
+@dataclass(frozen=True)
+class CountedParts:
+    """What the counted encoding leaves out, to map its plans back to named parts.
+
+    ``stock``: for each (vessel, SKU), its parts in workstation order; ``wanted``: for each goal
+    (kit, SKU), the parts the goal puts there.
+    """
+
+    stock: tuple[tuple[str, str, tuple[str, ...]], ...]
+    wanted: tuple[tuple[str, str, tuple[str, ...]], ...]
+
+
+@dataclass(frozen=True)
+class ProblemFacts:
+    name: str
+    objects: tuple[tuple[str, str], ...]  # (name, planning type name)
+    init: tuple[Atom, ...]
+    numeric_init: tuple[tuple[str, tuple[str, ...], float], ...]
+    goal: tuple[Atom, ...]
+    counted: CountedParts | None = None
+
+
+class _World:
+    """Planning-level questions about one workstation (and the goal's new kits)."""
+
+    def __init__(self, ws: Workstation, goal: Goal) -> None:
+        self.ws = ws
+        self.goal = goal
+        self.names = [o.name for o in ws.objects]
+        self.solid = set(self.names)
+
+    def is_a(self, name: str, cls: str) -> bool:
+        return name in self.solid and self.ws.is_a(name, cls)
+
+    def container(self, name: str) -> str | None:
+        """The first object up the RefObject chain that holds ``name`` for planning."""
+        seen = {name}
+        ref = self.ws.object(name).ref_object
+        while ref is not None and ref not in seen and ref in self.solid:
+            if any(self.ws.is_a(ref, c) for c in _CONTAINERS):
+                return ref
+            seen.add(ref)
+            ref = self.ws.object(ref).ref_object
+        return None
+
+    def holder_robot(self, name: str) -> str | None:
+        """The robot holding ``name`` (directly or in its end effector), or None."""
+        where = self.container(name)
+        if where is not None and self.is_a(where, "EndEffector"):
+            where = self.container(where)
+        return where if where is not None and self.is_a(where, "Robot") else None
+
+    def of(self, cls: str) -> list[str]:
+        return [n for n in self.names if self.ws.is_a(n, cls)]
+
+    def in_container(self, cls: str, container_cls: str) -> list[tuple[str, str]]:
+        out = []
+        for n in self.of(cls):
+            where = self.container(n)
+            if where is not None and self.is_a(where, container_cls):
+                out.append((n, where))
+        return out
+
+    def vessels(self) -> list[str]:
+        return [n for n in self.names if any(self.ws.is_a(n, c) for c in _VESSELS)]
+
+    def part_vessel(self, part: str) -> str | None:
+        where = self.container(part)
+        if where is not None and any(self.ws.is_a(where, c) for c in _VESSELS):
+            return where
+        return None
+
+    def new_kits(self) -> list[KitGoal]:
+        return [k for k in self.goal.kits if k.kit not in self.solid]
+
+    def kit_box(self, kit_goal: KitGoal) -> str:
+        box = kit_goal.box
+        if box not in self.solid:
+            raise PddlError(f"the goal's box {box!r} is not in the workstation", name=kit_goal.kit)
+        while not self.ws.is_a(box, "LargeBoxWithKits"):
+            ref = self.ws.object(box).ref_object
+            if ref is None or ref == box or ref not in self.solid:
+                raise PddlError(f"{kit_goal.box!r} is in no LargeBoxWithKits", name=kit_goal.kit)
+            box = ref
+        return box
+
+    def design_counts(self, kit_goal: KitGoal) -> dict[str, int]:
+        design = self.ws.kit_designs.get(kit_goal.design)
+        if design is None:
+            raise PddlError(f"unknown kit design {kit_goal.design!r}", name=kit_goal.kit)
+        return design.part_counts()
+
+
+_VESSELS = ("PartsTrayWithParts", "PartsTray", "PartsBin")
+
+Rule = Callable[[_World], Sequence[tuple[str, ...]]]
+
+
+def _robots_holding(w: _World, cls: str) -> Sequence[tuple[str, ...]]:
+    return [(r, n) for n in w.of(cls) if (r := w.holder_robot(n)) is not None]
+
+
+def _robot_empty(w: _World) -> Sequence[tuple[str, ...]]:
+    busy = {h[0] for cls in ("KitTray", "Kit", "Part") for h in _robots_holding(w, cls)}
+    return [(r,) for r in w.of("Robot") if r not in busy]
+
+
+def _robot_end_effector(w: _World) -> Sequence[tuple[str, ...]]:
+    out = []
+    for e in w.of("EndEffector"):
+        robot = w.container(e)
+        if robot is not None and w.is_a(robot, "Robot"):
+            out.append((robot, e))
+    return out
+
+
+def _robot_without(w: _World) -> Sequence[tuple[str, ...]]:
+    equipped = {h[0] for h in _robot_end_effector(w)}
+    return [(r,) for r in w.of("Robot") if r not in equipped]
+
+
+def _ee_in_holder(w: _World) -> Sequence[tuple[str, ...]]:
+    out = []
+    for e in w.of("EndEffector"):
+        ref = w.ws.object(e).ref_object
+        if ref is not None and w.is_a(ref, "EndEffectorHolder"):
+            out.append((e, ref))
+    return out
+
+
+def _holder_empty(w: _World) -> Sequence[tuple[str, ...]]:
+    full = {pair[1] for pair in _ee_in_holder(w)}
+    return [(h,) for h in w.of("EndEffectorHolder") if h not in full]
+
+
+def _handles_sku(w: _World) -> Sequence[tuple[str, ...]]:
+    return [
+        (e, s)
+        for s, sku in w.ws.skus.items()
+        for e in sku.end_effectors
+        if w.is_a(e, "EndEffector")
+    ]
+
+
+def _sku_of(cls: str) -> Rule:
+    def rule(w: _World) -> Sequence[tuple[str, ...]]:
+        return [(n, sku) for n in w.of(cls) if (sku := w.ws.object(n).sku) is not None]
+
+    return rule
+
+
+def _located(cls: str, container_cls: str) -> Rule:
+    def rule(w: _World) -> Sequence[tuple[str, ...]]:
+        return [tuple(pair) for pair in w.in_container(cls, container_cls)]
+
+    return rule
+
+
+def _holds(cls: str) -> Rule:
+    def rule(w: _World) -> Sequence[tuple[str, ...]]:
+        return _robots_holding(w, cls)
+
+    return rule
+
+
+def _work_table_empty(w: _World) -> Sequence[tuple[str, ...]]:
+    used = {w.container(n) for cls in ("KitTray", "Kit", "Part") for n in w.of(cls)}
+    return [(t,) for t in w.of("WorkTable") if t not in used]
+
+
+def _kit_tray_on_table(w: _World) -> Sequence[tuple[str, ...]]:
+    return [tuple(p) for p in w.in_container("KitTray", "WorkTable")]
+
+
+def _part_in_vessel(w: _World) -> Sequence[tuple[str, ...]]:
+    return [(p, v) for p in w.of("Part") if (v := w.part_vessel(p)) is not None]
+
+
+def _kit_not_created(w: _World) -> Sequence[tuple[str, ...]]:
+    return [(k.kit,) for k in w.new_kits()]
+
+
+def _never(w: _World) -> Sequence[tuple[str, ...]]:
+    return []
+
+
+def _stock(w: _World) -> dict[tuple[str, str], list[str]]:
+    out: dict[tuple[str, str], list[str]] = {}
+    for p in w.of("Part"):
+        v = w.part_vessel(p)
+        sku = w.ws.object(p).sku
+        if v is not None and sku is not None:
+            out.setdefault((v, sku), []).append(p)
+    return out
+
+
+def _vessel_stock(w: _World) -> Sequence[tuple[str, ...]]:
+    return [(v, s, count_name(len(parts))) for (v, s), parts in _stock(w).items()]
+
+
+def _missing(w: _World) -> dict[tuple[str, str], int]:
+    out: dict[tuple[str, str], int] = {}
+    for k in w.new_kits():
+        for sku, n in w.design_counts(k).items():
+            out[(k.kit, sku)] = n
+    return out
+
+
+def _kit_missing(w: _World) -> Sequence[tuple[str, ...]]:
+    return [(k, s, count_name(n)) for (k, s), n in _missing(w).items()]
+
+
+def _max_count(w: _World) -> int:
+    numbers = [len(parts) for parts in _stock(w).values()] + list(_missing(w).values())
+    return max(numbers, default=0)
+
+
+def _count_next(w: _World) -> Sequence[tuple[str, ...]]:
+    return [(count_name(i), count_name(i + 1)) for i in range(_max_count(w))]
+
+
+def _holds_part_of(w: _World) -> Sequence[tuple[str, ...]]:
+    return [
+        (r, w.ws.object(p).sku or "") for r, p in _robots_holding(w, "Part") if w.ws.object(p).sku
+    ]
+
+
+# Initial-state rule of every SOAP predicate.
+INIT_RULES: dict[str, Rule] = {
+    "robot-empty": _robot_empty,
+    "robot-with-end-effector": _robot_end_effector,
+    "robot-without-end-effector": _robot_without,
+    "end-effector-location-holder": _ee_in_holder,
+    "holder-empty": _holder_empty,
+    "end-effector-handles-sku": _handles_sku,
+    "kit-tray-sku": _sku_of("KitTray"),
+    "part-sku": _sku_of("Part"),
+    "kit-tray-location-box": _located("KitTray", "LargeBoxWithEmptyKitTrays"),
+    "robot-holds-kit-tray": _holds("KitTray"),
+    "kit-tray-location-work-table": _kit_tray_on_table,
+    "work-table-empty": _work_table_empty,
+    "kit-not-created": _kit_not_created,
+    "kit-has-kit-tray": _located("KitTray", "Kit"),
+    "kit-location-work-table": _located("Kit", "WorkTable"),
+    "robot-holds-kit": _holds("Kit"),
+    "kit-location-box": _located("Kit", "LargeBoxWithKits"),
+    "part-location-vessel": _part_in_vessel,
+    "robot-found-part": _never,
+    "robot-holds-part": _holds("Part"),
+    "part-location-kit": _located("Part", "Kit"),
+    "vessel-stock": _vessel_stock,
+    "count-next": _count_next,
+    "robot-found-part-of": _never,
+    "robot-holds-part-of": _holds_part_of,
+    "kit-missing": _kit_missing,
+}
+
+
+def _numeric_init(w: _World, domain: Domain) -> list[tuple[str, tuple[str, ...], float]]:
+    wanted = {f.name for f in domain.functions}
+    out: list[tuple[str, tuple[str, ...], float]] = []
+    if "parts-in-vessel" in wanted:
+        counts: dict[str, int] = {}
+        for (v, _), parts in _stock(w).items():
+            counts[v] = counts.get(v, 0) + len(parts)
+        out += [("parts-in-vessel", (v,), float(counts.get(v, 0))) for v in w.vessels()]
+    if "kit-capacity" in wanted:
+        out += [("kit-capacity", (k, s), float(n)) for (k, s), n in _missing(w).items()]
+    if "kit-quantity" in wanted:
+        out += [("kit-quantity", (k, s), 0.0) for (k, s) in _missing(w)]
+    for box in w.of("LargeBoxWithKits"):
+        kits = [k for k, b in w.in_container("Kit", "LargeBoxWithKits") if b == box]
+        if "kits-in-box" in wanted:
+            out.append(("kits-in-box", (box,), float(len(kits))))
+        if "box-capacity" in wanted:
+            text = w.ws.node(box).text("Capacity")
+            try:
+                capacity = float(text or "")
+            except ValueError:
+                raise PddlError(f"Capacity {text!r} is not a number", name=box) from None
+            out.append(("box-capacity", (box,), capacity))
+    unknown = wanted - {
+        "parts-in-vessel",
+        "kit-capacity",
+        "kit-quantity",
+        "kits-in-box",
+        "box-capacity",
+    }
+    if unknown:
+        raise PddlError(
+            f"kitpipe has no initial-value rule for the function(s) {', '.join(sorted(unknown))}"
+        )
+    return out
+
+
+def _goal_atoms(w: _World, domain: Domain) -> list[Atom]:
+    preds = {p.name for p in domain.predicates}
+    out: list[Atom] = []
+    for k in w.goal.kits:
+        if k.kit_tray not in w.solid:
+            raise PddlError(
+                f"the goal's kit tray {k.kit_tray!r} is not in the workstation", name=k.kit
+            )
+        out.append(("kit-location-box", (k.kit, w.kit_box(k))))
+        out.append(("kit-has-kit-tray", (k.kit, k.kit_tray)))
+        if domain.variant == "counted":
+            out += [("kit-missing", (k.kit, s, count_name(0))) for s in w.design_counts(k)]
+        else:
+            for _, part in k.parts:
+                if part not in w.solid:
+                    raise PddlError(
+                        f"the goal's part {part!r} is not in the workstation", name=k.kit
+                    )
+                out.append(("part-location-kit", (part, k.kit)))
+    for pred, _ in out:
+        if pred not in preds:
+            raise PddlError(f"the {domain.variant} domain has no predicate {pred!r} for the goal")
+    return out
+
+
+def _type_of(w: _World, name: str, types: tuple[PlanningType, ...]) -> str | None:
+    found = [t.name for t in types if any(w.is_a(name, c) for c in t.kitting_classes)]
+    if len(found) > 1:
+        raise PddlError(f"the object fits several planning types: {', '.join(found)}", name=name)
+    return found[0] if found else None
+
+
+def problem_facts(ws: Workstation, goal: Goal, domain: Domain) -> ProblemFacts:
+    """The objects, initial state and goal of the problem of reaching ``goal`` from ``ws``."""
+    w = _World(ws, goal)
+    type_names = {t.name for t in domain.types}
+    # 1. objects: workstation objects of a planning type, SKUs, the goal's new kits, counts
+    objects: list[tuple[str, str]] = []
+    for name in w.names:
+        t = _type_of(w, name, domain.types)
+        if t is not None:
+            objects.append((name, t))
+    if SKU_TYPE in type_names:
+        objects += [(s, SKU_TYPE) for s in ws.skus]
+    if "Kit" in type_names:
+        objects += [(k.kit, "Kit") for k in w.new_kits()]
+    if COUNT_TYPE in type_names:
+        objects += [(count_name(i), COUNT_TYPE) for i in range(_max_count(w) + 1)]
+    # 2. initial state: every predicate's rule
+    init: list[Atom] = []
+    for pred in domain.predicates:
+        rule = INIT_RULES.get(pred.name)
+        if rule is None:
+            raise PddlError(
+                f"kitpipe has no initial-state rule for the SOAP predicate {pred.name!r}",
+                name=pred.name,
+            )
+        init += [(pred.name, args) for args in rule(w)]
+    numeric = _numeric_init(w, domain) if domain.functions else []
+    # 3. goal
+    goal_atoms = _goal_atoms(w, domain)
+    counted = None
+    if domain.variant == "counted":
+        wanted = []
+        for k in goal.kits:
+            by_sku: dict[str, list[str]] = {}
+            for _, part in k.parts:
+                by_sku.setdefault(ws.object(part).sku or "", []).append(part)
+            wanted += [(k.kit, s, tuple(parts)) for s, parts in by_sku.items()]
+        counted = CountedParts(
+            stock=tuple((v, s, tuple(parts)) for (v, s), parts in _stock(w).items()),
+            wanted=tuple(wanted),
+        )
+    return ProblemFacts(
+        name=f"{ws.name}-{domain.variant}",
+        objects=tuple(objects),
+        init=tuple(init),
+        numeric_init=tuple(numeric),
+        goal=tuple(goal_atoms),
+        counted=counted,
+    )

@@ -1,0 +1,253 @@
+"""The one module of ``kitpipe.pddl`` that talks to unified-planning.
+
+It turns a SOAP domain and the facts of a problem into a unified-planning ``Problem``, writes
+and reads PDDL with unified-planning's writer and reader, builds and validates plans, and turns
+unified-planning's exceptions into PddlError.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import warnings
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+from typing import Any, TypeAlias
+
+import pyparsing
+import unified_planning.model as upm
+from unified_planning.engines.plan_validator import SequentialPlanValidator
+from unified_planning.exceptions import UPException
+from unified_planning.io import PDDLReader, PDDLWriter
+from unified_planning.plans import ActionInstance, SequentialPlan
+from unified_planning.shortcuts import (
+    GE,
+    GT,
+    LE,
+    LT,
+    BoolType,
+    Equals,
+    Not,
+    Problem,
+    RealType,
+    UserType,
+    get_environment,
+)
+
+from kitpipe.errors import PddlError
+from kitpipe.ontology.soap import (
+    Action,
+    Domain,
+    FunctionTerm,
+    NumericCondition,
+    NumericEffect,
+    PredicateLiteral,
+)
+from kitpipe.pddl.names import NameMap, pddl_symbol
+from kitpipe.pddl.problem import ProblemFacts
+
+UpProblem: TypeAlias = Any  # unified_planning.model.Problem
+UpPlan: TypeAlias = Any  # unified_planning.plans.SequentialPlan
+
+with warnings.catch_warnings():  # some engine packages warn on import (pkg_resources)
+    warnings.simplefilter("ignore")
+    get_environment().credits_stream = None
+
+
+@contextlib.contextmanager
+def up_errors(what: str, *, path: str | Path | None = None) -> Iterator[None]:
+    """Turn unified-planning's exceptions inside the block into PddlError."""
+    try:
+        yield
+    except UPException as exc:
+        raise PddlError(f"{what}: {exc or type(exc).__name__}", path=path) from None
+
+
+def _check_symbol(name: str, what: str) -> str:
+    if pddl_symbol(name) != name.lower():
+        raise PddlError(f"the {what} name {name!r} is not a valid PDDL symbol", name=name)
+    return name
+
+
+def domain_to_problem(domain: Domain, facts: ProblemFacts, names: NameMap) -> UpProblem:
+    """A unified-planning Problem: the SOAP domain's actions and the problem's facts."""
+    with up_errors(f"cannot build the {domain.variant} problem"):
+        problem = Problem(_check_symbol(facts.name, "problem"))
+        types = {t.name: UserType(_check_symbol(t.name, "type")) for t in domain.types}
+        fluents: dict[str, upm.Fluent] = {}
+        for pred in domain.predicates:
+            params = {p.name: types[p.type.name] for p in pred.parameters}
+            fluents[pred.name] = upm.Fluent(
+                _check_symbol(pred.name, "predicate"), BoolType(), **params
+            )
+            problem.add_fluent(fluents[pred.name], default_initial_value=False)
+        for fn in domain.functions:
+            params = {p.name: types[p.type.name] for p in fn.parameters}
+            fluents[fn.name] = upm.Fluent(_check_symbol(fn.name, "function"), RealType(), **params)
+            problem.add_fluent(fluents[fn.name], default_initial_value=0)
+        for action in domain.actions:
+            problem.add_action(_action(action, types, fluents))
+        objects: dict[str, upm.Object] = {}
+        for name, type_name in facts.objects:
+            objects[name] = upm.Object(names.symbol(name), types[type_name])
+            problem.add_object(objects[name])
+
+        def ground(fluent: str, args: Sequence[str]) -> upm.FNode:
+            return fluents[fluent](*(objects[a] for a in args))
+
+        for pred_name, args in facts.init:
+            problem.set_initial_value(ground(pred_name, args), True)
+        for fn_name, args, value in facts.numeric_init:
+            problem.set_initial_value(ground(fn_name, args), value)
+        for pred_name, args in facts.goal:
+            problem.add_goal(ground(pred_name, args))
+    return problem
+
+
+def _action(action: Action, types: dict[str, upm.Type], fluents: dict[str, upm.Fluent]) -> Any:
+    params = {p.name: types[p.type.name] for p in action.parameters}
+    up_action = upm.InstantaneousAction(_check_symbol(action.name, "action"), **params)
+    var = {p.name: up_action.parameter(p.name) for p in action.parameters}
+
+    def term(t: FunctionTerm | float) -> Any:
+        if isinstance(t, FunctionTerm):
+            return fluents[t.function](*(var[a] for a in t.args))
+        return t
+
+    for pre in action.preconditions:
+        if isinstance(pre, PredicateLiteral):
+            atom = fluents[pre.predicate](*(var[a] for a in pre.args))
+            up_action.add_precondition(atom if pre.positive else Not(atom))
+        elif isinstance(pre, NumericCondition):
+            compare = {"<": LT, "<=": LE, ">": GT, ">=": GE, "=": Equals}[pre.comparator]
+            up_action.add_precondition(compare(term(pre.left), term(pre.right)))
+    for eff in action.effects:
+        if isinstance(eff, PredicateLiteral):
+            up_action.add_effect(fluents[eff.predicate](*(var[a] for a in eff.args)), eff.positive)
+        elif isinstance(eff, NumericEffect):
+            target, value = term(eff.target), term(eff.value)
+            if eff.operator == "increase":
+                up_action.add_increase_effect(target, value)
+            elif eff.operator == "decrease":
+                up_action.add_decrease_effect(target, value)
+            else:
+                up_action.add_effect(target, value)
+    return up_action
+
+
+# ---- PDDL text ------------------------------------------------------------------------------
+
+
+def render(problem: UpProblem) -> tuple[str, str]:
+    """The PDDL domain and problem texts of a problem (unified-planning's writer)."""
+    with up_errors("cannot write PDDL"):
+        writer = PDDLWriter(problem)
+        domain, prob = writer.get_domain(), writer.get_problem()
+        for obj in problem.all_objects:
+            if writer.get_pddl_name(obj) != obj.name:
+                raise PddlError(
+                    f"the PDDL writer renamed {obj.name!r} to {writer.get_pddl_name(obj)!r}",
+                    name=obj.name,
+                )
+    return domain, prob
+
+
+def parse(domain_text: str, problem_text: str | None, *, path: str | None = None) -> UpProblem:
+    """A Problem from PDDL texts (unified-planning's reader); errors become PddlError."""
+    with up_errors("cannot read PDDL", path=path):
+        reader = PDDLReader()
+        try:
+            return reader.parse_problem_string(domain_text, problem_text)
+        except pyparsing.ParseBaseException as exc:
+            raise PddlError(
+                f"{exc.msg} (found {_found(exc)})", path=path, line=exc.lineno, column=exc.col
+            ) from None
+        except SyntaxError as exc:
+            raise PddlError(f"cannot read PDDL: {exc.msg or exc}", path=path) from None
+        except (KeyError, ValueError, TypeError, AttributeError, IndexError) as exc:
+            # the grammar passed, the translation failed (for example an undeclared name)
+            raise PddlError(f"cannot read PDDL: {type(exc).__name__}: {exc}", path=path) from None
+
+
+def _found(exc: pyparsing.ParseBaseException) -> str:
+    rest = exc.line[exc.col - 1 :].split() if exc.line else []
+    return repr(rest[0]) if rest else "the end of the line"
+
+
+def object_symbols(problem: UpProblem) -> list[str]:
+    return [o.name for o in problem.all_objects]
+
+
+def has_numeric_fluents(problem: UpProblem) -> bool:
+    return any(not f.type.is_bool_type() for f in problem.fluents)
+
+
+# ---- plans ----------------------------------------------------------------------------------
+
+
+def plan_tuples(plan: UpPlan) -> list[tuple[str, tuple[str, ...]]]:
+    """(action name, argument symbols) of each step of a sequential plan."""
+    out = []
+    for ai in plan.actions:
+        out.append((ai.action.name, tuple(str(p) for p in ai.actual_parameters)))
+    return out
+
+
+def action_parameter_names(problem: UpProblem, action: str) -> tuple[str, ...]:
+    with up_errors(f"no action {action!r}"):
+        return tuple(p.name for p in problem.action(action).parameters)
+
+
+def make_plan(problem: UpProblem, steps: Sequence[tuple[str, Sequence[str]]]) -> UpPlan:
+    """A sequential plan of the problem from (action name, argument symbols) steps."""
+    actions = []
+    for i, (name, args) in enumerate(steps, 1):
+        if not problem.has_action(name):
+            raise PddlError(f"step {i}: the problem has no action {name!r}", name=name)
+        action = problem.action(name)
+        if len(args) != len(action.parameters):
+            raise PddlError(
+                f"step {i}: {name} takes {len(action.parameters)} arguments, got {len(args)}",
+                name=name,
+            )
+        with up_errors(f"step {i}"):
+            params = [problem.object(a) for a in args]
+            actions.append(ActionInstance(action, params))
+    return SequentialPlan(actions)
+
+
+def parse_plan_text(problem: UpProblem, text: str) -> UpPlan:
+    """A plan from its text (``(action arg ...)`` per line, as planners print them)."""
+    with up_errors("cannot read the plan"):
+        plan = PDDLReader().parse_plan_string(problem, text)
+    if not isinstance(plan, SequentialPlan):
+        raise PddlError("the plan is not sequential")
+    return plan
+
+
+def validate(problem: UpProblem, plan: UpPlan) -> tuple[bool, str]:
+    """Whether the plan is valid for the problem, and why not (unified-planning's validator)."""
+    with up_errors("cannot validate the plan"):
+        validator = SequentialPlanValidator()
+        result = validator.validate(problem, plan)
+    valid = result.status.name == "VALID"
+    reason = (
+        ""
+        if valid
+        else str(result.reason or "")
+        + (f": {result.inapplicable_action}" if result.inapplicable_action is not None else "")
+    )
+    return valid, reason
+
+
+def solve_here(problem: UpProblem, engine: str, *, timeout_s: float = 60.0) -> UpPlan | None:
+    """Solve in this process with a named unified-planning engine (tests and benchmarks only;
+    kitpipe's pipeline runs planners in their own processes)."""
+    from unified_planning.shortcuts import OneshotPlanner
+
+    with up_errors(f"planner {engine}"), OneshotPlanner(name=engine) as planner:
+        out = io.StringIO()
+        with contextlib.redirect_stdout(out):
+            result = planner.solve(problem, timeout=timeout_s)
+    plan = result.plan
+    return plan if isinstance(plan, SequentialPlan) else None
