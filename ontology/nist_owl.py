@@ -46,6 +46,21 @@ ABSTRACT_2014: frozenset[str] = frozenset(
     }
 )  # fmt: skip
 
+# The members of the 2014 classes that kitting.xsd does not have (domains of properties).
+_SKU_OBJECTS = frozenset({"KitTray", "LargeContainer", "Part", "PartsTray", "PartsBin"})
+DOMAINS_2014: dict[str, frozenset[str]] = {
+    "SkuObject": _SKU_OBJECTS,
+    "PartsVessel": frozenset({"PartsTray", "PartsBin"}),
+    "NoSkuObject": frozenset(
+        {
+            "EndEffectorChangingStation", "EndEffectorHolder", "GripperEffector", "Kit",
+            "KittingWorkstation", "LargeBoxWithEmptyKitTrays", "LargeBoxWithKits",
+            "MechanicalComponent", "Robot", "VacuumEffectorMultiCup", "VacuumEffectorSingleCup",
+            "WorkTable", "PartsTrayWithParts",
+        }
+    ),
+}  # fmt: skip
+
 # 2014 property -> kitting.xsd element of the individual's class. The element must be a field
 # of the (mapped) class of the individual the assertion is about.
 PROPERTY_MAP: dict[str, str] = {
@@ -323,6 +338,9 @@ class _Parser:
                 return Expr(head, tuple(args), line)
             if kind == "iri":
                 args.append(Entity(text[1:-1], at))
+            elif kind == "open":
+                self.pos -= 1
+                args.append(self.form("", at))  # a bare group, as in HasKey(C () (p))
             elif kind == "string":
                 args.append(self.literal(text))
             elif kind == "name":
@@ -518,6 +536,9 @@ class _Mapper:
         if element is None:
             raise self.error(ind, f"unknown property {prop!r}", line)
         cls = self.cls[ind.name]
+        domain = prop[len("has") :].partition("_")[0]
+        if not self.in_domain(cls, domain):
+            raise self.error(ind, f"property {prop!r} does not apply to a {cls}", line)
         if cls == "PartsTray" and element in ("Part", "PartSkuName", "PartQuantity"):
             return element  # handled by the PartsTrayWithParts mapping
         if cls == "PartsBin" and element == "Part":
@@ -525,6 +546,12 @@ class _Mapper:
         if self.schema.cls(cls).field(element) is None:
             raise self.error(ind, f"property {prop!r} does not apply to a {cls}", line)
         return element
+
+    def in_domain(self, cls: str, domain: str) -> bool:
+        """Whether a property of class ``domain`` (2014 or kitting.xsd) applies to a ``cls``."""
+        if domain in DOMAINS_2014:
+            return cls in DOMAINS_2014[domain]
+        return domain in self.schema.classes and self.schema.is_a(cls, domain)
 
     def fdef(self, cls: str, element: str) -> FieldDef | None:
         return self.schema.cls(cls).field(element)
