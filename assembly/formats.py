@@ -152,7 +152,8 @@ def _parse_piece_line(
 
 
 def _fmt(value: float) -> str:
-    return str(int(value)) if float(value).is_integer() else repr(float(value))
+    value = round(float(value), 9)
+    return str(int(value)) if value.is_integer() else repr(value)
 
 
 def render_structure(structure: Structure) -> str:

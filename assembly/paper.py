@@ -100,6 +100,10 @@ _BAR = 0.05  # bar thickness (m)
 _SIDE = 1.0  # cube side (m)
 
 
+def _round(point: tuple[float, float, float]) -> tuple[float, float, float]:
+    return (round(point[0], 9), round(point[1], 9), round(point[2], 9))
+
+
 def _rack(i: int) -> tuple[float, float, float]:
     return (0.2 * i, -1.0, _BAR / 2)
 
@@ -149,7 +153,9 @@ def _build(
     supports: dict[int, tuple[int, ...]],
     description: str,
 ) -> Structure:
-    pieces = tuple(Piece(i, 1.0, None, _rack(i), centres[i]) for i in range(len(centres)))
+    pieces = tuple(
+        Piece(i, 1.0, None, _round(_rack(i)), _round(centres[i])) for i in range(len(centres))
+    )
     precedences = tuple((u, v) for v in sorted(supports) for u in supports[v])
     return Structure(name, pieces, precedences, description=description)
 

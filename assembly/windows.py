@@ -237,4 +237,5 @@ def optimal_windows(graph: Graph, k: int, *, time_limit_s: float = 10.0) -> Wind
 
 
 def _freeze(windows: Sequence[Sequence[int]]) -> tuple[tuple[int, ...], ...]:
-    return tuple(tuple(w) for w in windows)
+    """Immutable windows, each listed in piece order."""
+    return tuple(tuple(sorted(w)) for w in windows)
