@@ -10,7 +10,13 @@ import sys
 from pathlib import Path
 
 from kitpipe.examples.generate import build_workstation, large_spec, three_designs_spec
-from kitpipe.ontology import load_workstation, write_workstation
+from kitpipe.ontology import load_workstation, order_goal, write_workstation
+
+# the goal file written beside each generated example
+EXAMPLE_ORDERS = {
+    "three_designs": {"kit_design_a2b1": 1, "kit_design_peg2gear2": 1, "kit_design_a1peg1gear1": 1},
+    "large": {"kit_design_a2b1c1": 100},
+}
 
 
 def main(nist_examples: str) -> None:
@@ -26,7 +32,9 @@ def main(nist_examples: str) -> None:
     )
     for name, spec in (("three_designs", three_designs_spec()), ("large", large_spec())):
         (out / name).mkdir(parents=True, exist_ok=True)
-        write_workstation(build_workstation(spec), out / name / "init.owl")
+        ws = build_workstation(spec)
+        write_workstation(ws, out / name / "init.owl")
+        write_workstation(order_goal(ws, EXAMPLE_ORDERS[name]).state, out / name / "goal.owl")
 
 
 if __name__ == "__main__":

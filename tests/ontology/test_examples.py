@@ -9,7 +9,7 @@ import pytest
 from kitpipe.cli import main
 from kitpipe.examples import EXAMPLES, example_path
 from kitpipe.examples.generate import build_workstation, large_spec, three_designs_spec
-from kitpipe.ontology import load_workstation, order_goal
+from kitpipe.ontology import load_goal, load_workstation, order_goal
 from kitpipe.ontology.nist_xml import parse_kitting_xml, render_kitting_xml
 
 
@@ -64,3 +64,14 @@ def test_inspect_json_has_exactly_the_documented_keys(capsys: pytest.CaptureFixt
         }
     }
     assert len(data["skus"]) == 6
+
+
+@pytest.mark.parametrize("name", EXAMPLES)
+def test_every_example_has_a_goal_its_supplies_allow(name: str) -> None:
+    init = load_workstation(example_path(name))
+    goal = load_goal(example_path(name, "goal"), init=init)
+    assert goal.kits
+    for kit in goal.kits:
+        design = init.kit_design(kit.design)
+        assert len(kit.parts) == len(design.slots)
+        assert init.has_object(kit.kit_tray)
