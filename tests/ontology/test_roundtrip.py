@@ -1,0 +1,84 @@
+"""The four kinds of file load, and XML and OWL round trips through the model lose nothing."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from lxml import etree
+
+from kitpipe.ontology import Workstation, load_workstation, read_tree, write_workstation
+from kitpipe.ontology.io import detect_format
+from kitpipe.ontology.nist_xml import parse_kitting_xml, render_kitting_xml
+from kitpipe.ontology.owl_instances import parse_owl_instances, render_owl_instances
+
+NIST = Path("/work/shared/reference/nist")
+NIST_XSD = NIST / "kitting/kitting.xsd"
+NIST_FILES = [
+    NIST / "examples/kittingInstancesInit1.xml",
+    NIST / "examples/kittingInstancesGoal1.xml",
+    NIST / "kitting/kittingInstancesInit1.owl",
+    NIST / "kitting/kittingInstancesGoal1.owl",
+]
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+EXAMPLE_FILES = sorted(p for p in EXAMPLES.rglob("*") if p.suffix in (".owl", ".xml"))
+ALL_FILES = NIST_FILES + EXAMPLE_FILES
+IDS = [
+    p.name if p.parent.name in ("examples", "kitting") else f"{p.parent.name}/{p.name}"
+    for p in ALL_FILES
+]
+
+
+def _nist_schema() -> etree.XMLSchema:
+    parser = etree.XMLParser(resolve_entities=False, no_network=True, load_dtd=False)
+    return etree.XMLSchema(etree.parse(str(NIST_XSD), parser))
+
+
+def test_every_kind_of_file_is_found_and_loads(tmp_path: Path) -> None:
+    kinds = {detect_format(p.read_bytes()) for p in NIST_FILES}
+    assert kinds == {"nist-xml", "nist-owl"}
+    ws = load_workstation(NIST_FILES[0])
+    owl = tmp_path / "ours.owl"
+    write_workstation(ws, owl)
+    assert detect_format(owl.read_bytes()) == "owl"
+    assert load_workstation(owl) == ws
+    assert EXAMPLE_FILES, "the examples folder has workstation files"
+
+
+@pytest.mark.parametrize("path", ALL_FILES, ids=IDS)
+def test_xml_round_trip_is_lossless_and_valid(path: Path) -> None:
+    root = read_tree(path)
+    text = render_kitting_xml(root)
+    # valid against NIST's own copy of kitting.xsd, not only the packaged one
+    parser = etree.XMLParser(resolve_entities=False, no_network=True, load_dtd=False)
+    doc = etree.ElementTree(etree.fromstring(text.encode("utf-8"), parser))
+    schema = _nist_schema()
+    assert schema.validate(doc), schema.error_log
+    again = parse_kitting_xml(text.encode("utf-8"))
+    assert again == root
+    assert render_kitting_xml(again) == text
+
+
+@pytest.mark.parametrize("path", ALL_FILES, ids=IDS)
+def test_owl_round_trip_is_lossless(path: Path) -> None:
+    root = read_tree(path)
+    text = render_owl_instances(root)
+    again = parse_owl_instances(text.encode("utf-8"))
+    assert again == root
+    assert render_owl_instances(again) == text
+
+
+def test_nist_xml_keeps_every_lexical_value() -> None:
+    """The tree keeps NIST's text as written (``0.499910``, ``true``), not re-formatted numbers."""
+    ws = Workstation(read_tree(NIST_FILES[0]))
+    point = ws.node("part_gripper_holder_point")
+    assert point.fields == (("Name", "part_gripper_holder_point"), ("X", "0.250000"),
+                            ("Y", "0.000000"), ("Z", "0.499910"))  # fmt: skip
+    assert ws.node("shape_kit_tray").text("HasTop") == "false"
+
+
+def test_write_workstation_by_extension(tmp_path: Path) -> None:
+    ws = load_workstation(NIST_FILES[2])
+    for name in ("out.xml", "out.owl"):
+        write_workstation(ws, tmp_path / name)
+        assert load_workstation(tmp_path / name) == ws
