@@ -1,0 +1,428 @@
+"""NIST's text CRCL (the 2013 Kitting Viewer's command-file grammar): reader and writer.
+
+One command per line, except ``MoveThroughTo``, whose poses follow on further lines. A pose is
+``{{x,y,z},{Z axis},{X axis}}``. Blank lines are skipped. A line that does not parse becomes an
+``Unreadable`` command (the viewer's UnreadableMsg); reading never stops on bad input.
+
+Two grammars are offered:
+
+* the default follows the documentation (NIST.IR.7942 section IV, Kitting Viewer manual
+  section 4): exact command names, nothing after the closing parenthesis, ``mm`` accepted as
+  the length unit the documents name, ``StopMotion`` and ``SetCoordinateFrame`` read, and a
+  ``MoveThroughTo`` whose poses may be broken over lines anywhere;
+* ``compat=True`` reproduces what the 2013 program's ``CommandParser`` accepts, quirks
+  included (see docs/evaluator.md): a command word matches any name it is a prefix of, a
+  number argument need not be followed by ``)``, length units are only ``inch``,
+  ``millimeter`` or ``meter``, and ``MoveThroughTo`` must have exactly one pose per line, the
+  comma ending the line.
+
+``iter_text_crcl`` streams commands from any iterable of lines (memory does not grow with the
+program); ``parse_text_crcl`` and ``load_text_crcl`` build a whole ``CrclProgram``.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable, Iterable, Iterator
+from pathlib import Path
+
+from kitpipe.errors import CrclParseError
+from kitpipe.viewer.crcl.model import (
+    CloseGripper,
+    CloseToolChanger,
+    Command,
+    CrclProgram,
+    Dwell,
+    EndCanon,
+    InitCanon,
+    Message,
+    MoveStraightTo,
+    MoveThroughTo,
+    MoveTo,
+    OpenGripper,
+    OpenToolChanger,
+    Pose,
+    SetAbsoluteAcceleration,
+    SetAbsoluteSpeed,
+    SetAngleUnits,
+    SetCoordinateFrame,
+    SetEndAngleTolerance,
+    SetEndPointTolerance,
+    SetIntermediatePointTolerance,
+    SetLengthUnits,
+    SetRelativeAcceleration,
+    SetRelativeSpeed,
+    StopMotion,
+    Unreadable,
+)
+
+_NUM = r"[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?"
+_INT = r"[-+]?\d+"
+_VEC = rf"\{{\s*({_NUM})\s*,\s*({_NUM})\s*,\s*({_NUM})\s*\}}"
+_POSE = rf"\{{\s*{_VEC}\s*,\s*{_VEC}\s*,\s*{_VEC}\s*\}}"
+_POSE_RE = re.compile(_POSE)
+
+# ---------------------------------------------------------------- documented (default) grammar
+_CALL = re.compile(r"([A-Za-z]+)\s*\((.*)\)\s*\Z", re.S)
+_S_FLOAT = re.compile(rf"\s*({_NUM})\s*\Z")
+_S_INT = re.compile(rf"\s*({_INT})\s*\Z")
+_S_STRING = re.compile(r'\s*"([^"]*)"\s*\Z')
+_S_POSE = re.compile(rf"\s*{_POSE}\s*\Z")
+_S_THROUGH = re.compile(
+    rf"\s*MoveThroughTo\s*\(\s*\{{\s*({_POSE}(?:\s*,\s*{_POSE})*)\s*\}}\s*,\s*({_INT})\s*\)\s*\Z",
+    re.S,
+)
+_STRICT_LENGTH_UNITS = {"meter": "meter", "millimeter": "millimeter", "mm": "millimeter"}
+_STRICT_LENGTH_UNITS["inch"] = "inch"
+
+# ------------------------------------------------------------------ 2013 program (compat) grammar
+_WORD = re.compile(r"[A-Za-z]*")
+_C_NOARG = re.compile(r"\s*\(\s*\)\s*\Z")
+_C_FLOAT = re.compile(rf"\s*\(\s*({_NUM})\s*+(?:\)\s*\Z|(?!\)))")
+_C_INT = re.compile(rf"\s*\(\s*({_INT})\s*+(?:\)\s*\Z|(?!\)))")
+_C_STRING = re.compile(r'\s*\(\s*"([^"]+)(?:"\s*+(?:\)\s*\Z|(?!\)))|\Z)')
+_C_POSE = re.compile(rf"\s*\(\s*{_POSE}\s*\)\s*\Z")
+_C_THROUGH_START = re.compile(r"\s*MoveThroughTo\s*\(\s*\{\s*")
+_C_POSE_AT = re.compile(rf"\s*{_POSE}\s*")
+_C_THROUGH_END = re.compile(rf"\}}\s*,\s*({_INT})")
+
+
+def _pose(groups: tuple[str | None, ...], start: int = 0) -> Pose:
+    v = [float(g) for g in groups[start : start + 9] if g is not None]
+    return Pose((v[0], v[1], v[2]), (v[3], v[4], v[5]), (v[6], v[7], v[8]))
+
+
+_NOARG: dict[str, Callable[..., Command]] = {
+    "InitCanon": InitCanon,
+    "OpenGripper": OpenGripper,
+    "CloseGripper": CloseGripper,
+    "OpenToolChanger": OpenToolChanger,
+    "CloseToolChanger": CloseToolChanger,
+}
+_FLOAT_ARG: dict[str, Callable[..., Command]] = {
+    "Dwell": Dwell,
+    "SetAbsoluteAcceleration": SetAbsoluteAcceleration,
+    "SetAbsoluteSpeed": SetAbsoluteSpeed,
+    "SetEndAngleTolerance": SetEndAngleTolerance,
+    "SetEndPointTolerance": SetEndPointTolerance,
+    "SetIntermediatePointTolerance": SetIntermediatePointTolerance,
+    "SetRelativeAcceleration": SetRelativeAcceleration,
+    "SetRelativeSpeed": SetRelativeSpeed,
+}
+# fast path: the exact text of argument-free commands
+_EXACT = {f"{name}()": cls for name, cls in _NOARG.items()}
+
+
+class _Lines:
+    """Numbered lines with one line of push-back (for MoveThroughTo look-ahead)."""
+
+    __slots__ = ("_it", "_pending", "number")
+
+    def __init__(self, lines: Iterable[str]) -> None:
+        self._it = iter(lines)
+        self._pending: str | None = None
+        self.number = 0
+
+    def next(self) -> str | None:
+        line: str | None
+        if self._pending is not None:
+            line, self._pending = self._pending, None
+        else:
+            line = next(self._it, None)
+            if line is None:
+                return None
+        self.number += 1
+        return line
+
+    def push_back(self, line: str) -> None:
+        self._pending = line
+        self.number -= 1
+
+
+def _strict_command(body: str, number: int) -> Command:
+    """One command in the documented grammar; ``body`` has no line ending."""
+    cls = _EXACT.get(body.strip())
+    if cls is not None:
+        return cls(line=number)
+    call = _CALL.match(body.lstrip())
+    if call is None:
+        return Unreadable(body, "expected Name(arguments)", line=number)
+    name, args = call.group(1), call.group(2)
+    if name in _NOARG:
+        if args.strip():
+            return Unreadable(body, f"{name} takes no argument", line=number)
+        return _NOARG[name](line=number)
+    if name in _FLOAT_ARG:
+        m = _S_FLOAT.match(args)
+        if m is None:
+            return Unreadable(body, f"{name} expects one number", line=number)
+        return _FLOAT_ARG[name](float(m.group(1)), line=number)
+    if name in ("EndCanon", "StopMotion"):
+        m = _S_INT.match(args)
+        if m is None:
+            return Unreadable(body, f"{name} expects one integer", line=number)
+        cls2 = EndCanon if name == "EndCanon" else StopMotion
+        return cls2(int(m.group(1)), line=number)
+    if name in ("MoveTo", "MoveStraightTo"):
+        m = _S_POSE.match(args)
+        if m is None:
+            return Unreadable(
+                body, f"{name} expects one pose {{{{x,y,z}},{{Z}},{{X}}}}", line=number
+            )
+        cls3 = MoveTo if name == "MoveTo" else MoveStraightTo
+        return cls3(_pose(m.groups()), line=number)
+    if name in ("Message", "SetLengthUnits", "SetAngleUnits", "SetCoordinateFrame"):
+        m = _S_STRING.match(args)
+        if m is None:
+            return Unreadable(body, f'{name} expects one "string"', line=number)
+        text = m.group(1)
+        if name == "Message":
+            return Message(text, line=number)
+        if name == "SetLengthUnits":
+            unit = _STRICT_LENGTH_UNITS.get(text)
+            if unit is None:
+                return Unreadable(body, "length unit must be inch, mm or meter", line=number)
+            return SetLengthUnits(unit, line=number)
+        if name == "SetAngleUnits":
+            if text not in ("degree", "radian"):
+                return Unreadable(body, "angle unit must be degree or radian", line=number)
+            return SetAngleUnits(text, line=number)
+        if text not in ("Workstation", "RobotBase", "ToolTip"):
+            return Unreadable(
+                body, "coordinate system must be Workstation, RobotBase or ToolTip", line=number
+            )
+        return SetCoordinateFrame(text, line=number)
+    if name == "MoveThroughTo":
+        return _strict_through(body, number)
+    return Unreadable(body, f"unknown command {name}", line=number)
+
+
+def _strict_through(text: str, number: int) -> Command:
+    m = _S_THROUGH.match(text)
+    if m is None:
+        return Unreadable(text, "malformed MoveThroughTo", line=number)
+    poses = tuple(_pose(p.groups()) for p in _POSE_RE.finditer(m.group(1)))
+    if len(poses) != int(m.group(m.lastindex or 0)):
+        return Unreadable(text, f"MoveThroughTo lists {len(poses)} poses", line=number)
+    return MoveThroughTo(poses, line=number)
+
+
+def _iter_strict(lines: _Lines) -> Iterator[Command]:
+    while True:
+        raw = lines.next()
+        if raw is None:
+            return
+        body = raw.rstrip("\r\n")
+        stripped = body.strip()
+        if not stripped:
+            continue
+        cls = _EXACT.get(stripped)
+        if cls is not None:
+            yield cls(line=lines.number)
+            continue
+        number = lines.number
+        if stripped.startswith("MoveThroughTo") and body.count("(") > body.count(")"):
+            parts = [body]
+            depth = body.count("(") - body.count(")")
+            while depth > 0:
+                nxt = lines.next()
+                if nxt is None:
+                    break
+                cont = nxt.lstrip()
+                if not cont or cont[0] not in "{},)":
+                    lines.push_back(nxt)
+                    break
+                nxt = nxt.rstrip("\r\n")
+                parts.append(nxt)
+                depth += nxt.count("(") - nxt.count(")")
+            yield _strict_through("\n".join(parts), number)
+            continue
+        yield _strict_command(body, number)
+
+
+# ------------------------------------------------------------------------------------ compat
+def _compat_line(raw: str, number: int, lines: _Lines) -> Command:
+    """One command exactly as the 2013 CommandParser reads it."""
+    body = raw.lstrip(" \t")
+    word = _WORD.match(body).group(0)  # type: ignore[union-attr]
+    rest = body[len(word) :].rstrip("\r\n")
+    n = len(word)
+
+    def prefix_of(name: str) -> bool:
+        return name[:n] == word
+
+    for name in ("CloseGripper", "CloseToolChanger"):
+        if prefix_of(name) and _C_NOARG.match(rest):
+            return _NOARG[name](line=number)
+    if prefix_of("Dwell") and (m := _C_FLOAT.match(rest)):
+        return Dwell(float(m.group(1)), line=number)
+    if prefix_of("EndCanon") and (m := _C_INT.match(rest)):
+        return EndCanon(int(m.group(1)), line=number)
+    if prefix_of("InitCanon") and _C_NOARG.match(rest):
+        return InitCanon(line=number)
+    if prefix_of("Message") and (m := _C_STRING.match(rest)):
+        return Message(m.group(1), line=number)
+    if prefix_of("MoveStraightTo") and (m := _C_POSE.match(rest)):
+        return MoveStraightTo(_pose(m.groups()), line=number)
+    start = _C_THROUGH_START.match(raw)
+    if start is not None:
+        return _compat_through(raw, start.end(), number, lines)
+    if prefix_of("MoveTo") and (m := _C_POSE.match(rest)):
+        return MoveTo(_pose(m.groups()), line=number)
+    for name in ("OpenGripper", "OpenToolChanger"):
+        if prefix_of(name) and _C_NOARG.match(rest):
+            return _NOARG[name](line=number)
+    for name in ("SetAbsoluteAcceleration", "SetAbsoluteSpeed"):
+        if prefix_of(name) and (m := _C_FLOAT.match(rest)):
+            return _FLOAT_ARG[name](float(m.group(1)), line=number)
+    if prefix_of("SetAngleUnits") and (m := _C_STRING.match(rest)):
+        if m.group(1) not in ("radian", "degree"):
+            return Unreadable(m.group(1), "angle unit must be radian or degree", line=number)
+        return SetAngleUnits(m.group(1), line=number)
+    for name in ("SetEndAngleTolerance", "SetEndPointTolerance", "SetIntermediatePointTolerance"):
+        if prefix_of(name) and (m := _C_FLOAT.match(rest)):
+            return _FLOAT_ARG[name](float(m.group(1)), line=number)
+    if prefix_of("SetLengthUnits") and (m := _C_STRING.match(rest)):
+        if m.group(1) not in ("inch", "millimeter", "meter"):
+            return Unreadable(
+                m.group(1), "length unit must be inch, millimeter, or meter", line=number
+            )
+        return SetLengthUnits(m.group(1), line=number)
+    for name in ("SetRelativeAcceleration", "SetRelativeSpeed"):
+        if prefix_of(name) and (m := _C_FLOAT.match(rest)):
+            return _FLOAT_ARG[name](float(m.group(1)), line=number)
+    return Unreadable(raw.rstrip("\r\n"), "unreadable command", line=number)
+
+
+def _compat_through(first: str, at: int, number: int, lines: _Lines) -> Command:
+    """``readMoveThroughTo``: one pose per line, each line but the last ending in a comma."""
+    consumed = [first.rstrip("\r\n")]
+
+    def bad(reason: str) -> Unreadable:
+        return Unreadable("\n".join(consumed), reason, line=number)
+
+    m = _C_POSE_AT.match(first, at)
+    if m is None:
+        return bad("MoveThroughTo: first pose unreadable")
+    poses = [_pose(m.groups())]
+    line, here = first, m.end()
+    while here < len(line) and line[here] == ",":
+        if line[here + 1 : here + 2] not in ("\n", "\r"):
+            return bad("a newline must follow the comma after each pose")
+        nxt = lines.next()
+        if nxt is None:
+            return bad("premature end of file in MoveThroughTo")
+        consumed.append(nxt.rstrip("\r\n"))
+        m = _C_POSE_AT.match(nxt)
+        if m is None:
+            return bad("MoveThroughTo: pose unreadable")
+        poses.append(_pose(m.groups()))
+        line, here = nxt, m.end()
+    end = _C_THROUGH_END.match(line, here)
+    if end is None:
+        return bad("bad end of MoveThroughTo command")
+    if int(end.group(1)) != len(poses):
+        return bad("bad pose count in MoveThroughTo command")
+    return MoveThroughTo(tuple(poses), line=number)
+
+
+def _iter_compat(lines: _Lines) -> Iterator[Command]:
+    while True:
+        raw = lines.next()
+        if raw is None:
+            return
+        body = raw.lstrip(" \t")
+        if not body or body[0] in "\r\n":
+            continue
+        cls = _EXACT.get(body.rstrip())
+        if cls is not None:
+            yield cls(line=lines.number)
+            continue
+        yield _compat_line(raw if raw.endswith("\n") else raw + "\n", lines.number, lines)
+
+
+# ------------------------------------------------------------------------------------- API
+def iter_text_crcl(lines: Iterable[str], *, compat: bool = False) -> Iterator[Command]:
+    """Stream the commands of text CRCL from lines (with or without their line endings)."""
+    numbered = _Lines(lines)
+    return _iter_compat(numbered) if compat else _iter_strict(numbered)
+
+
+def parse_text_crcl(text: str, *, compat: bool = False, source: str | None = None) -> CrclProgram:
+    """Read a whole text CRCL program."""
+    commands = tuple(iter_text_crcl(text.splitlines(keepends=True), compat=compat))
+    return CrclProgram(commands, source=source, format="text")
+
+
+def load_text_crcl(path: str | Path, *, compat: bool = False) -> CrclProgram:
+    """Read a text CRCL file."""
+    try:
+        text = Path(path).read_text(encoding="utf-8", errors="replace")
+    except OSError as exc:
+        raise CrclParseError(f"cannot read: {exc.strerror}", path=path) from exc
+    return parse_text_crcl(text, compat=compat, source=str(path))
+
+
+# ------------------------------------------------------------------------------------ writer
+def _num(value: float) -> str:
+    if value == int(value) and abs(value) < 1e15:
+        return str(int(value))
+    return repr(float(value))
+
+
+def _vec(v: tuple[float, float, float]) -> str:
+    return "{" + ",".join(_num(c) for c in v) + "}"
+
+
+def render_pose(pose: Pose) -> str:
+    """A pose in text CRCL: ``{{x,y,z}, {Z axis}, {X axis}}``."""
+    return "{" + f"{_vec(pose.point)}, {_vec(pose.z_axis)}, {_vec(pose.x_axis)}" + "}"
+
+
+def _quoted(cmd: Command, text: str) -> str:
+    if '"' in text or "\n" in text or not text:
+        raise CrclParseError(f"{cmd.name}: text CRCL cannot write the string {text!r}")
+    return f'"{text}"'
+
+
+def render_command(cmd: Command) -> str:
+    """One command in text CRCL (MoveThroughTo over several lines, one pose per line)."""
+    name = cmd.name
+    if isinstance(cmd, MoveThroughTo):
+        body = ",\n  ".join(render_pose(p) for p in cmd.poses)
+        return f"MoveThroughTo({{ {body} }}, {len(cmd.poses)})"
+    if isinstance(cmd, MoveTo | MoveStraightTo):
+        return f"{name}({render_pose(cmd.pose)})"
+    if isinstance(cmd, Unreadable):
+        return cmd.text
+    if isinstance(cmd, EndCanon):
+        return f"EndCanon({cmd.reason})"
+    if isinstance(cmd, StopMotion):
+        return f"StopMotion({cmd.is_emergency})"
+    if isinstance(cmd, Message):
+        return f"Message({_quoted(cmd, cmd.text)})"
+    if isinstance(cmd, SetLengthUnits | SetAngleUnits):
+        return f"{name}({_quoted(cmd, cmd.unit)})"
+    if isinstance(cmd, SetCoordinateFrame):
+        return f"{name}({_quoted(cmd, cmd.frame)})"
+    if isinstance(cmd, Dwell):
+        return f"Dwell({_num(cmd.seconds)})"
+    if isinstance(cmd, SetAbsoluteSpeed):
+        return f"{name}({_num(cmd.speed)})"
+    if isinstance(cmd, SetAbsoluteAcceleration):
+        return f"{name}({_num(cmd.acceleration)})"
+    if isinstance(cmd, SetRelativeSpeed | SetRelativeAcceleration):
+        return f"{name}({_num(cmd.percent)})"
+    if isinstance(cmd, SetEndPointTolerance | SetEndAngleTolerance | SetIntermediatePointTolerance):
+        return f"{name}({_num(cmd.tolerance)})"
+    return f"{name}()"
+
+
+def render_text_crcl(program: CrclProgram | Iterable[Command]) -> str:
+    """A whole program in text CRCL, one command per line, ending with a newline."""
+    return "".join(render_command(c) + "\n" for c in program)
+
+
+def write_text_crcl(program: CrclProgram | Iterable[Command], path: str | Path) -> None:
+    """Write a program as a text CRCL file."""
+    Path(path).write_text(render_text_crcl(program), encoding="utf-8")
