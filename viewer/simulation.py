@@ -1,0 +1,871 @@
+"""Phase 1 of the Kitting Viewer: execute CRCL commands against a workstation state.
+
+``Simulator.execute(command)`` applies one command to a ``World`` and updates the first-phase
+metrics exactly as the 2013 Kitting Viewer does (seed document section III-C, Kitting Viewer
+manual sections 3 and 5.2). Where the 2013 program departs from its own documentation, the
+default follows the documentation and ``compat=True`` reproduces the program; each such point
+is listed in docs/evaluator.md.
+
+Internally lengths are millimeters (as in the 2013 program), times seconds. The robot model is
+the viewer's gantry robot: the controlled point is the end of the quill, or the tip of the
+vacuum gripper the quill holds (``length`` along the gripper's Z axis from the quill end).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
+
+from kitpipe.errors import EvaluationError
+from kitpipe.viewer.crcl.model import (
+    CloseGripper,
+    CloseToolChanger,
+    Command,
+    Dwell,
+    EndCanon,
+    InitCanon,
+    Message,
+    MoveStraightTo,
+    MoveThroughTo,
+    MoveTo,
+    OpenGripper,
+    OpenToolChanger,
+    Pose,
+    SetAbsoluteAcceleration,
+    SetAbsoluteSpeed,
+    SetAngleUnits,
+    SetCoordinateFrame,
+    SetEndAngleTolerance,
+    SetEndPointTolerance,
+    SetIntermediatePointTolerance,
+    SetLengthUnits,
+    SetRelativeAcceleration,
+    SetRelativeSpeed,
+    StopMotion,
+    Unreadable,
+)
+from kitpipe.viewer.world import IDENTITY, TINYVAL, Frame, Thing, Vec3, World, is_up
+
+#: the viewer's robot maximum speed (mm/s) and acceleration (mm/s²), which commands cannot change
+ROBOT_MAX_SPEED = 1000.0
+ROBOT_MAX_ACCEL = 10000.0
+#: maximum rotational speed of the gripper (rad/s); the 2013 value is not published (see docs)
+GRIPPER_MAX_ROTATION = math.pi
+#: time taken by opening or closing the gripper or the tool changer (s)
+GRIPPER_ACTION_TIME = 0.2
+#: allowed deviation from orthogonality of the X and Z axes of a commanded pose
+ORTHOGONALITY_TOLERANCE = 1e-4
+
+LENGTH_FACTOR = {"meter": 1000.0, "millimeter": 1.0, "inch": 25.4}
+ANGLE_FACTOR = {"degree": 1.0, "radian": 57.2957795}
+
+UNREADY, READY, ENDED = 0, 1, 2
+
+
+@dataclass(frozen=True, slots=True)
+class PhaseOneMetrics:
+    """The metrics of the first phase (after the commands), in SI units."""
+
+    action_commands_executed: int
+    other_commands_executed: int
+    total_robot_distance_m: float
+    total_execution_time_s: float
+    useless_commands: int
+    range_errors: int
+    parse_errors: int
+    command_sequence_errors: int
+    gripper_use_errors: int
+    tool_change_errors: int
+    motion_errors: int
+
+    @property
+    def errors(self) -> int:
+        """All first-phase errors (those that are not location errors)."""
+        return (
+            self.range_errors
+            + self.parse_errors
+            + self.command_sequence_errors
+            + self.gripper_use_errors
+            + self.tool_change_errors
+            + self.motion_errors
+        )
+
+
+def _normalized(v: Vec3, what: str, cmd: Command) -> Vec3:
+    n = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    if n == 0.0 or not math.isfinite(n):
+        raise EvaluationError(f"{cmd.name}: {what} axis {v} has no direction", line=cmd.line)
+    return (v[0] / n, v[1] / n, v[2] / n)
+
+
+def _angle_between(a: Vec3, b: Vec3) -> float:
+    cx = a[1] * b[2] - b[1] * a[2]
+    cy = a[2] * b[0] - b[2] * a[0]
+    cz = a[0] * b[1] - b[0] * a[1]
+    s = math.sqrt(cx * cx + cy * cy + cz * cz)
+    return math.atan2(s, a[0] * b[0] + a[1] * b[1] + a[2] * b[2])
+
+
+def _rotate(v: Vec3, axle: Vec3, theta: float) -> Vec3:
+    x, y, z = v
+    u, w1, w = axle
+    dot = u * x + w1 * y + w * z
+    c, s = math.cos(theta), math.sin(theta)
+    d = 1.0 - c
+    return (
+        u * dot * d + x * c + (w1 * z - w * y) * s,
+        w1 * dot * d + y * c + (w * x - u * z) * s,
+        w * dot * d + z * c + (u * y - w1 * x) * s,
+    )
+
+
+class Simulator:
+    """The simulated robot and workstation, and the first-phase metric counters."""
+
+    def __init__(
+        self,
+        init: World,
+        goal: World,
+        *,
+        compat: bool = False,
+        tolerance_mm: float = 0.2,
+        timing: str = "nist",
+    ) -> None:
+        if timing not in ("nist", "trapezoid"):
+            raise EvaluationError(f"unknown timing model {timing!r}")
+        self.world = init
+        self.goal = goal
+        self.compat = compat
+        self.tolerance = tolerance_mm
+        self.timing = timing
+        # metrics
+        self.action = 0
+        self.other = 0
+        self.distance = 0.0  # mm
+        self.time = 0.0  # s
+        self.useless = 0
+        self.range_errors = 0
+        self.parse_errors = 0
+        self.sequence_errors = 0
+        self.gripper_errors = 0
+        self.tool_errors = 0
+        self.motion_errors = 0
+        # robot settings (internal units: mm, degrees, percent)
+        self.state = UNREADY
+        self.length_unit = "millimeter"
+        self.length_factor = 1.0
+        self.angle_unit = "degree"
+        self.angle_factor = 1.0
+        self.rel_speed = 10.0
+        self.speed = ROBOT_MAX_SPEED * self.rel_speed / 100.0
+        self.rel_accel = 10.0
+        self.accel = 0.0 if compat else ROBOT_MAX_ACCEL * self.rel_accel / 100.0
+        self.end_point_tol = 0.0
+        self.end_angle_tol = 0.0
+        self.int_point_tol = 0.0
+        self.frame = "Workstation"
+        self.gripper_open = False
+        self.changer_open = False
+        self.index = 0  # commands seen so far
+        self.message = ""  # error or warning of the last command
+        # the controlled pose
+        w = self.world
+        robot = w.things[w.robot]
+        effector = w.things.get(w.robot_effector) if w.robot_effector else None
+        if effector is not None and effector.vacuum:
+            pose = effector.world
+            z = pose.z_axis
+            length = effector.length
+            self.now: Vec3 = (
+                pose.point[0] + length * z[0],
+                pose.point[1] + length * z[1],
+                pose.point[2] + length * z[2],
+            )
+        elif effector is not None:
+            raise EvaluationError("the robot holds an end effector that is not a vacuum gripper")
+        else:
+            pose = robot.rel
+            self.now = pose.point
+        self.now_x: Vec3 = pose.x_axis
+        self.now_z: Vec3 = pose.z_axis
+        self._dispatch: dict[type, Callable[[Command], None]] = {
+            CloseGripper: self._close_gripper,
+            CloseToolChanger: self._close_tool_changer,
+            Dwell: self._dwell,
+            EndCanon: self._end_canon,
+            InitCanon: self._init_canon,
+            Message: self._other,
+            StopMotion: self._other,
+            MoveTo: self._move_one,
+            MoveStraightTo: self._move_one,
+            MoveThroughTo: self._move_through,
+            OpenGripper: self._open_gripper,
+            OpenToolChanger: self._open_tool_changer,
+            SetAbsoluteAcceleration: self._set_abs_accel,
+            SetAbsoluteSpeed: self._set_abs_speed,
+            SetAngleUnits: self._set_angle_units,
+            SetLengthUnits: self._set_length_units,
+            SetEndAngleTolerance: self._set_tolerance,
+            SetEndPointTolerance: self._set_tolerance,
+            SetIntermediatePointTolerance: self._set_tolerance,
+            SetRelativeAcceleration: self._set_rel,
+            SetRelativeSpeed: self._set_rel,
+            SetCoordinateFrame: self._set_frame,
+            Unreadable: self._unreadable,
+        }
+
+    # ================================================================ driving
+    def run(
+        self, commands: Iterable[Command], after: Callable[[Command], None] | None = None
+    ) -> None:
+        """Execute every command in order; ``after`` is called after each one."""
+        it: Iterator[Command] = iter(commands)
+        cmd = next(it, None)
+        while cmd is not None:
+            nxt = next(it, None)
+            self.execute(cmd, last=nxt is None)
+            if after is not None:
+                after(cmd)
+            cmd = nxt
+
+    def execute(self, cmd: Command, *, last: bool = False) -> None:
+        """Execute one command (``last``: it is the last command of the program)."""
+        self.message = ""
+        first = self.index == 0
+        self.index += 1
+        handler = self._dispatch.get(type(cmd))
+        if handler is None:
+            raise EvaluationError(f"no simulation for {cmd.name}", line=cmd.line)
+        if self.compat:
+            self._sequence_compat(cmd, handler)
+        else:
+            self._sequence_documented(cmd, handler, first, last)
+        if last and self.state != ENDED:
+            self.sequence_errors += 1
+            self.message = self.message or "Error: command sequence error; no EndCanon command"
+
+    def _sequence_compat(self, cmd: Command, handler: Callable[[Command], None]) -> None:
+        if self.state == ENDED:
+            self.message = "Error: cannot execute commands when ended"
+            self.sequence_errors += 1
+            return
+        if self.state == UNREADY:
+            if isinstance(cmd, InitCanon):
+                self.other += 1
+                self.state = READY
+            else:
+                self.message = "Error: workstation not ready"
+                self.sequence_errors += 1
+            return
+        if isinstance(cmd, InitCanon):
+            self.message = "Error: workstation already initialized"
+            self.sequence_errors += 1
+            return
+        handler(cmd)
+
+    def _sequence_documented(
+        self, cmd: Command, handler: Callable[[Command], None], first: bool, last: bool
+    ) -> None:
+        if isinstance(cmd, InitCanon):
+            if not first:
+                self.message = "Error: InitCanon is not the first command"
+                self.sequence_errors += 1
+            if self.state == UNREADY:
+                self._init_canon(cmd)
+            return
+        if self.state != READY:
+            where = "before InitCanon" if self.state == UNREADY else "after EndCanon"
+            self.message = f"Error: {cmd.name} {where}"
+            self.sequence_errors += 1
+            return
+        if isinstance(cmd, EndCanon) and not last:
+            self.message = "Error: EndCanon is not the last command"
+            self.sequence_errors += 1
+        handler(cmd)
+
+    def metrics(self) -> PhaseOneMetrics:
+        """The first-phase metrics so far."""
+        return PhaseOneMetrics(
+            action_commands_executed=self.action,
+            other_commands_executed=self.other,
+            total_robot_distance_m=self.distance / 1000.0,
+            total_execution_time_s=self.time,
+            useless_commands=self.useless,
+            range_errors=self.range_errors,
+            parse_errors=self.parse_errors,
+            command_sequence_errors=self.sequence_errors,
+            gripper_use_errors=self.gripper_errors,
+            tool_change_errors=self.tool_errors,
+            motion_errors=self.motion_errors,
+        )
+
+    # ================================================================ simple commands
+    def _init_canon(self, cmd: Command) -> None:
+        self.other += 1
+        self.state = READY
+        if not self.compat:  # documented: units and frame return to their defaults
+            self.length_unit, self.length_factor = "millimeter", 1.0
+            self.angle_unit, self.angle_factor = "degree", 1.0
+            self.frame = "Workstation"
+
+    def _end_canon(self, cmd: Command) -> None:
+        self.other += 1
+        self.state = ENDED
+
+    def _other(self, cmd: Command) -> None:
+        self.other += 1
+
+    def _unreadable(self, cmd: Command) -> None:
+        self.message = "Error: unreadable command"
+        self.parse_errors += 1
+
+    def _dwell(self, cmd: Dwell) -> None:
+        if cmd.seconds < 0:
+            self.message = f"Error: negative dwell time {cmd.seconds:f}"
+            self.range_errors += 1
+            return
+        self.action += 1
+        self.time += cmd.seconds
+
+    def _set_length_units(self, cmd: SetLengthUnits) -> None:
+        unit = "millimeter" if cmd.unit == "mm" else cmd.unit
+        if unit not in LENGTH_FACTOR:
+            self.message = f"Error: length unit ({cmd.unit}) must be meter, millimeter, or inch"
+            self.range_errors += 1
+            return
+        if unit == self.length_unit:
+            self.useless += 1
+        else:
+            self.length_unit, self.length_factor = unit, LENGTH_FACTOR[unit]
+        self.other += 1
+
+    def _set_angle_units(self, cmd: SetAngleUnits) -> None:
+        if cmd.unit not in ANGLE_FACTOR:
+            self.message = f"Error: angle unit ({cmd.unit}) must be degree or radian"
+            self.range_errors += 1
+            return
+        if cmd.unit == self.angle_unit:
+            self.useless += 1
+        else:
+            self.angle_unit, self.angle_factor = cmd.unit, ANGLE_FACTOR[cmd.unit]
+        self.other += 1
+
+    def _set_frame(self, cmd: SetCoordinateFrame) -> None:
+        if cmd.frame != "Workstation":
+            raise EvaluationError(
+                f"SetCoordinateFrame({cmd.frame!r}): only the Workstation frame is simulated",
+                line=cmd.line,
+            )
+        if self.frame == cmd.frame:
+            self.useless += 1
+        self.frame = cmd.frame
+        self.other += 1
+
+    def _set_tolerance(self, cmd: Command) -> None:
+        value: float = cmd.tolerance
+        if value < 0:
+            self.message = f"Error: negative tolerance ({value:.4f})"
+            self.range_errors += 1
+            return
+        if isinstance(cmd, SetEndAngleTolerance):
+            self.end_angle_tol = value * self.angle_factor
+        elif isinstance(cmd, SetEndPointTolerance):
+            self.end_point_tol = value * self.length_factor
+        else:
+            self.int_point_tol = value * self.length_factor
+        self.other += 1
+
+    def _range_checked(self, value: float, maximum: float, what: str) -> bool:
+        """Count range errors of a speed or acceleration setting; True if it is in range."""
+        errors = 0
+        if value < 0:
+            errors += 1
+            self.message = f"Error: negative {what} ({value:.4f})"
+        if abs(value) > maximum and (value >= 0 or not self.compat):
+            errors += 1
+            self.message = self.message or f"Error: {what} ({value:.4f}) exceeds {maximum:.4f}"
+        if self.compat:
+            errors = min(errors, 1)
+        self.range_errors += errors
+        return errors == 0
+
+    def _set_abs_speed(self, cmd: SetAbsoluteSpeed) -> None:
+        if self._range_checked(cmd.speed, ROBOT_MAX_SPEED / self.length_factor, "speed"):
+            self.speed = cmd.speed * self.length_factor
+            self.rel_speed = self.speed / ROBOT_MAX_SPEED * 100.0
+            self.other += 1
+
+    def _set_abs_accel(self, cmd: SetAbsoluteAcceleration) -> None:
+        maximum = ROBOT_MAX_ACCEL / self.length_factor
+        value = cmd.acceleration
+        if self.compat and value > maximum:
+            # the 2013 program reports this but neither counts it nor applies it
+            self.message = f"Error: acceleration ({value:.4f}) larger than maximum ({maximum:.4f})"
+            return
+        if self._range_checked(value, maximum, "acceleration"):
+            self.accel = value * self.length_factor
+            self.rel_accel = self.accel / ROBOT_MAX_ACCEL * 100.0
+            self.other += 1
+
+    def _set_rel(self, cmd: Command) -> None:
+        speed = isinstance(cmd, SetRelativeSpeed)
+        percent: float = cmd.percent
+        what = "relative speed" if speed else "relative acceleration"
+        if not self._range_checked(percent, 100.0, what):
+            return
+        if percent < 1.0:
+            self.message = f"Warning: {what} set to less than 1.0; range is 0 to 100"
+        if speed:
+            self.speed, self.rel_speed = ROBOT_MAX_SPEED * percent / 100.0, percent
+        else:
+            self.accel, self.rel_accel = ROBOT_MAX_ACCEL * percent / 100.0, percent
+        self.other += 1
+
+    # ================================================================ motion
+    def _move_one(self, cmd: MoveTo | MoveStraightTo) -> None:
+        self._move(cmd, (cmd.pose,))
+
+    def _move_through(self, cmd: MoveThroughTo) -> None:
+        self._move(cmd, cmd.poses)
+
+    def _target(self, cmd: Command, pose: Pose) -> tuple[Vec3, Vec3, Vec3]:
+        z = _normalized(pose.z_axis, "Z", cmd)
+        x = _normalized(pose.x_axis, "X", cmd)
+        if abs(x[0] * z[0] + x[1] * z[1] + x[2] * z[2]) > ORTHOGONALITY_TOLERANCE:
+            raise EvaluationError(
+                f"{cmd.name}: X axis {pose.x_axis} and Z axis {pose.z_axis} are not orthogonal",
+                line=cmd.line,
+            )
+        f = self.length_factor
+        p = pose.point
+        return (p[0] * f, p[1] * f, p[2] * f), x, z
+
+    def _rotation_rate(self) -> float:
+        """Gripper rotation speed (rad/s) at the current speed setting."""
+        rel = self.rel_speed if self.rel_speed > 0 else 10.0
+        return GRIPPER_MAX_ROTATION * (rel if self.compat else rel / 100.0)
+
+    def _move(self, cmd: Command, poses: tuple[Pose, ...]) -> None:
+        errors = 0
+        if self.speed == 0.0:
+            self.message = "Error: motion with robot speed set to zero; speed for move reset"
+            errors += 1
+        w = self.world
+        effector = w.things.get(w.robot_effector) if w.robot_effector else None
+        length = effector.length if effector is not None else 0.0
+        speed = self.speed if self.speed > 0 else ROBOT_MAX_SPEED / 10.0
+        a, ax, az = self.now, self.now_x, self.now_z
+        trans_time = 0.0
+        quill_path = 0.0
+        rot_time = 0.0
+        for pose in poses:
+            b, bx, bz = self._target(cmd, pose)
+            dist = math.sqrt((b[0] - a[0]) ** 2 + (b[1] - a[1]) ** 2 + (b[2] - a[2]) ** 2)
+            z_time = x_time = 0.0
+            if effector is None:
+                if bx != (1.0, 0.0, 0.0) or bz != (0.0, 0.0, -1.0):
+                    self.message = (
+                        "Error: attempt to reorient without a gripper; "
+                        "setting Z axis 0,0,-1, X axis 1,0,0"
+                    )
+                    errors += 1
+                    bx, bz = (1.0, 0.0, 0.0), (0.0, 0.0, -1.0)
+                q_dist = dist
+            else:
+                qa = (a[0] - length * az[0], a[1] - length * az[1], a[2] - length * az[2])
+                qb = (b[0] - length * bz[0], b[1] - length * bz[1], b[2] - length * bz[2])
+                q_dist = math.sqrt(
+                    (qb[0] - qa[0]) ** 2 + (qb[1] - qa[1]) ** 2 + (qb[2] - qa[2]) ** 2
+                )
+                if az != bz or ax != bx:
+                    z_time, x_time = self._rotation_times(ax, az, bx, bz)
+            q_time = q_dist / self.speed if self.speed > 0 else 10.0 * q_dist / ROBOT_MAX_SPEED
+            trans_time += q_time
+            quill_path += q_dist
+            rot_time += max(z_time, x_time)
+            leg_time = max(q_time, z_time, x_time)
+            self.distance += dist
+            if self.timing == "nist":
+                self.time += leg_time
+            a, ax, az = b, bx, bz
+        if self.timing == "trapezoid":
+            self.time += max(self._trapezoid(quill_path, speed), rot_time)
+        self.now, self.now_x, self.now_z = a, ax, az
+        if effector is not None:
+            # the gripper's pose relative to the quill (whose Z axis is 0,0,-1)
+            effector.rel = Frame((0.0, 0.0, 0.0), (ax[0], -ax[1], -ax[2]), (az[0], -az[1], -az[2]))
+        robot = w.things[w.robot]
+        quill = (a[0] - length * az[0], a[1] - length * az[1], a[2] - length * az[2])
+        robot.rel = Frame(quill, robot.rel.x_axis, robot.rel.z_axis)
+        self._refresh_robot()
+        if errors:
+            self.motion_errors += 1
+        else:
+            self.action += 1
+
+    def _rotation_times(self, ax: Vec3, az: Vec3, bx: Vec3, bz: Vec3) -> tuple[float, float]:
+        rate = self._rotation_rate()
+        if az == bz:
+            return 0.0, abs(_angle_between(ax, bx)) / rate
+        angle = _angle_between(az, bz)
+        if (
+            abs(az[0] + bz[0]) < TINYVAL
+            and abs(az[1] + bz[1]) < TINYVAL
+            and abs(az[2] + bz[2]) < TINYVAL
+        ):
+            if abs(az[0]) < TINYVAL and abs(az[1]) < TINYVAL:
+                axle: Vec3 = (1.0, 0.0, 0.0)
+            else:
+                h = math.hypot(az[0], az[1])
+                axle = (-az[1] / h, az[0] / h, 0.0)
+        else:
+            cx = az[1] * bz[2] - bz[1] * az[2]
+            cy = az[2] * bz[0] - bz[2] * az[0]
+            cz = az[0] * bz[1] - bz[0] * az[1]
+            s = math.sqrt(cx * cx + cy * cy + cz * cz)
+            axle = (cx / s, cy / s, cz / s)
+        new_x = _rotate(ax, axle, angle)
+        x_angle = 0.0
+        if any(abs(new_x[i] - bx[i]) > TINYVAL for i in range(3)):
+            x_angle = _angle_between(new_x, bx)
+        return angle / rate, abs(x_angle) / rate
+
+    def _trapezoid(self, path: float, speed: float) -> float:
+        """Time to travel ``path`` from rest to rest, accelerating and decelerating."""
+        accel = self.accel
+        if path <= 0.0:
+            return 0.0
+        if accel <= 0.0:
+            return path / speed
+        ramp = speed * speed / accel  # distance used by speeding up and slowing down
+        if path >= ramp:
+            return path / speed + speed / accel
+        return 2.0 * math.sqrt(path / accel)
+
+    def _refresh_robot(self) -> None:
+        """Recompute the workstation poses of the robot and everything it carries."""
+        w = self.world
+        robot = w.things[w.robot]
+        robot.world = robot.rel
+        for child in robot.children:
+            w.update_subtree(child, robot.world)
+
+    # ================================================================ gripper
+    def _effector(self) -> Thing | None:
+        w = self.world
+        return w.things.get(w.robot_effector) if w.robot_effector else None
+
+    def _close_gripper(self, cmd: Command) -> None:
+        effector = self._effector()
+        if effector is None:
+            self.message = "Error: cannot close gripper when robot holds no end effector"
+            self.gripper_errors += 1
+            return
+        if self.changer_open:
+            self.message = "Error: cannot close gripper when tool changer is open"
+            self.gripper_errors += 1
+            return
+        self.action += 1
+        self.time += GRIPPER_ACTION_TIME
+        if not self.gripper_open:
+            self.useless += 1
+            return
+        self.gripper_open = False
+        if effector.single_cup:
+            self._grip(effector)
+
+    def _grip(self, gripper: Thing) -> None:
+        """Attach the gripper to the object under its cup, if the six conditions hold."""
+        w = self.world
+        solid = self._find_gripped()
+        if solid is None:
+            return
+        if solid.kind in ("Kit", "PartsTrayWithParts"):
+            tray = w.things.get(solid.tray) if solid.tray else None
+            sku = tray.sku if tray is not None else None
+        else:
+            sku = solid.sku
+        if not w.can_handle(gripper.name, sku):
+            return
+        gx, gz = gripper.world.x_axis, gripper.world.z_axis
+        if self.compat:
+            vertical = gx == (1.0, 0.0, 0.0) and gz == (0.0, 0.0, -1.0)
+        else:
+            vertical = all(
+                abs(c - e) <= TINYVAL
+                for c, e in zip(gx + gz, (1.0, 0.0, 0.0, 0.0, 0.0, -1.0), strict=True)
+            )
+        if not vertical:
+            return
+        height = 0.0
+        if solid.kind == "Part":
+            box = w.sku_box(solid)
+            if box is None:
+                raise EvaluationError("cannot handle a part without a boxy shape", name=solid.name)
+            height = box.height
+        old_ref = w.things[solid.ref]
+        # X axis in gripper coordinates: the 2013 program negates J of the primary X axis;
+        # the documented rule uses the X axis in workstation coordinates
+        x = solid.rel.x_axis if self.compat else solid.world.x_axis
+        solid.rel = Frame(
+            (0.0, 0.0, gripper.length + height), (x[0], -x[1], x[2]), (0.0, 0.0, -1.0)
+        )
+        w.reparent(solid.name, gripper.name)
+        if (
+            solid.kind == "Part"
+            and old_ref.kind == "PartsTrayWithParts"
+            and len(old_ref.children) == 1
+        ):
+            self._dissolve_supply(old_ref)
+        self._refresh_robot()
+
+    def _find_gripped(self) -> Thing | None:
+        """The part, tray, kit or parts tray with parts under the cup (name order)."""
+        x, y, z = self.now
+        tol = self.tolerance
+        w = self.world
+        for thing in w.sorted_things():
+            kind = thing.kind
+            if kind not in ("Part", "PartsTray", "KitTray"):
+                continue
+            pose = thing.world
+            p = pose.point
+            if abs(x - p[0]) > 1.0 or abs(y - p[1]) > 1.0 or not is_up(pose.z_axis):
+                continue
+            box = w.sku_box(thing)
+            if box is None:
+                continue
+            if kind == "Part":
+                if box.has_top and abs(p[2] + box.height - z) < tol:
+                    return thing
+            elif not box.has_top and abs(p[2] - z) < tol:
+                parent = w.things[thing.ref]
+                composite = "PartsTrayWithParts" if kind == "PartsTray" else "Kit"
+                return parent if parent.kind == composite else thing
+        return None
+
+    def _dissolve_supply(self, supply: Thing) -> None:
+        """The last part left a parts tray with parts: only its parts tray remains."""
+        w = self.world
+        tray = w.things[supply.tray] if supply.tray else None
+        if tray is not None:
+            tray.rel = supply.rel
+            w.reparent(tray.name, supply.ref)
+        parent = w.things[supply.ref]
+        if supply.name in parent.children:
+            parent.children.remove(supply.name)
+        w.remove(supply.name)
+
+    def _open_gripper(self, cmd: Command) -> None:
+        effector = self._effector()
+        if effector is None:
+            self.message = "Error: cannot open gripper when robot holds no end effector"
+            self.gripper_errors += 1
+            return
+        if self.changer_open:
+            self.message = "Error: cannot open gripper when tool changer is open"
+            self.gripper_errors += 1
+            return
+        self.action += 1
+        self.time += GRIPPER_ACTION_TIME
+        if self.gripper_open:
+            self.useless += 1
+            return
+        if effector.single_cup and effector.children:
+            self._release(effector.children[0])
+        self.gripper_open = True
+
+    def _release(self, name: str) -> None:
+        """Put the released object on the surface below it (or leave it where it is)."""
+        w = self.world
+        solid = w.things[name]
+        here = solid.world
+        surface = self._find_surface(solid)
+        if surface is not None:
+            target, (x_off, y_off, z_off) = surface
+            rx, ry = target.world.x_axis[0], target.world.x_axis[1]
+            sx, sy = here.x_axis[0], here.x_axis[1]
+            solid.rel = Frame(
+                (x_off, y_off, z_off), (rx * sx + ry * sy, rx * sy - ry * sx, 0.0), (0.0, 0.0, 1.0)
+            )
+            w.reparent(name, target.name)
+        else:
+            solid.rel = here
+            w.reparent(name, w.name)
+        if not self.compat:  # documented model: the object rests exactly on the surface
+            w.update_subtree(name, w.things[solid.ref].world)
+        if surface is None:
+            return
+        target = surface[0]
+        parent = w.things[target.ref]
+        if solid.kind == "Part":
+            if target.kind == "PartsTray" and parent.kind == "PartsTrayWithParts":
+                w.reparent(name, parent.name)
+            elif target.kind == "KitTray":
+                if parent.kind == "Kit":
+                    w.reparent(name, parent.name)
+                else:
+                    self._create_kit(solid, target, parent)
+        elif (
+            solid.kind == "Kit"
+            and target.kind == "LargeContainer"
+            and parent.kind == "LargeBoxWithKits"
+        ):
+            w.reparent(name, parent.name)
+
+    def _find_surface(self, solid: Thing) -> tuple[Thing, Vec3] | None:
+        """The upward-facing surface under the origin of ``solid`` (the viewer's findSurface)."""
+        w = self.world
+        x, y, z = solid.world.point
+        tol = self.tolerance
+        found: Thing | None = None
+        offsets: Vec3 = (0.0, 0.0, 0.0)
+        for test in w.sorted_things():
+            if test is solid:
+                continue
+            kind = test.kind
+            if kind in ("Part", "PartsTray", "KitTray", "LargeContainer"):
+                box = w.sku_box(test)
+            elif kind == "WorkTable":
+                box = test.shape
+            else:
+                continue
+            if box is None:
+                continue
+            pose = test.world
+            if not is_up(pose.z_axis):
+                continue
+            if kind in ("Part", "WorkTable"):
+                if not box.has_top:
+                    continue
+                height = box.height
+            else:
+                if box.has_top:
+                    continue
+                height = 0.0
+            p = pose.point
+            if abs(p[2] + height - z) > tol:
+                continue
+            vi, vj = x - p[0], y - p[1]
+            xi, xj = pose.x_axis[0], pose.x_axis[1]
+            x_off = vi * xi + vj * xj
+            y_off = xi * vj - vi * xj
+            if not (abs(x_off) < box.length / 2.0 and abs(y_off) < box.width / 2.0):
+                continue
+            if (
+                found is None
+                or (
+                    solid.kind == "Part"
+                    and found.kind == "WorkTable"
+                    and kind in ("PartsTray", "KitTray")
+                )
+                or (solid.kind == "Kit" and found.kind == "KitTray" and kind == "LargeContainer")
+            ):
+                found, offsets = test, (x_off, y_off, height)
+        return (found, offsets) if found is not None else None
+
+    def _create_kit(self, part: Thing, tray: Thing, parent: Thing) -> None:
+        """A part was put into a kit tray that is not in a kit: the goal's kit comes to be."""
+        w = self.world
+        goal_kit = next(
+            (t for t in self.goal.sorted_things() if t.kind == "Kit" and t.tray == tray.name), None
+        )
+        if goal_kit is None or goal_kit.name in w.things:
+            return
+        kit = Thing(goal_kit.name, "Kit", None, parent.name, tray.rel, IDENTITY)
+        kit.design, kit.tray = goal_kit.design, tray.name
+        w.add(kit)
+        parent.children.append(kit.name)
+        kit.world = w.chain_pose(kit.name)
+        tray.rel = IDENTITY
+        w.reparent(tray.name, kit.name)
+        w.reparent(part.name, kit.name)
+        if not self.compat:
+            w.update_subtree(kit.name, parent.world)
+
+    # ================================================================ tool changer
+    def _holder_at(self, point: Vec3) -> Thing | None:
+        tol = self.tolerance
+        w = self.world
+        for name in w.holders:
+            holder = w.things[name]
+            p = holder.world.point
+            if (
+                abs(point[0] - p[0]) < tol
+                and abs(point[1] - p[1]) < tol
+                and abs(point[2] - p[2]) < tol
+            ):
+                return holder
+        return None
+
+    def _open_tool_changer(self, cmd: Command) -> None:
+        w = self.world
+        effector = self._effector()
+        if effector is not None and effector.vacuum:
+            pose = effector.world
+            holder = None
+            if self.changer_open:
+                self.message = "Error: tool changer open but robot holds end effector"
+            elif not self.gripper_open:
+                self.message = "Error: gripper not open while opening tool changer"
+            elif pose.z_axis != (0.0, 0.0, -1.0) and (
+                self.compat
+                or any(
+                    abs(c - e) > TINYVAL for c, e in zip(pose.z_axis, (0.0, 0.0, -1.0), strict=True)
+                )
+            ):
+                self.message = "Error: gripper axis not 0,0,-1 while opening tool changer"
+            elif (holder := self._holder_at(pose.point)) is None:
+                self.message = "Error: gripper not at tool holder while opening tool changer"
+            elif holder.holds:
+                self.message = "Error: tool holder not empty while opening tool changer"
+            if self.message or holder is None:
+                self.tool_errors += 1
+                return
+            w.robot_effector = None
+            self.now = pose.point
+            z = effector.rel.z_axis
+            effector.rel = Frame((0.0, 0.0, 0.0), effector.rel.x_axis, (z[0], z[1], -1.0))
+            w.reparent(effector.name, holder.name)
+            holder.holds = effector.name
+            if not self.compat:
+                w.update_subtree(effector.name, holder.world)
+            self.changer_open = True
+            self.action += 1
+            self.time += GRIPPER_ACTION_TIME
+            return
+        if self.changer_open:
+            self.useless += 1
+        self.changer_open = True
+        self.action += 1
+        self.time += GRIPPER_ACTION_TIME
+
+    def _close_tool_changer(self, cmd: Command) -> None:
+        w = self.world
+        if w.robot_effector is not None and self.changer_open:
+            self.message = "Error: tool changer open but robot holds end effector"
+            self.tool_errors += 1
+            return
+        if w.robot_effector is None and self.changer_open:
+            holder = self._holder_at(self.now)
+            effector = w.things.get(holder.holds) if holder is not None and holder.holds else None
+            if (
+                holder is not None
+                and effector is not None
+                and effector.vacuum
+                and effector.rel.point == (0.0, 0.0, 0.0)
+                and effector.rel.z_axis == (0.0, 0.0, -1.0)
+            ):
+                holder.holds = None
+                w.robot_effector = effector.name
+                w.reparent(effector.name, w.robot)
+                self.now = (self.now[0], self.now[1], self.now[2] - effector.length)
+                z = effector.rel.z_axis
+                effector.rel = Frame((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (z[0], z[1], 1.0))
+                self._refresh_robot()
+        if not self.changer_open:
+            self.useless += 1
+        self.action += 1
+        self.time += GRIPPER_ACTION_TIME
+        self.changer_open = False

@@ -1,0 +1,282 @@
+"""The simulation's own mutable copy of a workstation, in millimeters.
+
+Built from an immutable ``kitpipe.ontology.Workstation`` (never modified). Like the 2013
+Kitting Viewer, every object keeps two poses: its primary pose relative to its reference
+object (``rel``) and its pose in the workstation (``world``, the viewer's first secondary
+location). Objects are visited in name order wherever the viewer walks its name-sorted map of
+all solids (finding what the gripper grips, finding the surface a released object lands on,
+checking goal objects).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from kitpipe.errors import EvaluationError
+from kitpipe.ontology import Workstation
+
+Vec3 = tuple[float, float, float]
+
+#: tolerance on unit-vector components (the viewer's TINYVAL)
+TINYVAL = 1e-4
+
+MM_PER_UNIT = {"meter": 1000.0, "millimeter": 1.0, "inch": 25.4}
+
+#: object kinds, most specific first (a class test through the kitting class hierarchy)
+KINDS = (
+    "Part",
+    "KitTray",
+    "PartsTrayWithParts",
+    "PartsTray",
+    "Kit",
+    "LargeBoxWithKits",
+    "LargeBoxWithEmptyKitTrays",
+    "LargeContainer",
+    "WorkTable",
+    "EndEffectorHolder",
+    "EndEffectorChangingStation",
+    "EndEffector",
+    "Robot",
+    "KittingWorkstation",
+)
+#: kinds the viewer checks against the goal ("movable objects")
+MOVABLE = frozenset(
+    (
+        "Part",
+        "Kit",
+        "KitTray",
+        "PartsTray",
+        "PartsTrayWithParts",
+        "LargeBoxWithKits",
+        "LargeBoxWithEmptyKitTrays",
+        "LargeContainer",
+    )
+)
+#: kinds that are not made of other solid objects ("basic" goal objects)
+BASIC = frozenset(("Part", "KitTray", "PartsTray", "LargeContainer"))
+
+
+@dataclass(frozen=True, slots=True)
+class Frame:
+    """A pose: origin (mm), X axis and Z axis."""
+
+    point: Vec3
+    x_axis: Vec3
+    z_axis: Vec3
+
+
+IDENTITY = Frame((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 0.0, 1.0))
+
+
+def compose(parent: Frame, child: Frame) -> Frame:
+    """``child`` (expressed in ``parent``'s frame) in ``parent``'s reference frame."""
+    x1i, x1j, x1k = parent.x_axis
+    z1i, z1j, z1k = parent.z_axis
+    y1i = z1j * x1k - x1j * z1k
+    y1j = z1k * x1i - x1k * z1i
+    y1k = z1i * x1j - x1i * z1j
+    x2i, x2j, x2k = child.x_axis
+    z2i, z2j, z2k = child.z_axis
+    ox, oy, oz = child.point
+    px, py, pz = parent.point
+    return Frame(
+        (x1i * ox + y1i * oy + z1i * oz + px, x1j * ox + y1j * oy + z1j * oz + py,
+         x1k * ox + y1k * oy + z1k * oz + pz),
+        (x1i * x2i + y1i * x2j + z1i * x2k, x1j * x2i + y1j * x2j + z1j * x2k,
+         x1k * x2i + y1k * x2j + z1k * x2k),
+        (x1i * z2i + y1i * z2j + z1i * z2k, x1j * z2i + y1j * z2j + z1j * z2k,
+         x1k * z2i + y1k * z2j + z1k * z2k),
+    )  # fmt: skip
+
+
+def is_up(v: Vec3) -> bool:
+    """The vector is (0,0,1) within TINYVAL."""
+    return abs(v[0]) <= TINYVAL and abs(v[1]) <= TINYVAL and abs(v[2] - 1.0) <= TINYVAL
+
+
+@dataclass(frozen=True, slots=True)
+class Box:
+    """A boxy shape in millimeters (origin in the middle of the bottom)."""
+
+    length: float
+    width: float
+    height: float
+    has_top: bool
+
+
+@dataclass(slots=True, eq=False)
+class Thing:
+    """One solid object of the simulated workstation."""
+
+    name: str
+    kind: str
+    sku: str | None
+    ref: str
+    rel: Frame
+    world: Frame
+    children: list[str] = field(default_factory=list)
+    relative_location: bool = False  # a Relative... location (no pose)
+    design: str | None = None  # kits: DesignName
+    tray: str | None = None  # kits: the KitTray; parts trays with parts: the PartsTray
+    length: float = 0.0  # vacuum effectors: length (mm)
+    vacuum: bool = False
+    single_cup: bool = False
+    holds: str | None = None  # end effector holders: the end effector in them
+    shape: Box | None = None  # own internal shape (work tables)
+
+
+@dataclass(frozen=True, slots=True)
+class SkuInfo:
+    """What the simulation needs of a stock keeping unit."""
+
+    shape: Box | None
+    end_effectors: tuple[str, ...]
+
+
+def _box(shape: object, factor: float) -> Box | None:
+    if shape is None or getattr(shape, "cls", None) != "BoxyShape":
+        return None
+    length, width, height = (getattr(shape, a) for a in ("length", "width", "height"))
+    if length is None or width is None or height is None:
+        return None
+    return Box(length * factor, width * factor, height * factor, bool(shape.has_top))  # type: ignore[attr-defined]
+
+
+def _kind(ws: Workstation, name: str) -> str:
+    for kind in KINDS:
+        if ws.is_a(name, kind):
+            return kind
+    return "Other"
+
+
+class World:
+    """A workstation state the simulation may change (lengths in millimeters)."""
+
+    def __init__(self, ws: Workstation) -> None:
+        if ws.length_unit not in MM_PER_UNIT:
+            raise EvaluationError(f"unknown length unit {ws.length_unit!r}", name=ws.name)
+        factor = MM_PER_UNIT[ws.length_unit]
+        self.name = ws.name
+        self.things: dict[str, Thing] = {}
+        self.skus = {
+            name: SkuInfo(_box(sku.shape, factor), tuple(sku.end_effectors))
+            for name, sku in ws.skus.items()
+        }
+        workstation = Thing(ws.name, "KittingWorkstation", None, ws.name, IDENTITY, IDENTITY)
+        self.things[ws.name] = workstation
+        self.holders: list[str] = []
+        for obj in ws.objects:
+            pose = obj.pose
+            rel = IDENTITY
+            if pose is not None:
+                p = pose.point
+                rel = Frame((p[0] * factor, p[1] * factor, p[2] * factor), pose.x_axis, pose.z_axis)
+            kind = _kind(ws, obj.name)
+            thing = Thing(obj.name, kind, obj.sku, obj.ref_object or ws.name, rel, IDENTITY)
+            thing.relative_location = pose is None
+            node = ws.node(obj.name)
+            if kind == "Kit":
+                thing.design = node.text("DesignName")
+            if kind == "EndEffector":
+                thing.vacuum = ws.is_a(obj.name, "VacuumEffector")
+                thing.single_cup = ws.is_a(obj.name, "VacuumEffectorSingleCup")
+                text = node.text("Length")
+                thing.length = float(text) * factor if text else 0.0
+            if kind == "WorkTable":
+                thing.shape = _box(ws.shape_of(obj.name), factor)
+            if kind == "EndEffectorHolder":
+                self.holders.append(obj.name)
+            self.things[obj.name] = thing
+        for obj in ws.objects:
+            thing = self.things[obj.name]
+            if thing.ref not in self.things:
+                raise EvaluationError(
+                    f"RefObject {thing.ref} of {obj.name} is not a solid object", name=obj.name
+                )
+            if obj.parent in self.things and thing.kind in ("KitTray", "PartsTray"):
+                parent = self.things[obj.parent]
+                if parent.kind in ("Kit", "PartsTrayWithParts") and parent.tray is None:
+                    parent.tray = obj.name
+            if thing.kind == "EndEffector" and obj.parent in self.things:
+                holder = self.things[obj.parent]
+                if holder.kind == "EndEffectorHolder":
+                    holder.holds = obj.name
+        # reference lists in name order, as the viewer builds them from its sorted map
+        for name in sorted(self.things):
+            thing = self.things[name]
+            if name != ws.name:
+                self.things[thing.ref].children.append(name)
+        for name in self.things:
+            self.things[name].world = self.chain_pose(name)
+        self.robot = ws.robot.name
+        self.robot_effector = ws.robot_end_effector
+        self._sorted: list[Thing] | None = None
+
+    # ------------------------------------------------------------------ poses
+    def chain_pose(self, name: str) -> Frame:
+        """The pose in the workstation composed through the chain of primary locations."""
+        chain: list[Frame] = []
+        seen: set[str] = set()
+        thing = self.things[name]
+        while thing.name != self.name:
+            if thing.name in seen:
+                raise EvaluationError("loop of RefObjects", name=name)
+            seen.add(thing.name)
+            chain.append(thing.rel)
+            thing = self.things[thing.ref]
+        frame = IDENTITY
+        for rel in reversed(chain):
+            frame = compose(frame, rel)
+        return frame
+
+    def update_subtree(self, name: str, parent_world: Frame) -> None:
+        """Recompute ``world`` of ``name`` and everything located relative to it."""
+        thing = self.things[name]
+        thing.world = compose(parent_world, thing.rel)
+        for child in thing.children:
+            self.update_subtree(child, thing.world)
+
+    # ------------------------------------------------------------------ structure
+    def sorted_things(self) -> list[Thing]:
+        """All objects in name order (cached until an object is added or removed)."""
+        if self._sorted is None:
+            self._sorted = [self.things[n] for n in sorted(self.things)]
+        return self._sorted
+
+    def add(self, thing: Thing) -> None:
+        """Bring an object into existence (a kit)."""
+        self.things[thing.name] = thing
+        self._sorted = None
+
+    def remove(self, name: str) -> None:
+        """Take an object out of existence (an emptied parts tray with parts)."""
+        del self.things[name]
+        self._sorted = None
+
+    def reparent(self, name: str, new_ref: str) -> None:
+        """Change the reference object of ``name`` (its ``rel`` is set by the caller)."""
+        thing = self.things[name]
+        old = self.things.get(thing.ref)
+        if old is not None and name in old.children:
+            old.children.remove(name)
+        self.things[new_ref].children.append(name)
+        thing.ref = new_ref
+        thing.relative_location = False
+
+    def sku_box(self, thing: Thing) -> Box | None:
+        """The boxy shape of the object's SKU."""
+        if thing.sku is None:
+            return None
+        info = self.skus.get(thing.sku)
+        return info.shape if info is not None else None
+
+    def can_handle(self, effector: str, sku: str | None) -> bool:
+        """The SKU lists the end effector."""
+        info = self.skus.get(sku) if sku is not None else None
+        return info is not None and effector in info.end_effectors
+
+
+def distance(a: Vec3, b: Vec3) -> float:
+    """Euclidean distance."""
+    return math.sqrt((a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 + (a[2] - b[2]) ** 2)
