@@ -1,4 +1,4 @@
-"""Assembly sequencing benchmark: the seed paper's tables 1 and 2 side by side with ours, and the aims.
+"""Assembly sequencing benchmark: the seed paper's tables 1 and 2 next to ours, and the aims.
 
 Run: ``python bench/assembly.py`` (about a minute; ``--quick`` cuts Backtracking+ at 5 s).
 
@@ -15,10 +15,12 @@ All times are medians of repeated runs unless the run is a single long enumerati
 from __future__ import annotations
 
 import argparse
+import itertools
 import random
 import statistics
 import time
 from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 
 from kitpipe.assembly.distance import solve_distance
@@ -66,7 +68,7 @@ def layered_graph(n: int, seed: int, k: int) -> Structure:
         layers.append(list(range(count, count + width)))
         count += width
     edges = set()
-    for below, above in zip(layers, layers[1:], strict=False):
+    for below, above in itertools.pairwise(layers):
         for v in above:
             for u in rng.sample(below, min(len(below), rng.randint(1, 2))):
                 edges.add((u, v))
@@ -99,20 +101,17 @@ def tables(bt_limit: float, repeats: int) -> None:
         bt = sequence(s, algorithm="backtracking", robots=2, time_limit_s=bt_limit)
         bt_stats = dict(bt.stats)
         bt_txt = fmt_s(bt.time_s) if bt_stats["complete"] else f">{bt_limit:g} s"
-        ihs_t, ihs = median_time(
-            lambda s=s: sequence(s, algorithm="ihs", robots=2, time_limit_s=10), repeats
-        )
+        ihs_t, ihs = median_time(partial(sequence, s, algorithm="ihs", robots=2), repeats)
         ihs_stats = dict(ihs.stats)
-        opt_t, opt = median_time(
-            lambda s=s: sequence(s, algorithm="optimal", robots=2), repeats * 20
-        )
-        astar_t, _ = median_time(lambda s=s: sequence(s, algorithm="astar", robots=2), repeats)
+        opt_t, opt = median_time(partial(sequence, s, algorithm="optimal", robots=2), repeats * 20)
+        astar_t, _ = median_time(partial(sequence, s, algorithm="astar", robots=2), repeats)
         itr = PAPER_IHS_ITERATIONS[name]
         print(
             f"{name:<12} {n:>3} | {fmt_s(PAPER_BACKTRACKING_S[name]):>10} {bt_txt:>10} "
             f"{int(bt_stats['leaves']):>10} | {fmt_s(PAPER_IHS_S[name]):>10} {itr or '-':>4} | "
             f"{fmt_s(ihs_t):>10} {int(ihs_stats['iterations']):>4} {int(ihs_stats['bound']):>3} "
-            f"{ihs.num_windows:>4} | {fmt_s(opt_t):>9} {opt.num_windows:>4} {opt.lower_bound:>3g} | "
+            f"{ihs.num_windows:>4} | {fmt_s(opt_t):>9} {opt.num_windows:>4} "
+            f"{opt.lower_bound:>3g} | "
             f"{fmt_s(astar_t):>9} | {bt.time_s / opt_t:>8.0f} {ihs_t / opt_t:>8.0f}"
         )
     print(
@@ -167,7 +166,8 @@ def aims(repeats: int) -> None:
         share = 100 * proven / len(graphs)
         verdict = "PASS" if share >= 95 and max(times) <= 10 else "FAIL"
         print(
-            f"k = 3..10 on {len(graphs)} {label} instances: proven optimal {proven} ({share:.1f} %), "
+            f"k = 3..10 on {len(graphs)} {label} instances: "
+            f"proven optimal {proven} ({share:.1f} %), "
             f"CP-SAT needed {by_cp_sat}, median {fmt_s(statistics.median(times))}, "
             f"max {fmt_s(max(times))} (aim >= 95 % within 10 s) {verdict}"
         )
@@ -179,7 +179,8 @@ def distance() -> None:
     for name in ("square", "cube"):
         out = solve_distance(structures[name])
         print(
-            f"{name}: travel {out.cost:.3f} m, lower bound {out.lower_bound:.3f}, optimal {out.optimal}"
+            f"{name}: travel {out.cost:.3f} m, lower bound {out.lower_bound:.3f}, "
+            f"optimal {out.optimal}"
         )
     rng = random.Random(11)
     n = 60
