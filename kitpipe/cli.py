@@ -27,7 +27,9 @@ EXIT_INPUT = 3
 COMMANDS: dict[str, tuple[str, str]] = {
     "inspect": ("kitpipe.ontology.commands", "load a workstation file and summarise it"),
     "goal": ("kitpipe.ontology.goal_commands", "write the goal state of an order"),
+    "evaluate": ("kitpipe.viewer.commands", "simulate a CRCL program and score it like NIST"),
     "sequence": ("kitpipe.assembly.commands", "sequence the assembly of a structure for k robots"),
+    "db": ("kitpipe.db.commands", "the pose database: load a workstation, dump it, query a pose"),
 }
 
 

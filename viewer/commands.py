@@ -1,0 +1,121 @@
+"""``kitpipe evaluate``: score a CRCL program against an initial and a goal workstation."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+from dataclasses import asdict
+from pathlib import Path
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``kitpipe evaluate`` (NIST's kittingViewer -c -i -g -s -e -t)."""
+    parser.add_argument(
+        "--commands",
+        required=True,
+        metavar="FILE",
+        help="CRCL program: NIST text CRCL or CRCL XML (detected)",
+    )
+    parser.add_argument("--init", required=True, metavar="FILE", help="initial workstation state")
+    parser.add_argument("--goal", required=True, metavar="FILE", help="goal workstation state")
+    parser.add_argument(
+        "--scoring",
+        metavar="FILE",
+        help="scoring file (scoreKitting.xsd); default: NIST's built-in",
+    )
+    parser.add_argument(
+        "--interchangeable",
+        action="store_true",
+        help="parts of one SKU and kits of one design may swap goal positions",
+    )
+    parser.add_argument(
+        "--tolerance-mm",
+        type=float,
+        default=0.2,
+        metavar="X",
+        help="location tolerance in millimeters (default 0.2)",
+    )
+    parser.add_argument(
+        "--compat",
+        choices=["kittingviewer-2013"],
+        help="reproduce the 2013 program where it departs from its documentation",
+    )
+    parser.add_argument(
+        "--timing",
+        choices=["nist", "trapezoid"],
+        default="nist",
+        help="execution time model (default: NIST's constant speed)",
+    )
+    parser.add_argument(
+        "--trace", metavar="FILE", help="write one JSON line per command and per goal object"
+    )
+    parser.add_argument("--json", action="store_true", help="print the metrics as JSON")
+
+
+_LABELS = (
+    ("action_commands_executed", "action commands executed successfully", "{}"),
+    ("other_commands_executed", "other commands executed successfully", "{}"),
+    ("total_robot_distance_m", "total robot distance moved", "{:.4f} m"),
+    ("total_execution_time_s", "total execution time", "{:.2f} s"),
+    ("useless_commands", "useless commands executed", "{}"),
+    ("range_errors", "range errors", "{}"),
+    ("parse_errors", "parse errors", "{}"),
+    ("command_sequence_errors", "command sequence errors", "{}"),
+    ("gripper_use_errors", "gripper use errors", "{}"),
+    ("tool_change_errors", "tool change errors", "{}"),
+    ("motion_errors", "motion errors", "{}"),
+    ("total_errors", "total errors", "{}"),
+    ("object_location_errors", "object location errors", "{}"),
+    ("objects_located_correctly", "objects located correctly", "{}"),
+    ("goal_object_distance_m", "total basic goal object distance moved", "{:.4f} m"),
+    ("score", "score", "{:f}"),
+)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Evaluate the program; exit 0 whatever the score."""
+    from kitpipe.cli import print_json
+    from kitpipe.errors import UsageError
+    from kitpipe.ontology import load_workstation
+    from kitpipe.viewer.crcl import iter_program
+    from kitpipe.viewer.evaluate import evaluate
+    from kitpipe.viewer.scoring import DEFAULT_SCORING, load_scoring
+
+    if args.tolerance_mm < 0:
+        raise UsageError(f"--tolerance-mm must not be negative (got {args.tolerance_mm})")
+    compat = args.compat == "kittingviewer-2013"
+    scoring = load_scoring(args.scoring) if args.scoring else DEFAULT_SCORING
+    init = load_workstation(args.init)
+    goal = load_workstation(args.goal)
+    with contextlib.ExitStack() as stack:
+        sink = None
+        if args.trace:
+            try:
+                out = stack.enter_context(Path(args.trace).open("w", encoding="utf-8"))
+            except OSError as exc:
+                raise UsageError(f"cannot write the trace {args.trace}: {exc.strerror}") from exc
+
+            def sink(record: dict[str, object]) -> None:
+                out.write(json.dumps(record) + "\n")
+
+        result = evaluate(
+            iter_program(args.commands, compat=compat),
+            init,
+            goal,
+            scoring=scoring,
+            interchangeable=args.interchangeable,
+            tolerance_mm=args.tolerance_mm,
+            compat=compat,
+            timing=args.timing,
+            trace=sink,
+        )
+    data = result.to_json()
+    if args.json:
+        print_json(data)
+        return 0
+    for key, label, fmt in _LABELS:
+        print(f"{label}: {fmt.format(data[key])}")
+    factors = asdict(result.factors)
+    print("factors: " + ", ".join(f"{k} {v:.6f}" for k, v in factors.items()))
+    return 0
