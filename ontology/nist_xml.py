@@ -57,11 +57,33 @@ def validate_kitting_xml(doc: etree._ElementTree, source: str | Path) -> None:
     if schema.validate(doc):
         return
     err = schema.error_log[0]
-    path = err.path or ""
-    path = path.replace("{urn:kitting}", "")
+    path = readable_path(doc, err.path or "")
+    message = err.message.replace("{urn:kitting}", "")
     raise OntologyError(
-        f"not valid against kitting.xsd at {path}: {err.message}", path=source, line=err.line
+        f"not valid against kitting.xsd at {path}: {message}", path=source, line=err.line
     )
+
+
+def readable_path(doc: etree._ElementTree, xpath: str) -> str:
+    """An error's element path with element names (``/KittingWorkstation/Object[3]/Part``)."""
+    try:
+        found = doc.xpath(xpath) if xpath else []
+    except etree.XPathError:
+        found = []
+    element = found[0] if isinstance(found, list) and found else None
+    if not isinstance(element, etree._Element):
+        return xpath.replace("{urn:kitting}", "")
+    steps: list[str] = []
+    while element is not None:
+        name = etree.QName(element).localname
+        parent = element.getparent()
+        if parent is not None:
+            same = [e for e in parent if e.tag == element.tag]
+            if len(same) > 1:
+                name += f"[{same.index(element) + 1}]"
+        steps.append(name)
+        element = parent
+    return "/" + "/".join(reversed(steps))
 
 
 def is_kitting_xml(data: bytes) -> bool:
