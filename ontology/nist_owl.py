@@ -780,7 +780,7 @@ def _validate_mapped(
         child = element.find(f"{{{nist_xml.KITTING_XML_NS}}}Name")
         name = child.text if child is not None else None
         element = element.getparent()
-    path = (err.path or "").replace(f"{{{nist_xml.KITTING_XML_NS}}}", "")
+    path = nist_xml.readable_path(doc, err.path or "")
     message = err.message.replace(f"{{{nist_xml.KITTING_XML_NS}}}", "")
     raise OntologyError(
         f"not valid against kitting.xsd once mapped, at {path}: {message}",
