@@ -39,11 +39,15 @@ def check_workstation(ws: Workstation) -> Workstation:
         if "Point" in (key for key, _ in node.fields) and "XAxis" in (k for k, _ in node.fields):
             pose = pose_of(node, node.name or "")
             if pose is not None and not pose.is_orthogonal(ORTHOGONAL_TOLERANCE):
+                owner = _owner_of(ws, node)
                 raise OntologyError(
-                    "the pose's X and Z axes are not orthogonal unit vectors",
+                    f"{owner}: its pose {node.name} has X and Z axes that are not orthogonal"
+                    " unit vectors"
+                    if owner
+                    else "the pose's X and Z axes are not orthogonal unit vectors",
                     path=ws.source,
                     line=node.line,
-                    name=node.name,
+                    name=owner or node.name,
                 )
     for obj in ws.objects:
         ws.world_pose(obj.name)  # raises on RefObject cycles
@@ -52,3 +56,13 @@ def check_workstation(ws: Workstation) -> Workstation:
 
 def _names(root: Node) -> list[str]:
     return [n.name for n in root.walk() if n.name is not None]
+
+
+def _owner_of(ws: Workstation, location: Node) -> str | None:
+    """The solid object whose primary or secondary location ``location`` is."""
+    for obj in ws.objects:
+        node = ws.node(obj.name)
+        for key in ("PrimaryLocation", "SecondaryLocation"):
+            if any(value is location for value in node.all(key)):
+                return obj.name
+    return None
