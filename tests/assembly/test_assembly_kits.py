@@ -1,0 +1,97 @@
+"""Precedences of kit designs from geometry (parts resting on parts), on NIST's workstation."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+from assembly_checks import respects
+
+from kitpipe.assembly.geometry import Box, resting_pairs
+from kitpipe.assembly.kits import kit_placement_order, kit_structure
+from kitpipe.ontology import load_workstation
+
+NIST_INIT = Path("/work/shared/reference/nist/examples/kittingInstancesInit1.xml")
+DESIGN = "kit_design_a2b1c1"
+A1, C1, B1 = (f"part_ref_and_pose_kit_a2b1c1_{s}" for s in ("a_1", "c_1", "b_1"))
+
+
+def move_slot(
+    text: str, slot: str, point: tuple[float, float, float], x_axis: tuple[float, float, float]
+) -> str:
+    """NIST's file with one slot of the design moved (its Point and XAxis replaced)."""
+    suffix = slot.rsplit("_", 2)[-2] + "_" + slot.rsplit("_", 1)[-1]
+    block = re.compile(
+        rf"(<Name>point_kit_a2b1c1_{suffix}</Name>\s*<X>)[^<]*(</X>\s*<Y>)[^<]*(</Y>\s*<Z>)[^<]*(</Z>.*?"
+        rf"<Name>x_axis_kit_a2b1c1_{suffix}</Name>\s*<I>)[^<]*(</I>\s*<J>)[^<]*(</J>\s*<K>)[^<]*(</K>)",
+        re.S,
+    )
+    values = (*point, *x_axis)
+    new, count = block.subn(
+        lambda m: "".join(m.group(i + 1) + f"{values[i]:f}" for i in range(6)) + m.group(7), text
+    )
+    assert count == 1
+    return new
+
+
+def stacked(
+    tmp_path: Path, moves: dict[str, tuple[tuple[float, float, float], tuple[float, float, float]]]
+) -> Path:
+    text = NIST_INIT.read_text()
+    for slot, (point, axis) in moves.items():
+        text = move_slot(text, slot, point, axis)
+    path = tmp_path / "stacked.xml"
+    path.write_text(text)
+    return path
+
+
+def test_nist_design_lies_flat() -> None:
+    ws = load_workstation(NIST_INIT)
+    assert kit_structure(ws, DESIGN).precedences == ()
+
+
+def test_tower_of_three_parts(tmp_path: Path) -> None:
+    # part b (0.12 x 0.08 x 0.15) stays at (0.14, -0.07, 0); part c goes on its top (z = 0.15),
+    # part a on c's top (z = 0.30): c rests on b, a on c
+    path = stacked(
+        tmp_path, {C1: ((0.14, -0.07, 0.15), (1, 0, 0)), A1: ((0.14, -0.07, 0.30), (1, 0, 0))}
+    )
+    ws = load_workstation(path)
+    s = kit_structure(ws, DESIGN)
+    assert set(s.precedences) == {(B1, C1), (C1, A1)}
+    order = kit_placement_order(ws, DESIGN, robots=2)
+    assert respects(s, order.sequence)
+    assert order.sequence.index(B1) < order.sequence.index(C1) < order.sequence.index(A1)
+    # in the workstation frame (kit tray pose composed) the same precedences hold
+    assert set(kit_structure(ws, DESIGN, kit_tray="kit_tray_1").precedences) == {(B1, C1), (C1, A1)}
+
+
+def test_rotated_part_still_rests(tmp_path: Path) -> None:
+    # c turned a quarter about z: its 0.15 length runs along y, still over b's top
+    ws = load_workstation(stacked(tmp_path, {C1: ((0.14, -0.07, 0.15), (0, 1, 0))}))
+    assert set(kit_structure(ws, DESIGN).precedences) == {(B1, C1)}
+
+
+def test_part_beside_the_top_does_not_rest(tmp_path: Path) -> None:
+    # b spans x in [0.08, 0.20]; c (length 0.15) centred at x = 0.28 spans [0.205, 0.355]
+    ws = load_workstation(stacked(tmp_path, {C1: ((0.28, -0.07, 0.15), (1, 0, 0))}))
+    assert kit_structure(ws, DESIGN).precedences == ()
+
+
+@pytest.mark.parametrize(
+    ("upper", "rests"),
+    [
+        # a beam across two posts (by hand: posts 0.1 wide, tops at 1.0)
+        (Box("beam", (0.5, 0.0, 1.0), (1, 0, 0), (0, 0, 1), 1.2, 0.1, 0.1), True),
+        (Box("beam", (0.5, 0.0, 1.05), (1, 0, 0), (0, 0, 1), 1.2, 0.1, 0.1), False),  # floating
+        (Box("beam", (0.5, 0.3, 1.0), (1, 0, 0), (0, 0, 1), 1.2, 0.1, 0.1), False),  # beside
+    ],
+)
+def test_boxes(upper: Box, rests: bool) -> None:
+    posts = [
+        Box(n, (x, 0.0, 0.0), (1, 0, 0), (0, 0, 1), 0.1, 0.1, 1.0)
+        for n, x in (("p", 0.0), ("q", 1.0))
+    ]
+    pairs = set(resting_pairs([*posts, upper]))
+    assert pairs == ({("p", "beam"), ("q", "beam")} if rests else set())
