@@ -1,11 +1,12 @@
 """Plans of the counted-parts encoding, mapped back to named parts.
 
-In the counted encoding a vessel holds *n parts of a SKU* and a kit *lacks n parts of a SKU*;
-its plans say which SKU moves from which vessel to which kit, never which part. The mapping
-replays the plan: a part taken from a vessel is the part the goal puts in the kit the robot
-next places a part in, if that part is in this vessel; otherwise the vessel's first remaining
-part of the SKU (workstation order). The steps come out in the classical actions' signatures,
-so that the plan can be checked against the classical task of the same workstation and goal.
+In the counted encoding a vessel holds *n parts of a SKU*; a kit's slots are named, and the
+goal says from which vessel each slot is filled. Its plans say which SKU moves from which
+vessel to which slot of which kit, never which part. The mapping replays the plan: the part
+a robot locates is the part the goal puts in the slot the robot next fills; a part taken for
+no slot is the vessel's first remaining part the goal does not want (else its first remaining
+part), in workstation order. The steps come out in the classical actions' signatures, so that
+the plan can be checked against the classical task of the same workstation and goal.
 """
 
 from __future__ import annotations
@@ -18,10 +19,10 @@ from kitpipe.pddl.steps import PlanStep
 _PART_ACTIONS = ("look-for-part", "take-part", "place-part")
 
 
-def _next_kit(steps: tuple[PlanStep, ...], start: int, robot: str) -> str | None:
+def _next_slot(steps: tuple[PlanStep, ...], start: int, robot: str) -> tuple[str, str] | None:
     for step in steps[start:]:
         if step.action == "place-part" and step.arg("robot") == robot:
-            return step.arg("kit")
+            return step.arg("kit"), step.arg("slot")
     return None
 
 
@@ -30,7 +31,8 @@ def name_parts(steps: tuple[PlanStep, ...], counted: CountedParts) -> tuple[Plan
     classical = load_soap().domain("classical")
     signature = {a: tuple(p.name for p in classical.action(a).parameters) for a in _PART_ACTIONS}
     remaining = {(v, s): list(parts) for v, s, parts in counted.stock}
-    wanted = {(k, s): list(parts) for k, s, parts in counted.wanted}
+    wanted = {(k, slot): part for k, slot, part in counted.wanted}
+    goal_parts = set(wanted.values())
     located: dict[str, str] = {}  # robot -> part it has located
     held: dict[str, str] = {}  # robot -> part it holds
     out: list[PlanStep] = []
@@ -44,9 +46,11 @@ def name_parts(steps: tuple[PlanStep, ...], counted: CountedParts) -> tuple[Plan
             pool = remaining.get((vessel, sku), [])
             if not pool:
                 raise PddlError(f"step {i + 1}: no part of {sku} left in {vessel}", name=vessel)
-            kit = _next_kit(steps, i + 1, robot)
-            goal_parts = wanted.get((kit, sku), []) if kit is not None else []
-            part = next((p for p in goal_parts if p in pool), pool[0])
+            target = _next_slot(steps, i + 1, robot)
+            part = wanted.get(target, "") if target is not None else ""
+            if part not in pool:
+                unwanted = [p for p in pool if p not in goal_parts]
+                part = (unwanted or pool)[0]
             located[robot] = part
         elif step.action == "take-part":
             part = located.pop(robot, "")
@@ -59,9 +63,6 @@ def name_parts(steps: tuple[PlanStep, ...], counted: CountedParts) -> tuple[Plan
             part = held.pop(robot, "")
             if not part:
                 raise PddlError(f"step {i + 1}: place-part without take-part", name=robot)
-            goal_parts = wanted.get((step.arg("kit"), sku), [])
-            if part in goal_parts:
-                goal_parts.remove(part)
         values = dict(zip(step.params, step.args, strict=True))
         values["part"] = part
         params = signature[step.action]

@@ -19,6 +19,7 @@ from kitpipe.ontology.workstation import Workstation
 Atom = tuple[str, tuple[str, ...]]
 COUNT_TYPE = "Count"
 SKU_TYPE = "StockKeepingUnit"
+SLOT_TYPE = "PartRefAndPose"
 
 # The classes whose objects hold others as far as planning is concerned: the first of them
 # met going up an object's RefObject chain is where the object "is".
@@ -44,12 +45,12 @@ def count_name(n: int) -> str:
 class CountedParts:
     """What the counted encoding leaves out, to map its plans back to named parts.
 
-    ``stock``: for each (vessel, SKU), its parts in workstation order; ``wanted``: for each goal
-    (kit, SKU), the parts the goal puts there.
+    ``stock``: for each (vessel, SKU), its parts in workstation order; ``wanted``: for each slot
+    of each new kit, (kit, slot, part): the part the goal puts there.
     """
 
     stock: tuple[tuple[str, str, tuple[str, ...]], ...]
-    wanted: tuple[tuple[str, str, tuple[str, ...]], ...]
+    wanted: tuple[tuple[str, str, str], ...]
 
 
 @dataclass(frozen=True)
@@ -103,8 +104,25 @@ class _World:
                 out.append((n, where))
         return out
 
+    def inner_tray(self, name: str) -> bool:
+        """A PartsTray of a PartsTrayWithParts: a piece of that vessel, not a vessel itself."""
+        if not self.ws.is_a(name, "PartsTray"):
+            return False
+        where = self.container(name)
+        return where is not None and self.ws.is_a(where, "PartsTrayWithParts")
+
     def vessels(self) -> list[str]:
-        return [n for n in self.names if any(self.ws.is_a(n, c) for c in _VESSELS)]
+        return [
+            n
+            for n in self.names
+            if any(self.ws.is_a(n, c) for c in _VESSELS) and not self.inner_tray(n)
+        ]
+
+    def skus(self) -> list[str]:
+        """The SKUs of the kit trays and parts (the others play no part in planning)."""
+        used = {self.ws.object(n).sku for n in self.names if self.ws.is_a(n, "KitTray")}
+        used |= {self.ws.object(n).sku for n in self.names if self.ws.is_a(n, "Part")}
+        return [s for s in self.ws.skus if s in used]
 
     def part_vessel(self, part: str) -> str | None:
         where = self.container(part)
@@ -176,12 +194,11 @@ def _holder_empty(w: _World) -> Sequence[tuple[str, ...]]:
 
 
 def _handles_sku(w: _World) -> Sequence[tuple[str, ...]]:
-    return [
-        (e, s)
-        for s, sku in w.ws.skus.items()
-        for e in sku.end_effectors
-        if w.is_a(e, "EndEffector")
-    ]
+    skus = w.skus()
+    out: list[tuple[str, ...]] = []
+    for s in skus:
+        out += [(e, s) for e in w.ws.skus[s].end_effectors if w.is_a(e, "EndEffector")]
+    return out
 
 
 def _sku_of(cls: str) -> Rule:
@@ -240,21 +257,45 @@ def _vessel_stock(w: _World) -> Sequence[tuple[str, ...]]:
     return [(v, s, count_name(len(parts))) for (v, s), parts in _stock(w).items()]
 
 
-def _missing(w: _World) -> dict[tuple[str, str], int]:
-    out: dict[tuple[str, str], int] = {}
+def _slot_sources(w: _World) -> list[tuple[str, str, str, str]]:
+    """(kit, slot, vessel, part) for each slot of each new kit of the goal."""
+    out = []
     for k in w.new_kits():
-        for sku, n in w.design_counts(k).items():
-            out[(k.kit, sku)] = n
+        for slot, part in k.parts:
+            vessel = w.part_vessel(part) if part in w.solid else None
+            if vessel is None:
+                raise PddlError(
+                    "the counted encoding needs the goal's parts in parts vessels "
+                    f"(the initial state has {part!r} elsewhere)",
+                    name=k.kit,
+                )
+            out.append((k.kit, slot, vessel, part))
     return out
 
 
-def _kit_missing(w: _World) -> Sequence[tuple[str, ...]]:
-    return [(k, s, count_name(n)) for (k, s), n in _missing(w).items()]
+def _kit_slot_empty(w: _World) -> Sequence[tuple[str, ...]]:
+    return [(kit, slot) for kit, slot, _, _ in _slot_sources(w)]
+
+
+def _kit_slot_source(w: _World) -> Sequence[tuple[str, ...]]:
+    return [(kit, slot, vessel) for kit, slot, vessel, _ in _slot_sources(w)]
+
+
+def _slot_sku(w: _World) -> Sequence[tuple[str, ...]]:
+    out: dict[str, str] = {}
+    for k in w.new_kits():
+        design = w.ws.kit_designs.get(k.design)
+        if design is not None:
+            out.update((slot.name, slot.sku) for slot in design.slots)
+    return list(out.items())
+
+
+def _slots(w: _World) -> list[str]:
+    return [slot for slot, _ in _slot_sku(w)]
 
 
 def _max_count(w: _World) -> int:
-    numbers = [len(parts) for parts in _stock(w).values()] + list(_missing(w).values())
-    return max(numbers, default=0)
+    return max((len(parts) for parts in _stock(w).values()), default=0)
 
 
 def _count_next(w: _World) -> Sequence[tuple[str, ...]]:
@@ -294,7 +335,10 @@ INIT_RULES: dict[str, Rule] = {
     "count-next": _count_next,
     "robot-found-part-of": _never,
     "robot-holds-part-of": _holds_part_of,
-    "kit-missing": _kit_missing,
+    "kit-slot-empty": _kit_slot_empty,
+    "kit-slot-filled": _never,
+    "slot-sku": _slot_sku,
+    "kit-slot-source": _kit_slot_source,
 }
 
 
@@ -306,10 +350,11 @@ def _numeric_init(w: _World, domain: Domain) -> list[tuple[str, tuple[str, ...],
         for (v, _), parts in _stock(w).items():
             counts[v] = counts.get(v, 0) + len(parts)
         out += [("parts-in-vessel", (v,), float(counts.get(v, 0))) for v in w.vessels()]
+    capacities = [(k.kit, s, n) for k in w.new_kits() for s, n in w.design_counts(k).items()]
     if "kit-capacity" in wanted:
-        out += [("kit-capacity", (k, s), float(n)) for (k, s), n in _missing(w).items()]
+        out += [("kit-capacity", (k, s), float(n)) for k, s, n in capacities]
     if "kit-quantity" in wanted:
-        out += [("kit-quantity", (k, s), 0.0) for (k, s) in _missing(w)]
+        out += [("kit-quantity", (k, s), 0.0) for k, s, _ in capacities]
     for box in w.of("LargeBoxWithKits"):
         kits = [k for k, b in w.in_container("Kit", "LargeBoxWithKits") if b == box]
         if "kits-in-box" in wanted:
@@ -346,7 +391,7 @@ def _goal_atoms(w: _World, domain: Domain) -> list[Atom]:
         out.append(("kit-location-box", (k.kit, w.kit_box(k))))
         out.append(("kit-has-kit-tray", (k.kit, k.kit_tray)))
         if domain.variant == "counted":
-            out += [("kit-missing", (k.kit, s, count_name(0))) for s in w.design_counts(k)]
+            out += [("kit-slot-filled", (k.kit, slot)) for slot, _ in k.parts]
         else:
             for _, part in k.parts:
                 if part not in w.solid:
@@ -375,12 +420,14 @@ def problem_facts(ws: Workstation, goal: Goal, domain: Domain) -> ProblemFacts:
     objects: list[tuple[str, str]] = []
     for name in w.names:
         t = _type_of(w, name, domain.types)
-        if t is not None:
+        if t is not None and not w.inner_tray(name):
             objects.append((name, t))
     if SKU_TYPE in type_names:
-        objects += [(s, SKU_TYPE) for s in ws.skus]
+        objects += [(s, SKU_TYPE) for s in w.skus()]
     if "Kit" in type_names:
         objects += [(k.kit, "Kit") for k in w.new_kits()]
+    if SLOT_TYPE in type_names:
+        objects += [(slot, SLOT_TYPE) for slot in _slots(w)]
     if COUNT_TYPE in type_names:
         objects += [(count_name(i), COUNT_TYPE) for i in range(_max_count(w) + 1)]
     # 2. initial state: every predicate's rule
@@ -398,15 +445,9 @@ def problem_facts(ws: Workstation, goal: Goal, domain: Domain) -> ProblemFacts:
     goal_atoms = _goal_atoms(w, domain)
     counted = None
     if domain.variant == "counted":
-        wanted = []
-        for k in goal.kits:
-            by_sku: dict[str, list[str]] = {}
-            for _, part in k.parts:
-                by_sku.setdefault(ws.object(part).sku or "", []).append(part)
-            wanted += [(k.kit, s, tuple(parts)) for s, parts in by_sku.items()]
         counted = CountedParts(
             stock=tuple((v, s, tuple(parts)) for (v, s), parts in _stock(w).items()),
-            wanted=tuple(wanted),
+            wanted=tuple((kit, slot, part) for kit, slot, _, part in _slot_sources(w)),
         )
     return ProblemFacts(
         name=f"{ws.name}-{domain.variant}",
