@@ -1,0 +1,183 @@
+"""NIST's text CRCL: reading (documented grammar and the 2013 program's), writing."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from kitpipe.viewer.crcl import (
+    CloseGripper,
+    Dwell,
+    EndCanon,
+    InitCanon,
+    Message,
+    MoveStraightTo,
+    MoveThroughTo,
+    MoveTo,
+    OpenGripper,
+    Pose,
+    SetLengthUnits,
+    SetRelativeAcceleration,
+    StopMotion,
+    Unreadable,
+    iter_text_crcl,
+    load_program,
+    parse_text_crcl,
+    render_text_crcl,
+)
+
+NIST = Path("/work/shared/reference/nist/examples")
+COMMANDS1 = NIST / "commands1"
+DOWN = ((0.0, 0.0, -1.0), (1.0, 0.0, 0.0))
+
+
+def names(text: str, compat: bool = False) -> list[str]:
+    return [c.name for c in parse_text_crcl(text, compat=compat)]
+
+
+@pytest.mark.parametrize("compat", [False, True])
+def test_commands1_is_read_completely(compat: bool) -> None:
+    program = load_program(COMMANDS1, compat=compat)
+    kinds = [c.name for c in program]
+    # counted by hand in the file: 41 commands, 17 of them MoveThroughTo
+    assert len(kinds) == 41
+    assert kinds.count("MoveThroughTo") == 17
+    assert kinds.count("OpenGripper") == 7 and kinds.count("CloseGripper") == 6
+    assert not any(isinstance(c, Unreadable) for c in program)
+    first_move = program.commands[7]
+    assert isinstance(first_move, MoveThroughTo)
+    assert first_move.line == 9  # line 8 of the file is blank
+    assert first_move.poses == (
+        Pose((1.5, 1.0, 1.0), *DOWN),
+        Pose((1.5, 1.0, 0.0001), *DOWN),
+    )
+    assert program.commands[-1] == EndCanon(2)
+    assert program.commands[-1].line == 74
+
+
+def test_line_numbers_and_unreadable_lines_do_not_stop_reading() -> None:
+    text = "InitCanon()\n\nDwell(1.5)\nMoveStraightTo(87)\nFlyTo()\nEndCanon(0)\n"
+    program = parse_text_crcl(text)
+    assert [c.line for c in program] == [1, 3, 4, 5, 6]
+    bad = [c for c in program if isinstance(c, Unreadable)]
+    assert [b.text for b in bad] == ["MoveStraightTo(87)", "FlyTo()"]
+    assert program.commands[1] == Dwell(1.5)
+
+
+def test_documented_grammar_is_strict_about_trailing_text() -> None:
+    assert names("Dwell(1.0) extra\n") == ["Unreadable"]
+    assert names("OpenGripper(1)\n") == ["Unreadable"]
+    assert names("Dwell(1.0\n") == ["Unreadable"]
+
+
+def test_2013_program_accepts_a_number_without_closing_parenthesis() -> None:
+    # sscanf(" ( %lf ) %s") returns 1 once the number is read and ')' does not follow
+    assert parse_text_crcl("Dwell(1.0\n", compat=True).commands == (Dwell(1.0),)
+    assert parse_text_crcl("Dwell( 2 ; junk\n", compat=True).commands == (Dwell(2.0),)
+    # ... but not junk after the closing parenthesis
+    assert names("Dwell(1.0) extra\n", compat=True) == ["Unreadable"]
+
+
+def test_2013_program_matches_a_command_word_by_prefix() -> None:
+    # strncmp(line, name, length of the word on the line)
+    assert parse_text_crcl("Open()\n", compat=True).commands == (OpenGripper(),)
+    assert parse_text_crcl("Close()\n", compat=True).commands == (CloseGripper(),)
+    assert names("Open()\n") == ["Unreadable"]
+
+
+def test_length_unit_names() -> None:
+    # the documents name "mm"; the 2013 parser only knows "millimeter"
+    assert parse_text_crcl('SetLengthUnits("mm")\n').commands == (SetLengthUnits("millimeter"),)
+    assert names('SetLengthUnits("mm")\n', compat=True) == ["Unreadable"]
+    for unit in ("meter", "millimeter", "inch"):
+        for compat in (False, True):
+            text = f'SetLengthUnits("{unit}")\n'
+            assert parse_text_crcl(text, compat=compat).commands == (SetLengthUnits(unit),)
+    assert names('SetLengthUnits("foot")\n') == ["Unreadable"]
+    assert names('SetAngleUnits("grad")\n', compat=True) == ["Unreadable"]
+
+
+def test_commands_only_documented_are_unreadable_for_the_2013_program() -> None:
+    assert parse_text_crcl("StopMotion(1)\n").commands == (StopMotion(1),)
+    assert names("StopMotion(1)\n", compat=True) == ["Unreadable"]
+    assert names('SetCoordinateFrame("Workstation")\n') == ["SetCoordinateFrame"]
+
+
+def test_move_through_to_with_poses_broken_anywhere_in_documented_grammar() -> None:
+    text = (
+        "MoveThroughTo({{{1,2,3},{0,0,-1},\n{1,0,0}}, {{4,5,6},{0,0,-1},{1,0,0}}}, 2)\n"
+        "InitCanon()\n"
+    )
+    program = parse_text_crcl(text)
+    assert program.commands == (
+        MoveThroughTo((Pose((1.0, 2.0, 3.0), *DOWN), Pose((4.0, 5.0, 6.0), *DOWN))),
+        InitCanon(),
+    )
+    assert program.commands[1].line == 3
+    # the 2013 program wants exactly one pose per line, each line but the last ending in a comma
+    assert names(text, compat=True) == ["Unreadable", "Unreadable", "InitCanon"]
+
+
+def test_bad_move_through_to_is_one_parse_error_and_reading_goes_on() -> None:
+    text = (
+        "MoveThroughTo({ {{1,1,1}, {0,0,-1}, {1,0,0}},\n"
+        "  {{2,2,2}, {0,0,-1}, {1,0,0}} }, 3)\n"  # says 3 poses, lists 2
+        "Dwell(1)\n"
+    )
+    for compat in (False, True):
+        program = parse_text_crcl(text, compat=compat)
+        assert [c.name for c in program] == ["Unreadable", "Dwell"]
+        assert program.commands[0].line == 1 and program.commands[1].line == 3
+    unclosed = "MoveThroughTo({ {{1,1,1}, {0,0,-1}, {1,0,0}},\nDwell(1)\n"
+    assert names(unclosed) == ["Unreadable", "Dwell"]
+
+
+def test_message_and_pose_commands() -> None:
+    text = 'Message("take part b")\nMoveTo({{-0.03, 1.62, -0.25}, {0, 0, 1}, {1, 0, 0}})\n'
+    assert parse_text_crcl(text).commands == (
+        Message("take part b"),
+        MoveTo(Pose((-0.03, 1.62, -0.25), (0.0, 0.0, 1.0), (1.0, 0.0, 0.0))),
+    )
+
+
+def test_nist_test_plan_of_figure_11() -> None:
+    # NIST.IR.7942 figure 11: "The MoveStraightTo(87) command in Figure 11 causes a parse error"
+    text = (
+        'InitCanon()\nSetLengthUnits("meter")\nCloseGripper()\nCloseToolChanger()\nDwell(1.7)\n'
+        'Message("This message is false")\nSetRelativeSpeed(50.0)\nSetAbsoluteSpeed(3.8)\n'
+        "MoveThroughTo({{{5,0,2}, {0,0,1}, {1,0,0}},\n    {{5,8,2}, {0,0,1}, {1,0,0}},\n"
+        "    {{7,8,2}, {0,0,1}, {1,0,0}}}, 3)\nMoveStraightTo({{4,8,2}, {0,0,1}, {1,0,0}})\n"
+        "MoveTo({{9,8,2}, {0,0,1}, {1,0,0}})\nOpenGripper()\nOpenToolChanger()\n"
+        'SetAbsoluteAcceleration(0.95)\nSetAngleUnits("degree")\nSetEndAngleTolerance(1.3)\n'
+        'SetEndPointTolerance(0.4)\nSetIntermediatePointTolerance(10.734)\nSetLengthUnits("mm")\n'
+        "SetRelativeAcceleration(0.8)\nSetRelativeSpeed(0.75)\nSetRelativeAcceleration(-110)\n"
+        "MoveStraightTo(87)\nEndCanon(2)\n"
+    )
+    program = parse_text_crcl(text)
+    unreadable = [c for c in program if isinstance(c, Unreadable)]
+    assert [u.text for u in unreadable] == ["MoveStraightTo(87)"]
+    assert SetRelativeAcceleration(-110.0) in program.commands
+    assert isinstance(program.commands[9], MoveStraightTo)
+    assert len(program) == 24
+
+
+@pytest.mark.parametrize("compat", [False, True])
+def test_render_then_read_gives_the_same_commands(compat: bool) -> None:
+    program = load_program(COMMANDS1)
+    text = render_text_crcl(program)
+    assert parse_text_crcl(text, compat=compat).commands == program.commands
+    # NIST's own layout: one pose per line
+    assert "MoveThroughTo({ {{1.5,1,1}, {0,0,-1}, {1,0,0}},\n  {{1.5,1,0.0001}" in text
+
+
+def test_streaming_reader_takes_lines_lazily() -> None:
+    def lines():
+        yield "InitCanon()\n"
+        for _ in range(3):
+            yield "OpenGripper()\n"
+        raise AssertionError("read too far")  # never reached: only four commands are taken
+
+    it = iter_text_crcl(lines())
+    taken = [next(it) for _ in range(4)]
+    assert [c.name for c in taken] == ["InitCanon"] + ["OpenGripper"] * 3
