@@ -394,6 +394,7 @@ class _Individual:
     classes: list[tuple[str, int]] = field(default_factory=list)
     # (property, object individual name or literal, line), in file order
     assertions: list[tuple[str, str | Literal, int]] = field(default_factory=list)
+    declared_at: int | None = None  # the line of its Declaration, else of its ClassAssertion
 
 
 _IGNORED_AXIOMS = frozenset(
@@ -436,7 +437,8 @@ def _individuals(doc: FunctionalDocument, source: str | Path) -> dict[str, _Indi
         if head == "Declaration":
             inner = args[0] if len(args) == 1 else None
             if isinstance(inner, Expr) and inner.head == "NamedIndividual" and inner.args:
-                individual(inner.args[0], axiom)
+                declared = individual(inner.args[0], axiom)
+                declared.declared_at = declared.declared_at or axiom.line
                 continue
             if isinstance(inner, Expr) and inner.head in _DECLARED_KINDS:
                 continue
@@ -447,7 +449,9 @@ def _individuals(doc: FunctionalDocument, source: str | Path) -> dict[str, _Indi
             )
         if head == "ClassAssertion":
             cls = entity(args[0], axiom, "a class")
-            individual(args[1], axiom).classes.append((cls, axiom.line))
+            typed = individual(args[1], axiom)
+            typed.classes.append((cls, axiom.line))
+            typed.declared_at = typed.declared_at or axiom.line
         elif head == "ObjectPropertyAssertion":
             prop_arg, subject, target = args
             if isinstance(prop_arg, Expr) and prop_arg.head == "ObjectInverseOf":
@@ -472,6 +476,8 @@ def _individuals(doc: FunctionalDocument, source: str | Path) -> dict[str, _Indi
             raise OntologyError(
                 f"unsupported axiom {head}(...) in an instance file", path=source, line=axiom.line
             )
+    for ind in found.values():
+        ind.line = ind.declared_at or ind.line
     return found
 
 
@@ -498,6 +504,7 @@ class _Mapper:
         self.container: dict[str, tuple[str, str]] = {}  # nested individual -> (parent, element)
         self.names: set[str] = set(individuals)
         self.lines: dict[str, int] = {}  # every name in the tree -> line in the OWL file
+        self.element_lines: dict[tuple[str, str], int] = {}  # (individual, element) -> line
         self.order = {name: i for i, name in enumerate(individuals)}
 
     def error(self, ind: _Individual, message: str, line: int | None = None) -> OntologyError:
@@ -559,7 +566,9 @@ class _Mapper:
     # -- the tree
     def root(self) -> Node:
         for ind in self.inds.values():
-            self.cls[ind.name] = self.class_of(ind)
+            if ind.classes or ind.assertions or ind.declared_at:
+                self.cls[ind.name] = self.class_of(ind)
+            # else only named by a property: a reference kitpipe checks once the tree is built
         roots = [n for n, c in self.cls.items() if c == self.schema.root_class]
         if len(roots) != 1:
             raise OntologyError(
@@ -567,8 +576,8 @@ class _Mapper:
                 path=self.source,
             )
         self.fields: dict[str, list[tuple[str, str | Literal, int]]] = {}
-        for ind in self.inds.values():
-            self.fields[ind.name] = self.collect(ind)
+        for name in self.cls:
+            self.fields[name] = self.collect(self.inds[name])
         root = self.root_name = roots[0]
         attach = self.attach_loose(root)
         return self.build(root, frozenset(), extra=attach)
@@ -589,6 +598,8 @@ class _Mapper:
                 expected = "a literal" if kind == "data" else "an individual"
                 raise self.error(ind, f"{prop} expects {expected}", line)
             if kind == "object" and isinstance(value, str):
+                if value not in self.cls:
+                    raise self.error(ind, f"{prop} names {value!r}, which is not in the file", line)
                 if value == ind.name:
                     raise self.error(ind, f"{prop} names the individual itself", line)
                 previous = self.container.get(value)
@@ -601,6 +612,7 @@ class _Mapper:
                     )
                 self.container[value] = (ind.name, element)
             out.append((element, value, line))
+            self.element_lines.setdefault((ind.name, element), line)
         return out
 
     def attach_loose(self, root: str) -> list[tuple[str, str, int]]:
@@ -609,7 +621,7 @@ class _Mapper:
         filled = {element for element, _, _ in self.fields[root]}
         out: list[tuple[str, str, int]] = []
         for name, ind in self.inds.items():
-            if name == root or name in self.container:
+            if name == root or name in self.container or name not in self.cls:
                 continue
             cls = self.cls[name]
             candidates = [
@@ -766,6 +778,8 @@ def _validate_mapped(
     root: Node, mapper: _Mapper, schema: KittingSchema, source: str | Path
 ) -> None:
     """The mapped tree must be valid kitting.xsd; an error names the individual and its line."""
+    from lxml import etree
+
     from kitpipe.ontology import nist_xml
 
     text = nist_xml.render_kitting_xml(root, schema=schema).encode("utf-8")
@@ -776,16 +790,18 @@ def _validate_mapped(
     err = xsd.error_log[0]
     element = next((e for e in doc.iter() if e.sourceline == err.line), None)
     name: str | None = None
+    tag = etree.QName(element).localname if element is not None else ""
     while element is not None and name is None:
         child = element.find(f"{{{nist_xml.KITTING_XML_NS}}}Name")
         name = child.text if child is not None else None
         element = element.getparent()
     path = nist_xml.readable_path(doc, err.path or "")
     message = err.message.replace(f"{{{nist_xml.KITTING_XML_NS}}}", "")
+    line = mapper.element_lines.get((name or "", tag)) or mapper.lines.get(name or "")
     raise OntologyError(
         f"not valid against kitting.xsd once mapped, at {path}: {message}",
         path=source,
-        line=mapper.lines.get(name) if name else None,
+        line=line,
         name=name,
     )
 

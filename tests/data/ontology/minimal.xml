@@ -1,0 +1,357 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!-- A small valid kitting workstation, pruned from NIST's kittingInstancesInit1.xml: one parts
+     tray with one part, one gripper in its holder, one kit design with one slot. -->
+<KittingWorkstation xmlns="urn:kitting" xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" xsi:schemaLocation="urn:kitting kitting.xsd">
+  <Name>ws</Name>
+  <PrimaryLocation xsi:type="RelativeLocationInType">
+    <Name>relative_location_in_1</Name>
+    <RefObject>ws</RefObject>
+    <Description>The  KittingWorkstation is in ws</Description>
+  </PrimaryLocation>
+  <AngleUnit>degree</AngleUnit>
+  <ChangingStation>
+    <Name>changing_station_1</Name>
+    <PrimaryLocation xsi:type="PoseOnlyLocationType">
+      <Name>changing_station_pose</Name>
+      <RefObject>ws</RefObject>
+      <Point>
+        <Name>changing_station_point</Name>
+        <X>8.500000</X>
+        <Y>1.000000</Y>
+        <Z>0.000000</Z>
+      </Point>
+      <XAxis>
+        <Name>changing_station_x_axis</Name>
+        <I>1.000000</I>
+        <J>0.000000</J>
+        <K>0.000000</K>
+      </XAxis>
+      <ZAxis>
+        <Name>changing_station_z_axis</Name>
+        <I>0.000000</I>
+        <J>0.000000</J>
+        <K>1.000000</K>
+      </ZAxis>
+    </PrimaryLocation>
+    <Base>
+      <Name>changing_station_base</Name>
+      <PrimaryLocation xsi:type="PoseOnlyLocationType">
+        <Name>changing_station_base_pose</Name>
+        <RefObject>changing_station_1</RefObject>
+        <Point>
+          <Name>changing_station_base_point</Name>
+          <X>0.000000</X>
+          <Y>0.000000</Y>
+          <Z>0.000000</Z>
+        </Point>
+        <XAxis>
+          <Name>changing_station_base_x_axis</Name>
+          <I>1.000000</I>
+          <J>0.000000</J>
+          <K>0.000000</K>
+        </XAxis>
+        <ZAxis>
+          <Name>changing_station_base_z_axis</Name>
+          <I>0.000000</I>
+          <J>0.000000</J>
+          <K>1.000000</K>
+        </ZAxis>
+      </PrimaryLocation>
+      <InternalShape xsi:type="BoxyShapeType">
+        <Name>shape_changing_station_base</Name>
+        <Description>Shape of base of changing station</Description>
+        <Length>0.420000</Length>
+        <Width>0.100000</Width>
+        <Height>0.500000</Height>
+        <HasTop>true</HasTop>
+      </InternalShape>
+    </Base>
+    <EndEffectorHolders>
+      <Name>part_gripper_holder</Name>
+      <PrimaryLocation xsi:type="PoseOnlyLocationType">
+        <Name>part_gripper_holder_pose</Name>
+        <RefObject>changing_station_1</RefObject>
+        <Point>
+          <Name>part_gripper_holder_point</Name>
+          <X>0.250000</X>
+          <Y>0.000000</Y>
+          <Z>0.499910</Z>
+        </Point>
+        <XAxis>
+          <Name>part_gripper_holder_x_axis</Name>
+          <I>1.000000</I>
+          <J>0.000000</J>
+          <K>0.000000</K>
+        </XAxis>
+        <ZAxis>
+          <Name>part_gripper_holder_z_axis</Name>
+          <I>0.000000</I>
+          <J>0.000000</J>
+          <K>1.000000</K>
+        </ZAxis>
+      </PrimaryLocation>
+      <InternalShape xsi:type="BoxyShapeType">
+        <Name>shape_gripper_holder_1</Name>
+        <Description>Shape of gripper holder 1</Description>
+        <Length>0.080000</Length>
+        <Width>0.080000</Width>
+        <Height>0.001000</Height>
+        <HasTop>true</HasTop>
+      </InternalShape>
+      <EndEffector xsi:type="VacuumEffectorSingleCupType">
+        <Name>part_gripper</Name>
+        <PrimaryLocation xsi:type="PoseOnlyLocationType">
+          <Name>part_gripper_pose</Name>
+          <RefObject>part_gripper_holder</RefObject>
+          <Point>
+            <Name>part_gripper_point</Name>
+            <X>0.000000</X>
+            <Y>0.000000</Y>
+            <Z>0.000000</Z>
+          </Point>
+          <XAxis>
+            <Name>part_gripper_x_axis</Name>
+            <I>1.000000</I>
+            <J>0.000000</J>
+            <K>0.000000</K>
+          </XAxis>
+          <ZAxis>
+            <Name>part_gripper_z_axis</Name>
+            <I>0.000000</I>
+            <J>0.000000</J>
+            <K>-1.000000</K>
+          </ZAxis>
+        </PrimaryLocation>
+        <Description>small single cup vacuum effector</Description>
+        <Weight>0.010000</Weight>
+        <MaximumLoadWeight>0.400000</MaximumLoadWeight>
+        <CupDiameter>0.040000</CupDiameter>
+        <Length>0.025000</Length>
+      </EndEffector>
+    </EndEffectorHolders>
+  </ChangingStation>
+  <KitDesign>
+    <Name>kit_design_a1</Name>
+    <KitTraySkuName>sku_kit_tray</KitTraySkuName>
+    <PartRefAndPose>
+      <Name>part_ref_and_pose_kit_a2b1c1_a_1</Name>
+      <SkuName>sku_part_a</SkuName>
+      <Point>
+        <Name>point_kit_a2b1c1_a_1</Name>
+        <X>-0.140000</X>
+        <Y>0.070000</Y>
+        <Z>0.000000</Z>
+      </Point>
+      <XAxis>
+        <Name>x_axis_kit_a2b1c1_a_1</Name>
+        <I>1.000000</I>
+        <J>0.000000</J>
+        <K>0.000000</K>
+      </XAxis>
+      <ZAxis>
+        <Name>z_axis_kit_a2b1c1_a_1</Name>
+        <I>0.000000</I>
+        <J>0.000000</J>
+        <K>1.000000</K>
+      </ZAxis>
+    </PartRefAndPose>
+  </KitDesign>
+  <LengthUnit>meter</LengthUnit>
+  <Object xsi:type="PartsTrayWithPartsType">
+    <Name>part_a_supply</Name>
+    <PrimaryLocation xsi:type="PoseOnlyLocationType">
+      <Name>part_a_supply_pose</Name>
+      <RefObject>ws</RefObject>
+      <Point>
+        <Name>part_a_supply_point</Name>
+        <X>5.500000</X>
+        <Y>1.000000</Y>
+        <Z>0.000000</Z>
+      </Point>
+      <XAxis>
+        <Name>part_a_supply_x_axis</Name>
+        <I>1.000000</I>
+        <J>0.000000</J>
+        <K>0.000000</K>
+      </XAxis>
+      <ZAxis>
+        <Name>part_a_supply_z_axis</Name>
+        <I>0.000000</I>
+        <J>0.000000</J>
+        <K>1.000000</K>
+      </ZAxis>
+    </PrimaryLocation>
+    <PartsTray>
+      <Name>part_a_tray</Name>
+      <PrimaryLocation xsi:type="PoseOnlyLocationType">
+        <Name>part_a_tray_pose</Name>
+        <RefObject>part_a_supply</RefObject>
+        <Point>
+          <Name>part_a_tray_point</Name>
+          <X>0.000000</X>
+          <Y>0.000000</Y>
+          <Z>0.000000</Z>
+        </Point>
+        <XAxis>
+          <Name>part_a_tray_x_axis</Name>
+          <I>1.000000</I>
+          <J>0.000000</J>
+          <K>0.000000</K>
+        </XAxis>
+        <ZAxis>
+          <Name>part_a_tray_z_axis</Name>
+          <I>0.000000</I>
+          <J>0.000000</J>
+          <K>1.000000</K>
+        </ZAxis>
+      </PrimaryLocation>
+      <SkuName>sku_parts_tray</SkuName>
+      <SerialNumber>6</SerialNumber>
+    </PartsTray>
+    <Part>
+      <Name>part_a_1</Name>
+      <PrimaryLocation xsi:type="PoseLocationInType">
+        <Name>part_a_1_pose</Name>
+        <RefObject>part_a_supply</RefObject>
+        <Point>
+          <Name>part_a_1_point</Name>
+          <X>0.159000</X>
+          <Y>0.100000</Y>
+          <Z>0.000100</Z>
+        </Point>
+        <XAxis>
+          <Name>part_a_1_x_axis</Name>
+          <I>1.000000</I>
+          <J>0.000000</J>
+          <K>0.000000</K>
+        </XAxis>
+        <ZAxis>
+          <Name>part_a_1_z_axis</Name>
+          <I>0.000000</I>
+          <J>0.000000</J>
+          <K>1.000000</K>
+        </ZAxis>
+      </PrimaryLocation>
+      <SkuName>sku_part_a</SkuName>
+      <SerialNumber>a1</SerialNumber>
+    </Part>
+  </Object>
+  <Robot>
+    <Name>robot_1</Name>
+    <PrimaryLocation xsi:type="PoseOnlyLocationType">
+      <Name>robot_pose</Name>
+      <RefObject>ws</RefObject>
+      <Point>
+        <Name>robot_point</Name>
+        <X>0.250000</X>
+        <Y>0.000000</Y>
+        <Z>2.000000</Z>
+      </Point>
+      <XAxis>
+        <Name>robot_x_axis</Name>
+        <I>1.000000</I>
+        <J>0.000000</J>
+        <K>0.000000</K>
+      </XAxis>
+      <ZAxis>
+        <Name>robot_z_axis</Name>
+        <I>0.000000</I>
+        <J>0.000000</J>
+        <K>-1.000000</K>
+      </ZAxis>
+    </PrimaryLocation>
+    <Description>this is the robot</Description>
+    <MaximumLoadWeight>7.000000</MaximumLoadWeight>
+    <WorkVolume>
+      <Name>box_volume_1</Name>
+      <MaximumPoint>
+        <Name>point_max</Name>
+        <X>1.000000</X>
+        <Y>1.000000</Y>
+        <Z>2.000000</Z>
+      </MaximumPoint>
+      <MinimumPoint>
+        <Name>point_min</Name>
+        <X>-1.000000</X>
+        <Y>-1.000000</Y>
+        <Z>0.000000</Z>
+      </MinimumPoint>
+    </WorkVolume>
+  </Robot>
+  <Sku>
+    <Name>sku_part_a</Name>
+    <Description>SKU for Part A</Description>
+    <Shape xsi:type="BoxyShapeType">
+      <Name>shape_part_a</Name>
+      <Description>Shape of PartA</Description>
+      <Length>0.100000</Length>
+      <Width>0.080000</Width>
+      <Height>0.150000</Height>
+      <HasTop>true</HasTop>
+    </Shape>
+    <Weight>0.180000</Weight>
+    <EndEffectorName>part_gripper</EndEffectorName>
+  </Sku>
+  <Sku>
+    <Name>sku_kit_tray</Name>
+    <Description>SKU for KitTrays</Description>
+    <Shape xsi:type="BoxyShapeType">
+      <Name>shape_kit_tray</Name>
+      <Description>Shape of KitTrays</Description>
+      <Length>0.500000</Length>
+      <Width>0.300000</Width>
+      <Height>0.150000</Height>
+      <HasTop>false</HasTop>
+    </Shape>
+    <Weight>0.200000</Weight>
+    <EndEffectorName>part_gripper</EndEffectorName>
+  </Sku>
+  <Sku>
+    <Name>sku_parts_tray</Name>
+    <Description>SKU for PartsTrays</Description>
+    <Shape xsi:type="BoxyShapeType">
+      <Name>shape_parts_tray</Name>
+      <Description>Shape of PartsTrays</Description>
+      <Length>0.600000</Length>
+      <Width>0.300000</Width>
+      <Height>0.200000</Height>
+      <HasTop>false</HasTop>
+    </Shape>
+    <Weight>0.200000</Weight>
+    <EndEffectorName>part_gripper</EndEffectorName>
+  </Sku>
+  <WeightUnit>kilogram</WeightUnit>
+  <WorkTable>
+    <Name>work_table_1</Name>
+    <PrimaryLocation xsi:type="PoseOnlyLocationType">
+      <Name>work_table_pose</Name>
+      <RefObject>ws</RefObject>
+      <Point>
+        <Name>work_table_point</Name>
+        <X>4.000000</X>
+        <Y>1.000000</Y>
+        <Z>0.000000</Z>
+      </Point>
+      <XAxis>
+        <Name>work_table_x_axis</Name>
+        <I>1.000000</I>
+        <J>0.000000</J>
+        <K>0.000000</K>
+      </XAxis>
+      <ZAxis>
+        <Name>work_table_z_axis</Name>
+        <I>0.000000</I>
+        <J>0.000000</J>
+        <K>1.000000</K>
+      </ZAxis>
+    </PrimaryLocation>
+    <InternalShape xsi:type="BoxyShapeType">
+      <Name>shape_work_table</Name>
+      <Description>Shape of the work table</Description>
+      <Length>1.600000</Length>
+      <Width>0.800000</Width>
+      <Height>0.500000</Height>
+      <HasTop>true</HasTop>
+    </InternalShape>
+  </WorkTable>
+</KittingWorkstation>
