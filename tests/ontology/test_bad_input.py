@@ -166,12 +166,14 @@ def test_nist_owl_unknown_class_or_property(
 def test_nist_owl_dangling_reference(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     path = changed(
         NIST_INIT_OWL,
-        "ObjectPropertyAssertion(:hasSkuObject_Sku :part_c_1 :stock_keeping_unit_part_c)",
-        "ObjectPropertyAssertion(:hasSkuObject_Sku :part_c_1 :stock_keeping_unit_part_q)",
+        "(:hasKitDesign_KitTraySku :kit_design_a2b1c1 :stock_keeping_unit_kit_tray)",
+        "(:hasKitDesign_KitTraySku :kit_design_a2b1c1 :stock_keeping_unit_kit_trey)",
         tmp_path,
     )
     code, out, err = inspect(path, capsys)
-    assert_one_line_error(code, out, err, "part_c_1: SkuName names 'stock_keeping_unit_part_q'")
+    assert_one_line_error(
+        code, out, err, "kit_design_a2b1c1: KitTraySkuName names 'stock_keeping_unit_kit_trey'"
+    )
 
 
 @pytest.fixture
