@@ -295,3 +295,17 @@ def test_small_fixture_files_fail_with_their_line() -> None:
         load_workstation(unknown_property)
     assert info.value.line == _line_of(unknown_property.read_text(), ":hasRobot_Colour")
     assert info.value.name == "robot_1"
+
+
+def test_a_bad_value_is_reported_at_its_assertion() -> None:
+    text = nist_owl_text()
+    old = 'DataPropertyAssertion(:hasPoint_X :part_a_1_point "0.159000"^^xsd:decimal)'
+    new = 'DataPropertyAssertion(:hasPoint_X :part_a_1_point "abc"^^xsd:decimal)'
+    assert old in text
+    bad = text.replace(old, new)
+    with pytest.raises(OntologyError) as info:
+        parse_nist_owl(bad, source="bad.owl")
+    assert info.value.line == _line_of(bad, new)
+    assert info.value.name == "part_a_1_point"
+    assert "'abc' is not a valid value of the atomic type 'xs:decimal'" in str(info.value)
+    assert "/KittingWorkstation/Object[3]/Part[1]/PrimaryLocation/Point/X" in str(info.value)
