@@ -169,6 +169,8 @@ class Simulator:
         self.changer_open = False
         self.index = 0  # commands seen so far
         self.message = ""  # error or warning of the last command
+        self.robot_dirty = False  # the robot moved since its poses were last computed
+        self._targets: dict[int, tuple[Pose, float, tuple[Vec3, Vec3, Vec3]]] = {}
         # the controlled pose
         w = self.world
         robot = w.things[w.robot]
@@ -228,16 +230,20 @@ class Simulator:
             if after is not None:
                 after(cmd)
             cmd = nxt
+        self.fresh()
 
     def execute(self, cmd: Command, *, last: bool = False) -> None:
         """Execute one command (``last``: it is the last command of the program)."""
         self.message = ""
         first = self.index == 0
         self.index += 1
-        handler = self._dispatch.get(type(cmd))
+        kind = type(cmd)
+        handler = self._dispatch.get(kind)
         if handler is None:
             raise EvaluationError(f"no simulation for {cmd.name}", line=cmd.line)
-        if self.compat:
+        if self.state == READY and kind is not InitCanon and kind is not EndCanon:
+            handler(cmd)  # the common case: a command in sequence
+        elif self.compat:
             self._sequence_compat(cmd, handler)
         else:
             self._sequence_documented(cmd, handler, first, last)
@@ -430,6 +436,10 @@ class Simulator:
         self._move(cmd, cmd.poses)
 
     def _target(self, cmd: Command, pose: Pose) -> tuple[Vec3, Vec3, Vec3]:
+        """The commanded pose in millimeters with unit axes (remembered per pose object)."""
+        hit = self._targets.get(id(pose))
+        if hit is not None and hit[0] is pose and hit[1] == self.length_factor:
+            return hit[2]
         z = _normalized(pose.z_axis, "Z", cmd)
         x = _normalized(pose.x_axis, "X", cmd)
         if abs(x[0] * z[0] + x[1] * z[1] + x[2] * z[2]) > ORTHOGONALITY_TOLERANCE:
@@ -439,7 +449,11 @@ class Simulator:
             )
         f = self.length_factor
         p = pose.point
-        return (p[0] * f, p[1] * f, p[2] * f), x, z
+        target = ((p[0] * f, p[1] * f, p[2] * f), x, z)
+        if len(self._targets) >= 4096:
+            self._targets.clear()
+        self._targets[id(pose)] = (pose, f, target)
+        return target
 
     def _rotation_rate(self) -> float:
         """Gripper rotation speed (rad/s) at the current speed setting."""
@@ -448,21 +462,25 @@ class Simulator:
 
     def _move(self, cmd: Command, poses: tuple[Pose, ...]) -> None:
         errors = 0
-        if self.speed == 0.0:
+        speed = self.speed
+        if speed == 0.0:
             self.message = "Error: motion with robot speed set to zero; speed for move reset"
             errors += 1
+            speed = ROBOT_MAX_SPEED / 10.0  # the viewer takes 10 x distance / maximum speed
         w = self.world
         effector = w.things.get(w.robot_effector) if w.robot_effector else None
         length = effector.length if effector is not None else 0.0
-        speed = self.speed if self.speed > 0 else ROBOT_MAX_SPEED / 10.0
         a, ax, az = self.now, self.now_x, self.now_z
-        trans_time = 0.0
         quill_path = 0.0
         rot_time = 0.0
+        total_dist = 0.0
+        total_time = 0.0
+        sqrt = math.sqrt
         for pose in poses:
             b, bx, bz = self._target(cmd, pose)
-            dist = math.sqrt((b[0] - a[0]) ** 2 + (b[1] - a[1]) ** 2 + (b[2] - a[2]) ** 2)
-            z_time = x_time = 0.0
+            dx, dy, dz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+            dist = sqrt(dx * dx + dy * dy + dz * dz)
+            leg_rot = 0.0
             if effector is None:
                 if bx != (1.0, 0.0, 0.0) or bz != (0.0, 0.0, -1.0):
                     self.message = (
@@ -472,24 +490,26 @@ class Simulator:
                     errors += 1
                     bx, bz = (1.0, 0.0, 0.0), (0.0, 0.0, -1.0)
                 q_dist = dist
+            elif az == bz:
+                q_dist = dist  # the quill moves as the controlled point does
+                if ax != bx:
+                    leg_rot = max(self._rotation_times(ax, az, bx, bz))
             else:
-                qa = (a[0] - length * az[0], a[1] - length * az[1], a[2] - length * az[2])
-                qb = (b[0] - length * bz[0], b[1] - length * bz[1], b[2] - length * bz[2])
-                q_dist = math.sqrt(
-                    (qb[0] - qa[0]) ** 2 + (qb[1] - qa[1]) ** 2 + (qb[2] - qa[2]) ** 2
-                )
-                if az != bz or ax != bx:
-                    z_time, x_time = self._rotation_times(ax, az, bx, bz)
-            q_time = q_dist / self.speed if self.speed > 0 else 10.0 * q_dist / ROBOT_MAX_SPEED
-            trans_time += q_time
+                qx = dx - length * (bz[0] - az[0])
+                qy = dy - length * (bz[1] - az[1])
+                qz = dz - length * (bz[2] - az[2])
+                q_dist = sqrt(qx * qx + qy * qy + qz * qz)
+                leg_rot = max(self._rotation_times(ax, az, bx, bz))
+            q_time = q_dist / speed
             quill_path += q_dist
-            rot_time += max(z_time, x_time)
-            leg_time = max(q_time, z_time, x_time)
-            self.distance += dist
-            if self.timing == "nist":
-                self.time += leg_time
+            rot_time += leg_rot
+            total_dist += dist
+            total_time += q_time if q_time > leg_rot else leg_rot
             a, ax, az = b, bx, bz
-        if self.timing == "trapezoid":
+        self.distance += total_dist
+        if self.timing == "nist":
+            self.time += total_time
+        else:
             self.time += max(self._trapezoid(quill_path, speed), rot_time)
         self.now, self.now_x, self.now_z = a, ax, az
         if effector is not None:
@@ -498,7 +518,7 @@ class Simulator:
         robot = w.things[w.robot]
         quill = (a[0] - length * az[0], a[1] - length * az[1], a[2] - length * az[2])
         robot.rel = Frame(quill, robot.rel.x_axis, robot.rel.z_axis)
-        self._refresh_robot()
+        self.robot_dirty = True
         if errors:
             self.motion_errors += 1
         else:
@@ -543,8 +563,14 @@ class Simulator:
             return path / speed + speed / accel
         return 2.0 * math.sqrt(path / accel)
 
+    def fresh(self) -> None:
+        """Bring the workstation poses of the robot and what it carries up to date."""
+        if self.robot_dirty:
+            self._refresh_robot()
+
     def _refresh_robot(self) -> None:
         """Recompute the workstation poses of the robot and everything it carries."""
+        self.robot_dirty = False
         w = self.world
         robot = w.things[w.robot]
         robot.world = robot.rel
@@ -557,6 +583,7 @@ class Simulator:
         return w.things.get(w.robot_effector) if w.robot_effector else None
 
     def _close_gripper(self, cmd: Command) -> None:
+        self.fresh()
         effector = self._effector()
         if effector is None:
             self.message = "Error: cannot close gripper when robot holds no end effector"
@@ -625,17 +652,12 @@ class Simulator:
         x, y, z = self.now
         tol = self.tolerance
         w = self.world
-        for thing in w.sorted_things():
-            kind = thing.kind
-            if kind not in ("Part", "PartsTray", "KitTray"):
-                continue
+        for thing, box in w.grip_candidates():
             pose = thing.world
             p = pose.point
             if abs(x - p[0]) > 1.0 or abs(y - p[1]) > 1.0 or not is_up(pose.z_axis):
                 continue
-            box = w.sku_box(thing)
-            if box is None:
-                continue
+            kind = thing.kind
             if kind == "Part":
                 if box.has_top and abs(p[2] + box.height - z) < tol:
                     return thing
@@ -658,6 +680,7 @@ class Simulator:
         w.remove(supply.name)
 
     def _open_gripper(self, cmd: Command) -> None:
+        self.fresh()
         effector = self._effector()
         if effector is None:
             self.message = "Error: cannot open gripper when robot holds no end effector"
@@ -721,32 +744,14 @@ class Simulator:
         tol = self.tolerance
         found: Thing | None = None
         offsets: Vec3 = (0.0, 0.0, 0.0)
-        for test in w.sorted_things():
+        for test, box, height in w.surface_candidates():
             if test is solid:
                 continue
-            kind = test.kind
-            if kind in ("Part", "PartsTray", "KitTray", "LargeContainer"):
-                box = w.sku_box(test)
-            elif kind == "WorkTable":
-                box = test.shape
-            else:
-                continue
-            if box is None:
-                continue
             pose = test.world
-            if not is_up(pose.z_axis):
-                continue
-            if kind in ("Part", "WorkTable"):
-                if not box.has_top:
-                    continue
-                height = box.height
-            else:
-                if box.has_top:
-                    continue
-                height = 0.0
             p = pose.point
-            if abs(p[2] + height - z) > tol:
+            if abs(p[2] + height - z) > tol or not is_up(pose.z_axis):
                 continue
+            kind = test.kind
             vi, vj = x - p[0], y - p[1]
             xi, xj = pose.x_axis[0], pose.x_axis[1]
             x_off = vi * xi + vj * xj
@@ -800,6 +805,7 @@ class Simulator:
         return None
 
     def _open_tool_changer(self, cmd: Command) -> None:
+        self.fresh()
         w = self.world
         effector = self._effector()
         if effector is not None and effector.vacuum:
@@ -842,6 +848,7 @@ class Simulator:
         self.time += GRIPPER_ACTION_TIME
 
     def _close_tool_changer(self, cmd: Command) -> None:
+        self.fresh()
         w = self.world
         if w.robot_effector is not None and self.changer_open:
             self.message = "Error: tool changer open but robot holds end effector"

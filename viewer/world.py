@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 from kitpipe.errors import EvaluationError
 from kitpipe.ontology import Workstation
@@ -57,9 +58,8 @@ MOVABLE = frozenset(
 BASIC = frozenset(("Part", "KitTray", "PartsTray", "LargeContainer"))
 
 
-@dataclass(frozen=True, slots=True)
-class Frame:
-    """A pose: origin (mm), X axis and Z axis."""
+class Frame(NamedTuple):
+    """A pose: origin (mm), X axis and Z axis (a named tuple: cheap to make, immutable)."""
 
     point: Vec3
     x_axis: Vec3
@@ -212,6 +212,8 @@ class World:
         self.robot = ws.robot.name
         self.robot_effector = ws.robot_end_effector
         self._sorted: list[Thing] | None = None
+        self._grip: list[tuple[Thing, Box]] | None = None
+        self._surfaces: list[tuple[Thing, Box, float]] | None = None
 
     # ------------------------------------------------------------------ poses
     def chain_pose(self, name: str) -> Frame:
@@ -244,15 +246,45 @@ class World:
             self._sorted = [self.things[n] for n in sorted(self.things)]
         return self._sorted
 
+    def grip_candidates(self) -> list[tuple[Thing, Box]]:
+        """Parts (with a top) and parts and kit trays (topless) with boxy SKUs, in name order."""
+        if self._grip is None:
+            self._grip = []
+            for t in self.sorted_things():
+                box = self.sku_box(t) if t.kind in ("Part", "PartsTray", "KitTray") else None
+                if box is not None and box.has_top == (t.kind == "Part"):
+                    self._grip.append((t, box))
+        return self._grip
+
+    def surface_candidates(self) -> list[tuple[Thing, Box, float]]:
+        """What a released object may rest on, with the height of its upward surface."""
+        if self._surfaces is None:
+            self._surfaces = []
+            for t in self.sorted_things():
+                if t.kind in ("Part", "PartsTray", "KitTray", "LargeContainer"):
+                    box = self.sku_box(t)
+                elif t.kind == "WorkTable":
+                    box = t.shape
+                else:
+                    continue
+                if box is None:
+                    continue
+                if t.kind in ("Part", "WorkTable"):
+                    if box.has_top:
+                        self._surfaces.append((t, box, box.height))
+                elif not box.has_top:
+                    self._surfaces.append((t, box, 0.0))
+        return self._surfaces
+
     def add(self, thing: Thing) -> None:
         """Bring an object into existence (a kit)."""
         self.things[thing.name] = thing
-        self._sorted = None
+        self._sorted = self._grip = self._surfaces = None
 
     def remove(self, name: str) -> None:
         """Take an object out of existence (an emptied parts tray with parts)."""
         del self.things[name]
-        self._sorted = None
+        self._sorted = self._grip = self._surfaces = None
 
     def reparent(self, name: str, new_ref: str) -> None:
         """Change the reference object of ``name`` (its ``rel`` is set by the caller)."""

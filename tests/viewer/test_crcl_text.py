@@ -181,3 +181,21 @@ def test_streaming_reader_takes_lines_lazily() -> None:
     it = iter_text_crcl(lines())
     taken = [next(it) for _ in range(4)]
     assert [c.name for c in taken] == ["InitCanon"] + ["OpenGripper"] * 3
+
+
+@pytest.mark.parametrize("compat", [False, True])
+def test_repeated_lines_read_the_same_each_time(compat: bool) -> None:
+    # the reader remembers parsed lines; a repeated or unfinished command must not be confused
+    block = "MoveThroughTo({ {{1,1,1}, {0,0,-1}, {1,0,0}},\n  {{2,2,2}, {0,0,-1}, {1,0,0}} }, 2)\n"
+    text = block + "MoveThroughTo({ {{1,1,1}, {0,0,-1}, {1,0,0}},\nDwell(1)\n" + block + block
+    program = parse_text_crcl(text, compat=compat).commands
+    if compat:  # the 2013 parser reads the next line as a pose and loses it with the command
+        assert [c.name for c in program] == ["MoveThroughTo", "Unreadable"] + ["MoveThroughTo"] * 2
+        assert [c.line for c in program] == [1, 3, 5, 7]
+        assert "Dwell(1)" in program[1].text  # type: ignore[attr-defined]
+    else:
+        assert [c.name for c in program] == [
+            "MoveThroughTo", "Unreadable", "Dwell", "MoveThroughTo", "MoveThroughTo",
+        ]  # fmt: skip
+        assert [c.line for c in program] == [1, 3, 4, 5, 7]
+    assert program[0] == program[-2] == program[-1]

@@ -78,9 +78,9 @@ _STRICT_LENGTH_UNITS["inch"] = "inch"
 # ------------------------------------------------------------------ 2013 program (compat) grammar
 _WORD = re.compile(r"[A-Za-z]*")
 _C_NOARG = re.compile(r"\s*\(\s*\)\s*\Z")
-_C_FLOAT = re.compile(rf"\s*\(\s*({_NUM})\s*+(?:\)\s*\Z|(?!\)))")
-_C_INT = re.compile(rf"\s*\(\s*({_INT})\s*+(?:\)\s*\Z|(?!\)))")
-_C_STRING = re.compile(r'\s*\(\s*"([^"]+)(?:"\s*+(?:\)\s*\Z|(?!\)))|\Z)')
+_C_FLOAT = re.compile(rf"\s*\(\s*((?>{_NUM}))\s*+(?:\)\s*\Z|(?!\)))")
+_C_INT = re.compile(rf"\s*\(\s*((?>{_INT}))\s*+(?:\)\s*\Z|(?!\)))")
+_C_STRING = re.compile(r'\s*\(\s*"((?>[^"]+))(?:"\s*+(?:\)\s*\Z|(?!\)))|\Z)')
 _C_POSE = re.compile(rf"\s*\(\s*{_POSE}\s*\)\s*\Z")
 _C_THROUGH_START = re.compile(r"\s*MoveThroughTo\s*\(\s*\{\s*")
 _C_POSE_AT = re.compile(rf"\s*{_POSE}\s*")
@@ -207,20 +207,31 @@ def _strict_through(text: str, number: int) -> Command:
     return MoveThroughTo(poses, line=number)
 
 
+_CACHE_LIMIT = 65536
+
+
+def _args(cmd: Command) -> tuple[object, ...]:
+    """The positional fields of a command (to rebuild it for another line)."""
+    return tuple(getattr(cmd, f) for f in type(cmd).__slots__)
+
+
 def _iter_strict(lines: _Lines) -> Iterator[Command]:
+    # lines repeat a lot in robot programs: remember what each text parses to (bounded)
+    cache: dict[str, tuple[Callable[..., Command], tuple[object, ...]]] = {}
+    get = cache.get
     while True:
         raw = lines.next()
         if raw is None:
             return
-        body = raw.rstrip("\r\n")
-        stripped = body.strip()
+        stripped = raw.strip()
+        hit = get(stripped)
+        if hit is not None:
+            yield hit[0](*hit[1], line=lines.number)
+            continue
         if not stripped:
             continue
-        cls = _EXACT.get(stripped)
-        if cls is not None:
-            yield cls(line=lines.number)
-            continue
         number = lines.number
+        body = raw.rstrip("\r\n")
         if stripped.startswith("MoveThroughTo") and body.count("(") > body.count(")"):
             parts = [body]
             depth = body.count("(") - body.count(")")
@@ -235,9 +246,23 @@ def _iter_strict(lines: _Lines) -> Iterator[Command]:
                 nxt = nxt.rstrip("\r\n")
                 parts.append(nxt)
                 depth += nxt.count("(") - nxt.count(")")
-            yield _strict_through("\n".join(parts), number)
-            continue
-        yield _strict_command(body, number)
+            text = "\n".join(parts)
+            hit = get(text)
+            if hit is not None:
+                yield hit[0](*hit[1], line=number)
+                continue
+            cmd = _strict_through(text, number)
+            if len(parts) == 1:  # an unfinished command: it depends on what follows
+                yield cmd
+                continue
+            key = text  # contains a line break, so never equal to a one-line key
+        else:
+            cmd = _strict_command(body, number)
+            key = stripped
+        if len(cache) >= _CACHE_LIMIT:
+            cache.clear()
+        cache[key] = (type(cmd), _args(cmd))
+        yield cmd
 
 
 # ------------------------------------------------------------------------------------ compat
@@ -327,6 +352,7 @@ def _compat_through(first: str, at: int, number: int, lines: _Lines) -> Command:
 
 
 def _iter_compat(lines: _Lines) -> Iterator[Command]:
+    cache: dict[str, tuple[Callable[..., Command], tuple[object, ...]]] = {}
     while True:
         raw = lines.next()
         if raw is None:
@@ -334,11 +360,17 @@ def _iter_compat(lines: _Lines) -> Iterator[Command]:
         body = raw.lstrip(" \t")
         if not body or body[0] in "\r\n":
             continue
-        cls = _EXACT.get(body.rstrip())
-        if cls is not None:
-            yield cls(line=lines.number)
+        hit = cache.get(raw)
+        if hit is not None:
+            yield hit[0](*hit[1], line=lines.number)
             continue
-        yield _compat_line(raw if raw.endswith("\n") else raw + "\n", lines.number, lines)
+        number = lines.number
+        cmd = _compat_line(raw if raw.endswith("\n") else raw + "\n", number, lines)
+        if lines.number == number:  # a single line: the same text always reads the same
+            if len(cache) >= _CACHE_LIMIT:
+                cache.clear()
+            cache[raw] = (type(cmd), _args(cmd))
+        yield cmd
 
 
 # ------------------------------------------------------------------------------------- API
