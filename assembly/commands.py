@@ -42,6 +42,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
         metavar="C",
         help="IHS: fixed depth bound (default adaptive)",
     )
+    parser.add_argument(
+        "--pddl",
+        metavar="DIR",
+        default=None,
+        help="also write the structure as PDDL into DIR (the windows domain when K > 1)",
+    )
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
 
 
@@ -58,6 +64,10 @@ def run(args: argparse.Namespace) -> int:
     if args.bound is not None and args.bound < 1:
         raise UsageError(f"--bound must be at least 1, not {args.bound}")
     structure = load_structure(args.file)
+    if args.pddl is not None:
+        from kitpipe.assembly.pddl import write_structure_pddl
+
+        write_structure_pddl(structure, args.pddl, robots=args.robots)
     result = sequence(
         structure,
         algorithm=args.algorithm,

@@ -69,3 +69,25 @@ def linear_extensions(n: int, edges: Iterable[tuple[int, int]]) -> list[tuple[in
 
     extend([], set())
     return out
+
+
+def count_linear_extensions(n: int, edges: Iterable[tuple[int, int]]) -> int:
+    """How many valid orders, by memoised counting over the sets of placed pieces."""
+    preds = [0] * n
+    for a, b in edges:
+        preds[b] |= 1 << a
+    full = (1 << n) - 1
+    memo: dict[int, int] = {full: 1}
+
+    def count(placed: int) -> int:
+        if placed in memo:
+            return memo[placed]
+        total = sum(
+            count(placed | 1 << v)
+            for v in range(n)
+            if not placed >> v & 1 and preds[v] & placed == preds[v]
+        )
+        memo[placed] = total
+        return total
+
+    return count(0)

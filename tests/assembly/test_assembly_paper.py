@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from assembly_checks import linear_extensions, respects
+from assembly_checks import count_linear_extensions, respects
 
 from kitpipe.assembly.formats import load_structure, render_structure
 from kitpipe.assembly.paper import PUBLISHED, cube, from_sequences, paper_structures, square
@@ -64,8 +64,11 @@ def test_backtracking_count_explains_the_explosion() -> None:
     # Backtracking+ visits every valid sequence: it grows about elevenfold from 18 to 19 pieces,
     # as the paper's times do (1126.953 s / 92.807 s = 12.1)
     s18 = paper_structures()["structure18"]
-    e18 = len(linear_extensions(18, [(s18.index[a], s18.index[b]) for a, b in s18.precedences]))
-    assert e18 == 129280  # computed independently of the code under test, by plain recursion
+    e18 = count_linear_extensions(18, [(s18.index[a], s18.index[b]) for a, b in s18.precedences])
+    assert e18 == 129280  # counted independently of the code under test
+    s19 = paper_structures()["structure19"]
+    e19 = count_linear_extensions(19, [(s19.index[a], s19.index[b]) for a, b in s19.precedences])
+    assert e19 == 1426592 and 10 < e19 / e18 < 12.5
     r = sequence(s18, algorithm="backtracking", robots=2, time_limit_s=60)
     assert dict(r.stats)["leaves"] == e18 and r.optimal
 

@@ -38,7 +38,7 @@ def edges_of(s: Structure) -> list[tuple[int, int]]:
 def test_every_algorithm_respects_every_precedence(path: Path, algorithm: str) -> None:
     s = load_structure(path)
     for k in (1, 2, 3, 5):
-        r = sequence(s, algorithm=algorithm, robots=k, time_limit_s=0.5)
+        r = sequence(s, algorithm=algorithm, robots=k, time_limit_s=0.2)
         assert respects(s, r.sequence), (algorithm, k)
         assert windows_ok(s, r.windows, k)
         assert [p for w in r.windows for p in w] == list(r.sequence)
