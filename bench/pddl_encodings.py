@@ -58,7 +58,7 @@ def scaled_nist(kits: int, source: Path = NIST_INIT) -> bytes:
             continue
         siblings = [
             e
-            for e in element.getparent().iterchildren(element.tag)  # type: ignore[union-attr]
+            for e in element.getparent().iterchildren(element.tag)
             if (e.findtext(_q("Name")) or "").startswith(base + "_")
         ]
         if element is not siblings[-1]:

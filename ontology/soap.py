@@ -492,6 +492,29 @@ def _used(action_list: Iterable[Action]) -> tuple[set[str], set[str]]:
     return preds, fns
 
 
+def _check_parameter_names(
+    reader: _Reader,
+    node: URIRef,
+    actions: list[Action],
+    predicates: tuple[Predicate, ...],
+    functions: tuple[Function, ...],
+) -> None:
+    """One type per parameter name within a domain (PDDL writers rename clashing ones)."""
+    seen: dict[str, tuple[str, str]] = {}
+    owners = [(a.name, a.parameters) for a in actions]
+    owners += [(p.name, p.parameters) for p in predicates]
+    owners += [(f.name, f.parameters) for f in functions]
+    for owner, params in owners:
+        for p in params:
+            first = seen.setdefault(p.name, (p.type.name, owner))
+            if first[0] != p.type.name:
+                raise reader.fail(
+                    f"parameter ?{p.name} is a {p.type.name} in {owner} but a {first[0]} in "
+                    f"{first[1]}; give parameters of different types different names",
+                    node,
+                )
+
+
 def parse_soap(graph: Graph, *, source: str = "soap.owl") -> Soap:
     """The SOAP domains, predicates and functions of an RDF graph."""
     reader = _Reader(graph, source)
@@ -534,6 +557,7 @@ def parse_soap(graph: Graph, *, source: str = "soap.owl") -> Soap:
                 f"a {variant} domain cannot use numeric functions ({', '.join(sorted(used_fns))})",
                 node,
             )
+        _check_parameter_names(reader, node, members, preds, fns)
         types: dict[str, PlanningType] = {}
         signatures = [a.parameters for a in members]
         signatures += [p.parameters for p in preds] + [f.parameters for f in fns]

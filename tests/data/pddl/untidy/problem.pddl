@@ -1,0 +1,5 @@
+(define (problem put-one)
+	(:domain Tidy-Not)
+	(:objects Robot_1 - Robot Kit_Tray_1 - KitTray Work_Table_1 - WorkTable)
+	(:init (robot-holds-kittray Robot_1 Kit_Tray_1) (worktable-empty Work_Table_1))
+	(:goal (kittray-on Kit_Tray_1 Work_Table_1)))
