@@ -30,6 +30,9 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "evaluate": ("kitpipe.viewer.commands", "simulate a CRCL program and score it like NIST"),
     "sequence": ("kitpipe.assembly.commands", "sequence the assembly of a structure for k robots"),
     "db": ("kitpipe.db.commands", "the pose database: load a workstation, dump it, query a pose"),
+    "plan": ("kitpipe.pipeline.plan_commands", "plan a kitting order or any PDDL with a planner"),
+    "planners": ("kitpipe.pipeline.planners_commands", "list the planners and what they support"),
+    "compare": ("kitpipe.pipeline.compare_commands", "compare planners on problems (CSV, table, plot)"),
 }
 
 

@@ -1,0 +1,1 @@
+"""kitpipe.pipeline."""

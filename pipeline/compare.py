@@ -1,0 +1,354 @@
+"""Compare planners on problems: planners × problems × repeats, run in parallel, tabulated.
+
+The unit of work is a :class:`Job`, plain data, and :func:`run_job` is a top-level function,
+so a backend can run jobs anywhere that can import kitpipe: :class:`LocalBackend` runs them
+from a pool of threads, each watching its own planner child process; a cluster backend
+submits the same ``run_job`` to remote workers. A job whose run fails in the backend
+(a worker that dies) becomes a row with status ``planner_error`` and the reason; the rest of
+the table still completes.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import statistics
+import sys
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from concurrent.futures import Future, ThreadPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+from typing import IO, Protocol
+
+from kitpipe.pipeline import registry
+from kitpipe.pipeline.results import PlanResult, Status
+from kitpipe.pipeline.solve import PddlProblem, run_spec, unsupported_result
+
+
+@dataclass(frozen=True)
+class ProblemSet:
+    """One problem to compare on, in every PDDL variant it was written in.
+
+    ``variants`` maps a variant name ("classical", "numeric"; "" for PDDL read from files)
+    to the problem in that variant; each planner gets the variant it takes.
+    """
+
+    name: str
+    size: int
+    variants: Mapping[str, PddlProblem]
+
+
+@dataclass(frozen=True)
+class Job:
+    """One planner run: which planner, which problem (as text), which repeat, which limits."""
+
+    index: int
+    planner: str
+    problem_name: str
+    size: int
+    repeat: int
+    problem: PddlProblem
+    timeout_s: float
+    memory_mb: int | None
+
+
+@dataclass(frozen=True)
+class Row:
+    """One line of the comparison table."""
+
+    problem: str
+    size: int
+    planner: str
+    repeat: int
+    status: str
+    time_s: float
+    length: int
+    valid: bool
+    variant: str
+    message: str
+
+    @classmethod
+    def from_result(cls, job: Job, result: PlanResult) -> Row:
+        message = result.message
+        if result.capable:
+            message += f"; planners that could take it: {', '.join(result.capable)}"
+        return cls(
+            problem=job.problem_name,
+            size=job.size,
+            planner=job.planner,
+            repeat=job.repeat,
+            status=result.status.value,
+            time_s=round(result.time_s, 3),
+            length=result.length,
+            valid=result.valid,
+            variant=result.variant or job.problem.variant,
+            message=message,
+        )
+
+
+CSV_FIELDS = (
+    "problem",
+    "size",
+    "planner",
+    "repeat",
+    "status",
+    "time_s",
+    "length",
+    "valid",
+    "variant",
+    "message",
+)
+
+
+def choose_variant(spec: registry.PlannerSpec, variants: Mapping[str, PddlProblem]) -> PddlProblem:
+    """The problem in the variant a planner takes: its own if it can, else any it can."""
+    ordered = [spec.variant, *sorted(v for v in variants if v != spec.variant)]
+    present = [variants[v] for v in ordered if v in variants]
+    if not present:
+        raise ValueError("a problem set without problems")
+    for problem in present:
+        if not spec.missing(problem.features):
+            return problem
+    return present[0]
+
+
+def run_job(job: Job) -> PlanResult:
+    """Run one job (in whatever process a backend chose): refused, or run isolated."""
+    spec = registry.get_planner(job.planner)
+    refused = unsupported_result(spec, job.problem)
+    if refused is not None:
+        return refused
+    return run_spec(spec, job.problem, timeout_s=job.timeout_s, memory_mb=job.memory_mb)
+
+
+# --- backends -------------------------------------------------------------------------------
+
+
+class Backend(Protocol):
+    """Runs jobs, yielding each with its result (or the exception its run raised)."""
+
+    def run(self, jobs: Sequence[Job]) -> Iterator[tuple[Job, PlanResult | BaseException]]: ...
+
+
+class LocalBackend:
+    """Runs jobs ``workers`` at a time on this machine, each in its own child process."""
+
+    def __init__(self, workers: int = 1) -> None:
+        self.workers = max(1, workers)
+
+    def run(self, jobs: Sequence[Job]) -> Iterator[tuple[Job, PlanResult | BaseException]]:
+        with ThreadPoolExecutor(max_workers=self.workers) as pool:
+            futures: dict[Future[PlanResult], Job] = {pool.submit(run_job, j): j for j in jobs}
+            for future in as_completed(futures):
+                error = future.exception()
+                yield futures[future], (error if error is not None else future.result())
+
+
+# --- the comparison -------------------------------------------------------------------------
+
+
+def make_jobs(
+    planners: Sequence[str],
+    problems: Sequence[ProblemSet],
+    *,
+    repeats: int = 1,
+    timeout_s: float,
+    memory_mb: int | None,
+) -> list[Job]:
+    """Every (problem, planner, repeat), problems in order of size, each planner its variant."""
+    specs = [registry.get_planner(name) for name in planners]
+    jobs: list[Job] = []
+    for problem_set in sorted(problems, key=lambda p: (p.size, p.name)):
+        for spec in specs:
+            problem = choose_variant(spec, problem_set.variants)
+            for repeat in range(1, repeats + 1):
+                jobs.append(
+                    Job(
+                        index=len(jobs),
+                        planner=spec.name,
+                        problem_name=problem_set.name,
+                        size=problem_set.size,
+                        repeat=repeat,
+                        problem=problem,
+                        timeout_s=timeout_s,
+                        memory_mb=memory_mb,
+                    )
+                )
+    return jobs
+
+
+def compare(
+    jobs: Sequence[Job],
+    *,
+    backend: Backend,
+    progress: Callable[[int, int, Row], None] | None = None,
+) -> list[Row]:
+    """Run every job on the backend; the rows in job order, whatever happened to each."""
+    rows: dict[int, Row] = {}
+    for job, outcome in backend.run(jobs):
+        if isinstance(outcome, BaseException):
+            message = f"the job failed: {type(outcome).__name__}: {outcome}"
+            outcome = PlanResult(Status.PLANNER_ERROR, job.planner, message=message)
+        rows[job.index] = Row.from_result(job, outcome)
+        if progress is not None:
+            progress(len(rows), len(jobs), rows[job.index])
+    return [rows[j.index] for j in jobs if j.index in rows]
+
+
+class ProgressBar:
+    """A one-line progress bar on a stream (standard error), redrawn in place on a terminal."""
+
+    def __init__(self, stream: IO[str] = sys.stderr, width: int = 30) -> None:
+        self.stream = stream
+        self.width = width
+        self.tty = bool(getattr(stream, "isatty", lambda: False)())
+
+    def __call__(self, done: int, total: int, row: Row) -> None:
+        filled = self.width * done // max(total, 1)
+        bar = "#" * filled + "-" * (self.width - filled)
+        last = f"{row.planner} on {row.problem}: {row.status}"
+        text = f"[{bar}] {done}/{total}  {last}"
+        if self.tty:
+            end = "\n" if done == total else ""
+            self.stream.write(f"\r\x1b[K{text}{end}")
+        else:
+            self.stream.write(text + "\n")
+        self.stream.flush()
+
+
+# --- tables and plots -----------------------------------------------------------------------
+
+
+def render_csv(rows: Iterable[Row]) -> str:
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(CSV_FIELDS)
+    for r in rows:
+        writer.writerow([getattr(r, f) for f in CSV_FIELDS])
+    return out.getvalue()
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One (problem, planner) summary over its repeats."""
+
+    solved: int
+    runs: int
+    time_s: float | None  # median over the runs with an accepted plan
+    length: float | None  # median plan length over them
+    status: str  # the most common status when nothing was solved
+    optimal: bool
+
+
+def summarise(rows: Sequence[Row]) -> dict[tuple[str, str], Cell]:
+    """Cells keyed by (problem, planner)."""
+    groups: dict[tuple[str, str], list[Row]] = {}
+    for r in rows:
+        groups.setdefault((r.problem, r.planner), []).append(r)
+    cells: dict[tuple[str, str], Cell] = {}
+    for key, group in groups.items():
+        good = [r for r in group if Status(r.status).has_plan and r.valid]
+        statuses = [r.status for r in group]
+        cells[key] = Cell(
+            solved=len(good),
+            runs=len(group),
+            time_s=statistics.median(r.time_s for r in good) if good else None,
+            length=statistics.median(r.length for r in good) if good else None,
+            status=max(set(statuses), key=statuses.count),
+            optimal=bool(good) and all(r.status == Status.SOLVED_OPTIMALLY.value for r in good),
+        )
+    return cells
+
+
+def _order(rows: Sequence[Row]) -> tuple[list[tuple[str, int]], list[str]]:
+    problems: dict[str, int] = {}
+    planners: list[str] = []
+    for r in rows:
+        problems.setdefault(r.problem, r.size)
+        if r.planner not in planners:
+            planners.append(r.planner)
+    return sorted(problems.items(), key=lambda p: (p[1], p[0])), planners
+
+
+def render_markdown(rows: Sequence[Row]) -> str:
+    """A table: one row per problem, one column per planner, cells "time s / length"."""
+    problems, planners = _order(rows)
+    cells = summarise(rows)
+    lines = [
+        "| problem | size | " + " | ".join(planners) + " |",
+        "|---|---:|" + "---|" * len(planners),
+    ]
+    for name, size in problems:
+        out = []
+        for planner in planners:
+            cell = cells.get((name, planner))
+            out.append(_cell_text(cell) if cell else "")
+        lines.append(f"| {name} | {size} | " + " | ".join(out) + " |")
+    lines.append("")
+    lines.append(
+        "Cells: median solve time (s) / median plan length over the runs with a validated "
+        "plan; * = proven optimal; (k/n) = solved in k of n runs; otherwise the status."
+    )
+    return "\n".join(lines) + "\n"
+
+
+def _cell_text(cell: Cell) -> str:
+    if cell.time_s is None or cell.length is None:
+        return cell.status.replace("_", " ")
+    text = f"{cell.time_s:.2f} / {cell.length:g}"
+    if cell.optimal:
+        text += "*"
+    if cell.solved < cell.runs:
+        text += f" ({cell.solved}/{cell.runs})"
+    return text
+
+
+def plot(rows: Sequence[Row], path: Path, *, size_label: str = "problem size") -> None:
+    """A PNG: solve time and plan length against problem size, one line per planner, log axes."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    problems, planners = _order(rows)
+    cells = summarise(rows)
+    fig, (ax_time, ax_len) = plt.subplots(1, 2, figsize=(11, 4.5))
+    for planner in planners:
+        points = [
+            (size, cells[(name, planner)])
+            for name, size in problems
+            if (name, planner) in cells and cells[(name, planner)].time_s is not None
+        ]
+        if not points:
+            continue
+        sizes = [max(s, 1) for s, _ in points]
+        ax_time.plot(sizes, [max(c.time_s or 0.0, 1e-3) for _, c in points], "o-", label=planner)
+        ax_len.plot(sizes, [c.length for _, c in points], "o-", label=planner)
+    for ax, what in ((ax_time, "solve time (s)"), (ax_len, "plan length (steps)")):
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel(size_label)
+        ax.set_ylabel(what)
+        ax.grid(True, which="both", alpha=0.3)
+    handles, labels = ax_time.get_legend_handles_labels()
+    if handles:
+        fig.legend(handles, labels, loc="lower center", ncol=min(6, len(labels)), fontsize=8)
+    fig.tight_layout(rect=(0.0, 0.1 if handles else 0.0, 1.0, 1.0))
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def write_reports(
+    rows: Sequence[Row], out_dir: Path, *, size_label: str = "problem size"
+) -> dict[str, Path]:
+    """Write ``compare.csv``, ``compare.md`` and ``compare.png`` into ``out_dir``."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = {
+        "csv": out_dir / "compare.csv",
+        "markdown": out_dir / "compare.md",
+        "plot": out_dir / "compare.png",
+    }
+    paths["csv"].write_text(render_csv(rows), encoding="utf-8")
+    paths["markdown"].write_text(render_markdown(rows), encoding="utf-8")
+    plot(rows, paths["plot"], size_label=size_label)
+    return paths

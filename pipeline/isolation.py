@@ -1,0 +1,273 @@
+"""Run one planner on one PDDL problem in a child process, with a time and a memory limit.
+
+The child (:mod:`kitpipe.pipeline.child`) runs in its own session, so that on a timeout the
+whole process group (the Python child and the planner programs it started) is killed at
+once. Planners that ignore their time limit (pyperplan, tamer) are stopped the same way.
+Children are forked from a fork server that has imported unified-planning once (a fresh
+interpreter per run costs seconds of imports); where multiprocessing children are not
+allowed, each is a fresh interpreter. The parent only starts, watches and reads files, so
+several runs can be watched from threads at once.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import multiprocessing
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Protocol
+
+from kitpipe.pipeline import child
+from kitpipe.pipeline.results import PlannerOutput, Status
+
+STARTUP_LIMIT_S = 120.0  # importing Python, unified-planning and the planner package
+KILL_GRACE_S = 5.0  # time over the limit given to a planner that honours its own limit
+VALIDATION_LIMIT_S = 120.0
+POLL_S = 0.05
+LOG_TAIL_LINES = 20
+LOG_TAIL_CHARS = 3000
+
+
+@dataclass(frozen=True)
+class RunOutcome:
+    """What came back from a child: the (validated) outcome, search time, log tail."""
+
+    output: PlannerOutput
+    time_s: float
+    valid: bool
+    log_tail: str
+
+
+def run_isolated(
+    planner: str,
+    target: str,
+    domain_text: str,
+    problem_text: str,
+    *,
+    timeout_s: float,
+    memory_mb: int | None,
+) -> RunOutcome:
+    """Run ``planner`` (a unified-planning engine, or a ``module:attribute`` target) once."""
+    workdir = Path(tempfile.mkdtemp(prefix="kitpipe-plan-"))
+    try:
+        return _run_in(workdir, planner, target, domain_text, problem_text, timeout_s, memory_mb)
+    finally:
+        shutil.rmtree(workdir, ignore_errors=True)
+
+
+def _run_in(
+    workdir: Path,
+    planner: str,
+    target: str,
+    domain_text: str,
+    problem_text: str,
+    timeout_s: float,
+    memory_mb: int | None,
+) -> RunOutcome:
+    (workdir / child.DOMAIN).write_text(domain_text, encoding="utf-8")
+    (workdir / child.PROBLEM).write_text(problem_text, encoding="utf-8")
+    request = {
+        "planner": planner,
+        "target": target,
+        "timeout_s": timeout_s,
+        "memory_mb": memory_mb,
+        "sys_path": [p for p in sys.path if p],
+    }
+    (workdir / child.REQUEST).write_text(json.dumps(request), encoding="utf-8")
+    log_path = workdir / "planner.log"
+    log_path.touch()
+    handle = _launch(workdir, log_path)
+    try:
+        killed_in, waited_s = _watch(handle, workdir, timeout_s)
+    finally:
+        _kill_group(handle.pid)
+        returncode = handle.wait()
+    return _outcome(workdir, returncode, killed_in, waited_s, timeout_s, log_path)
+
+
+class _Child(Protocol):
+    pid: int
+
+    def poll(self) -> int | None: ...
+
+    def wait(self) -> int: ...
+
+
+class _SpawnedChild:
+    """A child started as ``python -m kitpipe.pipeline.child`` (imports everything itself)."""
+
+    def __init__(self, workdir: Path, log_path: Path) -> None:
+        with open(log_path, "ab") as log:
+            self._proc = subprocess.Popen(
+                [sys.executable, "-m", "kitpipe.pipeline.child", str(workdir)],
+                cwd=workdir,
+                stdin=subprocess.DEVNULL,
+                stdout=log,
+                stderr=subprocess.STDOUT,
+                start_new_session=True,  # its own process group: killed as one
+                env=_child_env(),
+            )
+        self.pid = self._proc.pid
+
+    def poll(self) -> int | None:
+        return self._proc.poll()
+
+    def wait(self) -> int:
+        return self._proc.wait()
+
+
+class _ForkedChild:
+    """A child forked from the fork server, which has the planner libraries imported."""
+
+    def __init__(self, workdir: Path, log_path: Path) -> None:
+        self._proc = _fork_context().Process(
+            target=child.forked_main, args=(str(workdir), str(log_path)), daemon=False
+        )
+        self._proc.start()
+        self.pid = int(self._proc.pid or 0)
+
+    def poll(self) -> int | None:
+        return self._proc.exitcode
+
+    def wait(self) -> int:
+        self._proc.join()
+        return int(self._proc.exitcode or 0)
+
+
+_fork_lock = threading.Lock()
+_fork_ctx: Any = None
+
+
+def _fork_context() -> Any:
+    global _fork_ctx
+    with _fork_lock:
+        if _fork_ctx is None:
+            ctx = multiprocessing.get_context("forkserver")
+            ctx.set_forkserver_preload(["kitpipe.pipeline.warm"])
+            _fork_ctx = ctx
+    return _fork_ctx
+
+
+def _launch(workdir: Path, log_path: Path) -> _Child:
+    """Fork from the fork server where that is possible, else start a fresh interpreter.
+
+    A daemonic process (a worker of some process pools) may not have multiprocessing
+    children; ``KITPIPE_PLANNER_START=spawn`` asks for fresh interpreters as well.
+    """
+    spawn = os.environ.get("KITPIPE_PLANNER_START") == "spawn"
+    if spawn or multiprocessing.current_process().daemon:
+        return _SpawnedChild(workdir, log_path)
+    return _ForkedChild(workdir, log_path)
+
+
+def _child_env() -> dict[str, str]:
+    env = dict(os.environ)
+    env["PYTHONUNBUFFERED"] = "1"
+    env.pop("JAVA_TOOL_OPTIONS", None)  # the child sets its own, sized to its memory limit
+    return env
+
+
+def _watch(proc: _Child, workdir: Path, timeout_s: float) -> tuple[str, float]:
+    """Wait for the child; kill it when a phase overruns. Returns (phase killed in, search s)."""
+    launched = time.monotonic()
+    started: float | None = None
+    searched: float | None = None
+    while proc.poll() is None:
+        now = time.monotonic()
+        if started is None and (workdir / child.STARTED).exists():
+            started = now
+        if searched is None and (workdir / child.OUTPUT).exists():
+            searched = now
+        if started is None and now - launched > STARTUP_LIMIT_S:
+            return "startup", 0.0
+        if started is not None and searched is None and now - started > timeout_s + KILL_GRACE_S:
+            return "search", now - started
+        if searched is not None and now - searched > VALIDATION_LIMIT_S:
+            return "validation", 0.0
+        time.sleep(POLL_S)
+    return "", 0.0
+
+
+def _kill_group(pid: int) -> None:
+    """Kill the child's process group (or the child alone, before it made its group)."""
+    if pid <= 0:
+        return
+    try:
+        os.killpg(pid, signal.SIGKILL)
+    except ProcessLookupError:
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(pid, signal.SIGKILL)
+    except PermissionError:
+        pass
+
+
+def _read_json(path: Path) -> dict[str, Any] | None:
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return data if isinstance(data, dict) else None
+
+
+def _outcome(
+    workdir: Path,
+    returncode: int,
+    killed_in: str,
+    waited_s: float,
+    timeout_s: float,
+    log_path: Path,
+) -> RunOutcome:
+    tail = _tail(log_path)
+    result = _read_json(workdir / child.RESULT)
+    if result is not None:
+        output = PlannerOutput.from_dict(result["output"])
+        return RunOutcome(output, float(result["time_s"]), bool(result["valid"]), tail)
+    raw = _read_json(workdir / child.OUTPUT)
+    if killed_in == "search":
+        message = f"no plan within {timeout_s:g} s; stopped"
+        return RunOutcome(PlannerOutput(Status.TIMEOUT, message=message), waited_s, False, tail)
+    if killed_in == "startup":
+        message = f"the planner process did not start within {STARTUP_LIMIT_S:g} s"
+        return RunOutcome(PlannerOutput(Status.PLANNER_ERROR, message=message), 0.0, False, tail)
+    time_s = float(raw["time_s"]) if raw is not None else 0.0
+    if killed_in == "validation":
+        message = f"the plan could not be validated within {VALIDATION_LIMIT_S:g} s"
+        steps = PlannerOutput.from_dict(raw["output"]).steps if raw is not None else ()
+        output = PlannerOutput(Status.PLANNER_ERROR, steps, message)
+        return RunOutcome(output, time_s, False, tail)
+    from kitpipe.pipeline.up_engines import looks_like_memory_exhaustion
+
+    if looks_like_memory_exhaustion(tail):
+        output = PlannerOutput(Status.MEMORY_LIMIT, message="ran out of memory")
+        return RunOutcome(output, time_s, False, tail)
+    output = PlannerOutput(Status.PLANNER_ERROR, message=_exit_description(returncode))
+    return RunOutcome(output, time_s, False, tail)
+
+
+def _exit_description(returncode: int) -> str:
+    if returncode < 0:
+        try:
+            name = signal.Signals(-returncode).name
+        except ValueError:
+            name = f"signal {-returncode}"
+        hint = " (the system may have run out of memory)" if name == "SIGKILL" else ""
+        return f"the planner process was killed by {name}{hint}"
+    return f"the planner process exited with code {returncode} and no result"
+
+
+def _tail(log_path: Path) -> str:
+    try:
+        text = log_path.read_bytes().decode("utf-8", errors="replace")
+    except OSError:
+        return ""
+    lines = [line for line in text.splitlines() if line.strip()]
+    return "\n".join(lines[-LOG_TAIL_LINES:])[-LOG_TAIL_CHARS:]

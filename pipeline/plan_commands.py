@@ -1,0 +1,135 @@
+"""``kitpipe plan``: plan a kitting order (or any PDDL) with a named planner.
+
+    kitpipe plan WORKSTATION (--order DESIGN=N | --goal FILE) [--planner NAME] [--out DIR]
+    kitpipe plan --domain FILE --problem FILE [--planner NAME] [--out DIR]
+
+With ``--out`` it writes ``domain.pddl`` and ``problem.pddl`` (as the planner got them) and,
+when there is a plan, ``plan.txt`` (one ``(action arg ...)`` per line, in PDDL symbols).
+Exit code 0 with a validated plan, 1 without one (unsolvable, timeout, unsupported, ...).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "workstation", nargs="?", help="workstation file or embedded example name (a2b1c1, ...)"
+    )
+    parser.add_argument(
+        "--order", action="append", metavar="DESIGN=N", help="N kits of DESIGN (repeatable)"
+    )
+    parser.add_argument("--goal", metavar="FILE", help="goal-state file (instead of --order)")
+    parser.add_argument("--domain", metavar="FILE", help="plan any PDDL: the domain file")
+    parser.add_argument("--problem", metavar="FILE", help="plan any PDDL: the problem file")
+    parser.add_argument("--planner", default="fast-downward", help="planner name (see `planners`)")
+    parser.add_argument(
+        "--variant",
+        choices=("classical", "numeric", "counted"),
+        help="PDDL variant of a generated problem (default: the one the planner takes)",
+    )
+    parser.add_argument("--timeout", type=float, default=60.0, metavar="S", help="time limit (s)")
+    parser.add_argument(
+        "--memory", type=int, default=4096, metavar="MB", help="memory limit of the planner (MB)"
+    )
+    parser.add_argument("--out", metavar="DIR", help="write domain.pddl, problem.pddl, plan.txt")
+    parser.add_argument("--json", action="store_true", help="print the result as JSON")
+
+
+def _check_usage(args: argparse.Namespace) -> None:
+    from kitpipe.errors import UsageError
+
+    pddl = args.domain is not None or args.problem is not None
+    if pddl:
+        if args.domain is None or args.problem is None:
+            raise UsageError("--domain and --problem go together")
+        if args.workstation or args.order or args.goal:
+            raise UsageError("give either WORKSTATION with --order/--goal, or --domain/--problem")
+        if args.variant:
+            raise UsageError("--variant is for generated problems, not PDDL files")
+        return
+    if not args.workstation:
+        raise UsageError("give a WORKSTATION (with --order or --goal), or --domain and --problem")
+    if bool(args.order) == bool(args.goal):
+        raise UsageError("give exactly one of --order DESIGN=N and --goal FILE")
+    if args.timeout <= 0:
+        raise UsageError("--timeout must be positive")
+    if args.memory <= 0:
+        raise UsageError("--memory must be positive")
+
+
+def run(args: argparse.Namespace) -> int:
+    import sys
+    from pathlib import Path
+
+    from kitpipe.cli import EXIT_FAILED, EXIT_OK, print_json
+    from kitpipe.pipeline.results import render_plan
+    from kitpipe.pipeline.solve import (
+        check_planner,
+        kitting_problem_for,
+        load_pddl_problem,
+        solve_pddl,
+        steps_in_ontology_names,
+    )
+
+    _check_usage(args)
+    spec = check_planner(args.planner)
+    task = None
+    if args.domain is not None:
+        problem = load_pddl_problem(Path(args.domain), Path(args.problem))
+    else:
+        from kitpipe.examples import resolve_workstation
+        from kitpipe.ontology import load_workstation
+        from kitpipe.ontology.goal import load_goal, order_goal, parse_order
+
+        ws = load_workstation(resolve_workstation(args.workstation))
+        goal = (
+            load_goal(args.goal, init=ws) if args.goal else order_goal(ws, parse_order(args.order))
+        )
+        kitting = kitting_problem_for(spec, ws, goal, variant=args.variant or "")
+        task, problem = kitting.task, kitting.pddl
+    for note in problem.notes:
+        print(f"kitpipe plan: note: {note}", file=sys.stderr)
+
+    result = solve_pddl(problem, planner=spec.name, timeout_s=args.timeout, memory_mb=args.memory)
+    steps = result.steps
+    if task is not None and result.status.has_plan:
+        steps = steps_in_ontology_names(task, result)
+
+    if args.out:
+        out = Path(args.out)
+        _write(out / "domain.pddl", problem.domain_text)
+        _write(out / "problem.pddl", problem.problem_text)
+        if result.status.has_plan:
+            _write(out / "plan.txt", render_plan(result.steps))
+
+    if args.json:
+        data = result.to_json()
+        data["steps"] = [list(s) for s in steps]
+        print_json(data)
+        if not result.status.has_plan:
+            print(f"kitpipe plan: {result.describe()}", file=sys.stderr)
+    elif result.status.has_plan:
+        print(result.describe())
+        for step in steps:
+            print("  " + " ".join(step))
+    else:
+        print(f"kitpipe plan: {result.describe()}", file=sys.stderr)
+        if result.log_tail:
+            print("last lines of the planner's output:", file=sys.stderr)
+            print(result.log_tail, file=sys.stderr)
+    return EXIT_OK if result.status.has_plan else EXIT_FAILED
+
+
+def _write(path: object, text: str) -> None:
+    from pathlib import Path
+
+    from kitpipe.errors import UsageError
+
+    target = Path(str(path))
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        target.write_text(text, encoding="utf-8")
+    except OSError as exc:
+        raise UsageError(f"cannot write {target}: {exc.strerror}") from None

@@ -1,0 +1,283 @@
+"""The planner registry: planner name -> how to make it, whether it can run here, what it takes.
+
+Three sources fill it, lazily on first use:
+
+- every installed unified-planning one-shot engine (``fast-downward``, ``lpg``, ``enhsp``, ...);
+- kitpipe's own planners, listed in :data:`BUILTIN_PLANNERS`;
+- third-party planners, declared in the entry-point group ``kitpipe.planners``
+  (``name = "package.module:PlannerClass"``).
+
+A kitpipe or third-party planner is named by a ``"module:attribute"`` target, so that the
+child process a run happens in can import it. The target is a class (or any callable) that
+returns an object with ``solve(request: PlanRequest) -> PlannerOutput``; it may describe
+itself with the attributes ``description`` (str), ``variant`` ("classical", "numeric" or
+"counted": the PDDL variant it wants), ``features`` (the unified-planning ProblemKind
+feature names it accepts, or None when it checks problems itself), ``optimal`` (bool) and
+a static ``unavailable_reason() -> str`` ("" when it can run).
+"""
+
+from __future__ import annotations
+
+import difflib
+import importlib
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from importlib.metadata import entry_points
+from pathlib import Path
+from typing import IO, Any, Protocol
+
+from kitpipe.errors import PlannerError
+from kitpipe.pipeline.results import PlannerOutput
+
+ENTRY_POINT_GROUP = "kitpipe.planners"
+VARIANTS = ("classical", "numeric", "counted")  # as kitpipe.pddl generates them
+
+# kitpipe's own planners: name -> "module:attribute" (later stages add theirs here).
+BUILTIN_PLANNERS: dict[str, str] = {
+    "assembly-ihs": "kitpipe.assembly.planners:IhsPlanner",
+    "assembly-backtracking": "kitpipe.assembly.planners:BacktrackingPlanner",
+    "assembly-astar": "kitpipe.assembly.planners:AstarPlanner",
+    "assembly-optimal": "kitpipe.assembly.planners:OptimalPlanner",
+}
+
+ORIGIN_UP = "unified-planning"
+ORIGIN_BUILTIN = "kitpipe"
+
+
+@dataclass(frozen=True)
+class PlanRequest:
+    """What a planner gets in its child process: the PDDL files and its limits.
+
+    ``task`` is the files read as kitpipe reads any PDDL (a ``kitpipe.pddl.PlanningTask``)
+    and ``problem`` its unified-planning Problem; a planner may use them or read the files
+    itself. ``log`` is where it should write its output. Plans are returned in the PDDL
+    symbols of the files.
+    """
+
+    domain_path: Path
+    problem_path: Path
+    timeout_s: float
+    memory_mb: int | None
+    problem: Any
+    task: Any
+    log: IO[str]
+
+
+class Planner(Protocol):
+    """A planner: solves one request inside the child process."""
+
+    def solve(self, request: PlanRequest) -> PlannerOutput: ...
+
+
+@dataclass(frozen=True)
+class PlannerSpec:
+    """One registered planner."""
+
+    name: str
+    origin: str  # "unified-planning", "kitpipe", or "entry point (<distribution>)"
+    target: str  # "module:attribute" for kitpipe and third-party planners, "" for engines
+    description: str
+    variant: str  # the PDDL variant it is given: "classical" or "numeric"
+    features: frozenset[str] | None  # ProblemKind features it accepts; None: it decides
+    optimal: bool
+    available: bool
+    reason: str  # why it is not available
+
+    @property
+    def tags(self) -> tuple[str, ...]:
+        """What it supports, in short: classical, numeric, temporal, optimal, ..."""
+        from kitpipe.pipeline.up_engines import tags_of
+
+        if self.features is None:
+            return ("optimal",) if self.optimal else ()
+        return tags_of(self.features, optimal=self.optimal)
+
+    def missing(self, needed: frozenset[str]) -> tuple[str, ...]:
+        """The features of a problem this planner lacks (readable names; empty if none)."""
+        if self.features is None:
+            return ()
+        from kitpipe.pipeline.up_engines import missing_features
+
+        return missing_features(self.features, needed)
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "available": self.available,
+            "reason": self.reason,
+            "origin": self.origin,
+            "variant": self.variant,
+            "supports": list(self.tags),
+            "optimal": self.optimal,
+            "description": self.description,
+        }
+
+
+# --- the registry ---------------------------------------------------------------------------
+
+_extra: dict[str, str] = {}  # planners registered at run time: name -> target
+_specs: dict[str, PlannerSpec] | None = None
+_engines_loaded = False
+
+
+def register_planner(name: str, target: str) -> None:
+    """Register a planner by name and ``"module:attribute"`` target (importable in a child)."""
+    global _specs
+    if ":" not in target:
+        raise PlannerError(f"planner target {target!r} is not 'module:attribute'", name=name)
+    if name in BUILTIN_PLANNERS or name in _extra or (_specs is not None and name in _specs):
+        raise PlannerError(f"a planner named {name!r} is already registered", name=name)
+    _extra[name] = target
+    if _specs is not None:
+        _specs[name] = _spec_from_target(name, target, ORIGIN_BUILTIN)
+
+
+def unregister_planner(name: str) -> None:
+    """Remove a planner registered with :func:`register_planner`."""
+    _extra.pop(name, None)
+    if _specs is not None:
+        _specs.pop(name, None)
+
+
+def planners() -> tuple[PlannerSpec, ...]:
+    """Every planner: unified-planning engines first, then kitpipe's, then plug-ins."""
+    return tuple(_all_specs(with_engines=True).values())
+
+
+def available_planners() -> tuple[PlannerSpec, ...]:
+    return tuple(s for s in planners() if s.available)
+
+
+def get_planner(name: str) -> PlannerSpec:
+    """The planner of that name; PlannerError naming the closest ones if there is none."""
+    specs = _all_specs(with_engines=False)
+    if name not in specs:
+        specs = _all_specs(with_engines=True)
+    if name in specs:
+        return specs[name]
+    close = difflib.get_close_matches(name, list(specs), n=3, cutoff=0.5)
+    hint = f"; did you mean {', '.join(close)}?" if close else "; see `kitpipe planners`"
+    raise PlannerError(f"no planner named {name!r}{hint}", name=name)
+
+
+def capable_planners(needed: frozenset[str], *, exclude: str = "") -> tuple[str, ...]:
+    """The available planners whose declared features cover a problem's needs."""
+    return tuple(
+        s.name
+        for s in available_planners()
+        if s.name != exclude and s.features is not None and not s.missing(needed)
+    )
+
+
+def load_planner(target: str) -> Planner:
+    """An instance of the kitpipe or third-party planner a ``"module:attribute"`` names."""
+    return _load_target(target)()
+
+
+# --- filling it ---------------------------------------------------------------------------
+
+
+def _all_specs(*, with_engines: bool) -> dict[str, PlannerSpec]:
+    global _specs, _engines_loaded
+    if _specs is None:
+        _specs = {}
+        for name, target in {**BUILTIN_PLANNERS, **_extra}.items():
+            _specs[name] = _spec_from_target(name, target, ORIGIN_BUILTIN)
+        for name, target, dist in _entry_points():
+            if name in _specs:
+                continue  # kitpipe's own planners keep their names
+            _specs[name] = _spec_from_target(name, target, f"entry point ({dist})")
+    if with_engines and not _engines_loaded:
+        _engines_loaded = True
+        engines = {s.name: s for s in _engine_specs()}
+        others: dict[str, PlannerSpec] = {}
+        for name, spec in _specs.items():
+            if name in engines:  # the engine keeps its name; the other is listed, unusable
+                label = f"{name} ({spec.origin})"
+                reason = "its name is taken by a unified-planning engine"
+                others[label] = _unavailable(label, spec.origin, spec.target, reason)
+            else:
+                others[name] = spec
+        _specs = {**engines, **others}
+    return _specs
+
+
+def _entry_points() -> Iterable[tuple[str, str, str]]:
+    for ep in entry_points(group=ENTRY_POINT_GROUP):
+        dist = ep.dist.name if ep.dist is not None else "unknown distribution"
+        yield ep.name, ep.value, dist
+
+
+def _engine_specs() -> list[PlannerSpec]:
+    from kitpipe.pipeline.up_engines import NUMERIC_FIRST, discover_engines
+
+    return [
+        PlannerSpec(
+            name=info.name,
+            origin=ORIGIN_UP,
+            target="",
+            description=info.description or f"unified-planning engine from {info.package}",
+            variant="numeric" if info.name in NUMERIC_FIRST else "classical",
+            features=info.features,
+            optimal=info.optimal,
+            available=info.available,
+            reason=info.reason,
+        )
+        for info in discover_engines()
+    ]
+
+
+def _load_target(target: str) -> Callable[[], Any]:
+    module_name, _, attribute = target.partition(":")
+    try:
+        module = importlib.import_module(module_name)
+        obj = module
+        for part in attribute.split("."):
+            obj = getattr(obj, part)
+    except Exception as exc:  # any import failure of a plug-in is its own problem
+        raise PlannerError(f"cannot load planner {target!r}: {type(exc).__name__}: {exc}") from exc
+    if not callable(obj):
+        raise PlannerError(f"planner {target!r} is not a class or a function")
+    return obj
+
+
+def _unavailable(name: str, origin: str, target: str, reason: str) -> PlannerSpec:
+    return PlannerSpec(name, origin, target, "", "classical", None, False, False, reason)
+
+
+def _spec_from_target(name: str, target: str, origin: str) -> PlannerSpec:
+    """A spec from a planner class's own description of itself (without instantiating it)."""
+    try:
+        obj = _load_target(target)
+    except PlannerError as exc:
+        return _unavailable(name, origin, target, exc.message)
+    variant = str(getattr(obj, "variant", "classical"))
+    if variant not in VARIANTS:
+        return _unavailable(name, origin, target, f"unknown PDDL variant {variant!r}")
+    features = getattr(obj, "features", None)
+    reason = ""
+    check = getattr(obj, "unavailable_reason", None)
+    if callable(check):
+        try:
+            reason = str(check() or "")
+        except Exception as exc:  # a plug-in's own check failing makes it unavailable
+            reason = f"its availability check failed: {type(exc).__name__}: {exc}"
+    doc = str(getattr(obj, "description", "") or (obj.__doc__ or "").strip().split("\n")[0])
+    return PlannerSpec(
+        name=name,
+        origin=origin,
+        target=target,
+        description=doc,
+        variant=variant,
+        features=frozenset(features) if features is not None else None,
+        optimal=bool(getattr(obj, "optimal", False)),
+        available=not reason,
+        reason=reason,
+    )
+
+
+def _reset() -> None:
+    """Forget what was discovered (for tests that install a plug-in)."""
+    global _specs, _engines_loaded
+    _specs = None
+    _engines_loaded = False

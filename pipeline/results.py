@@ -1,0 +1,117 @@
+"""Outcomes of planner runs as data: a status, the plan's steps, the time, and what went wrong.
+
+A failed search, a timeout or a crashed planner is a :class:`PlanResult` with a status, never
+an exception: only a planner that cannot be found or configured raises ``PlannerError``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import StrEnum
+from typing import Any
+
+Step = tuple[str, ...]
+"""One plan step: the action's PDDL name followed by its arguments."""
+
+
+class Status(StrEnum):
+    """How a planner run ended."""
+
+    SOLVED = "solved"
+    SOLVED_OPTIMALLY = "solved_optimally"
+    UNSOLVABLE = "unsolvable"
+    TIMEOUT = "timeout"
+    MEMORY_LIMIT = "memory_limit"
+    UNSUPPORTED = "unsupported"
+    PLANNER_ERROR = "planner_error"
+    INVALID_PLAN = "invalid_plan"
+
+    @property
+    def has_plan(self) -> bool:
+        """True for the statuses that come with an accepted (validated) plan."""
+        return self in (Status.SOLVED, Status.SOLVED_OPTIMALLY)
+
+
+@dataclass(frozen=True)
+class PlannerOutput:
+    """What a planner returns inside its child process, before validation.
+
+    ``steps`` use the PDDL symbols of the files the planner was given. ``message`` says in
+    one line what happened where the status alone does not (for example "proven" or "gave up").
+    """
+
+    status: Status
+    steps: tuple[Step, ...] = ()
+    message: str = ""
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "status": self.status.value,
+            "steps": [list(s) for s in self.steps],
+            "message": self.message,
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> PlannerOutput:
+        return cls(
+            status=Status(data["status"]),
+            steps=tuple(tuple(str(a) for a in s) for s in data.get("steps", ())),
+            message=str(data.get("message", "")),
+        )
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """The accepted outcome of one planner run on one problem.
+
+    ``valid`` is True only when unified-planning's validator accepted the plan against the
+    problem the planner was given; a plan it refuses has status ``invalid_plan``.
+    ``capable`` lists, for an ``unsupported`` problem, the planners that could take it.
+    ``log_tail`` holds the last lines of the planner's output when it failed.
+    """
+
+    status: Status
+    planner: str
+    steps: tuple[Step, ...] = ()
+    time_s: float = 0.0
+    valid: bool = False
+    message: str = ""
+    variant: str = ""
+    capable: tuple[str, ...] = ()
+    log_tail: str = ""
+
+    @property
+    def length(self) -> int:
+        """Number of steps of the plan (0 without a plan)."""
+        return len(self.steps)
+
+    def to_json(self) -> dict[str, Any]:
+        """The ``--json`` form: exactly status, planner, length, steps, time_s, valid."""
+        return {
+            "status": self.status.value,
+            "planner": self.planner,
+            "length": self.length,
+            "steps": [list(s) for s in self.steps],
+            "time_s": round(self.time_s, 3),
+            "valid": self.valid,
+        }
+
+    def describe(self) -> str:
+        """One line for people: what happened, and what to do where that is known."""
+        head = f"{self.planner}: {self.status.value}"
+        if self.status.has_plan:
+            head += f", {self.length} steps in {self.time_s:.2f} s"
+        if self.message:
+            head += f" ({self.message})"
+        if self.capable:
+            head += f"; planners that could take it: {', '.join(self.capable)}"
+        elif self.status is Status.UNSUPPORTED:
+            head += "; no installed planner can take it"
+        return head
+
+
+def render_plan(steps: tuple[Step, ...]) -> str:
+    """A plan in the usual IPC/VAL plan-file form: one ``(action arg ...)`` per line."""
+    lines = [f"({' '.join(step)})" for step in steps]
+    lines.append(f"; cost = {len(steps)} (unit cost)")
+    return "\n".join(lines) + "\n"

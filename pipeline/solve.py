@@ -1,0 +1,222 @@
+"""Solve a PDDL problem with a named planner: check it can take it, run it isolated, validate.
+
+``solve_pddl(problem, planner=..., timeout_s=...) -> PlanResult`` is the verb. The problem is
+a :class:`PddlProblem`: the two PDDL texts as a planner gets them, read once here so that
+syntax errors are reported with file and line before any planner starts.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from kitpipe.errors import PddlError, PlannerError
+from kitpipe.pipeline import registry
+from kitpipe.pipeline.isolation import run_isolated
+from kitpipe.pipeline.results import PlanResult, Status
+
+DEFAULT_PLANNER = "fast-downward"
+DEFAULT_TIMEOUT_S = 60.0
+DEFAULT_MEMORY_MB = 4096
+
+
+@dataclass(frozen=True)
+class PddlProblem:
+    """A PDDL domain and problem as text, with what the problem needs from a planner.
+
+    ``features`` are unified-planning's ProblemKind feature names; ``size`` is the number of
+    objects (the x axis of comparisons unless a caller gives a better one, such as kits).
+    """
+
+    name: str
+    domain_text: str
+    problem_text: str
+    features: frozenset[str]
+    size: int
+    variant: str = ""
+    domain_path: str = ""
+    problem_path: str = ""
+    notes: tuple[str, ...] = ()  # what the reader tidied (an unused requirement dropped, ...)
+
+
+def load_pddl_problem(domain_path: Path, problem_path: Path, *, name: str = "") -> PddlProblem:
+    """Read a PDDL domain and problem file; PddlError (with file and line) if unreadable."""
+    texts = []
+    for path in (domain_path, problem_path):
+        try:
+            texts.append(path.read_text(encoding="utf-8-sig"))
+        except FileNotFoundError:
+            raise PddlError("no such file", path=path) from None
+        except (OSError, UnicodeDecodeError) as exc:
+            raise PddlError(f"cannot read PDDL file: {exc}", path=path) from None
+    return pddl_problem(
+        texts[0],
+        texts[1],
+        name=name or problem_path.stem,
+        domain_path=str(domain_path),
+        problem_path=str(problem_path),
+    )
+
+
+def pddl_problem(
+    domain_text: str,
+    problem_text: str,
+    *,
+    name: str,
+    size: int | None = None,
+    variant: str = "",
+    domain_path: str = "",
+    problem_path: str = "",
+) -> PddlProblem:
+    """A PddlProblem from PDDL texts, read once to check them and find what they need."""
+    from kitpipe.pddl import parse_pddl
+    from kitpipe.pipeline.up_engines import problem_features
+
+    task = parse_pddl(
+        domain_text,
+        problem_text,
+        domain_path=domain_path or "domain.pddl",
+        problem_path=problem_path or "problem.pddl",
+    )
+    return PddlProblem(
+        name=name,
+        domain_text=domain_text,
+        problem_text=problem_text,
+        features=problem_features(task.problem),
+        size=size if size is not None else len(task.problem.all_objects),
+        variant=variant,
+        domain_path=domain_path,
+        problem_path=problem_path,
+        notes=task.notes,
+    )
+
+
+def check_planner(name: str) -> registry.PlannerSpec:
+    """The planner of that name, if it can run here; PlannerError saying why not otherwise."""
+    spec = registry.get_planner(name)
+    if not spec.available:
+        raise PlannerError(f"planner {name} is not available: {spec.reason}", name=name)
+    return spec
+
+
+def unsupported_result(spec: registry.PlannerSpec, problem: PddlProblem) -> PlanResult | None:
+    """The ``unsupported`` result if the planner declares it lacks a feature the problem needs."""
+    missing = spec.missing(problem.features)
+    if not missing:
+        return None
+    return PlanResult(
+        status=Status.UNSUPPORTED,
+        planner=spec.name,
+        message=f"{spec.name} cannot take {', '.join(missing)}",
+        variant=problem.variant,
+        capable=registry.capable_planners(problem.features, exclude=spec.name),
+    )
+
+
+def solve_pddl(
+    problem: PddlProblem,
+    *,
+    planner: str = DEFAULT_PLANNER,
+    timeout_s: float = DEFAULT_TIMEOUT_S,
+    memory_mb: int | None = DEFAULT_MEMORY_MB,
+) -> PlanResult:
+    """Plan with one planner in a child process; the validated outcome as a PlanResult."""
+    spec = check_planner(planner)
+    refused = unsupported_result(spec, problem)
+    if refused is not None:
+        return refused
+    return run_spec(spec, problem, timeout_s=timeout_s, memory_mb=memory_mb)
+
+
+def run_spec(
+    spec: registry.PlannerSpec,
+    problem: PddlProblem,
+    *,
+    timeout_s: float,
+    memory_mb: int | None,
+) -> PlanResult:
+    """Run an available planner on a problem it declares it can take (no checks here)."""
+    outcome = run_isolated(
+        spec.name,
+        spec.target,
+        problem.domain_text,
+        problem.problem_text,
+        timeout_s=timeout_s,
+        memory_mb=memory_mb,
+    )
+    output = outcome.output
+    status = output.status
+    capable: tuple[str, ...] = ()
+    if status is Status.UNSUPPORTED:
+        capable = registry.capable_planners(problem.features, exclude=spec.name)
+    failed = status in (Status.PLANNER_ERROR, Status.MEMORY_LIMIT)
+    return PlanResult(
+        status=status,
+        planner=spec.name,
+        steps=output.steps if status.has_plan or status is Status.INVALID_PLAN else (),
+        time_s=outcome.time_s,
+        valid=outcome.valid and status.has_plan,
+        message=output.message,
+        variant=problem.variant,
+        capable=capable,
+        log_tail=outcome.log_tail if failed else "",
+    )
+
+
+# --- kitting problems generated from a workstation and a goal --------------------------------
+
+
+@dataclass(frozen=True)
+class KittingProblem:
+    """A generated kitting task and the PDDL a planner gets for it."""
+
+    task: Any  # kitpipe.pddl.PlanningTask
+    pddl: PddlProblem
+
+
+def kitting_problem(
+    ws: Any, goal: Any, *, variant: str, name: str = "", size: int = 0
+) -> KittingProblem:
+    """The planning task of a workstation and a goal in one PDDL variant, as PDDL text."""
+    from kitpipe.pddl import build_task, render_pddl
+    from kitpipe.pipeline.up_engines import problem_features
+
+    task = build_task(ws, goal, variant=variant)
+    domain_text, problem_text = render_pddl(task)
+    pddl = PddlProblem(
+        name=name or task.name,
+        domain_text=domain_text,
+        problem_text=problem_text,
+        features=problem_features(task.problem),
+        size=size or len(goal.kits),
+        variant=variant,
+    )
+    return KittingProblem(task, pddl)
+
+
+def kitting_problem_for(
+    spec: registry.PlannerSpec, ws: Any, goal: Any, *, variant: str = "", name: str = ""
+) -> KittingProblem:
+    """The kitting problem in the variant a planner takes: ``variant`` if given, else its own,
+    else the other one if it lacks a feature of its own."""
+    if variant:
+        return kitting_problem(ws, goal, variant=variant, name=name)
+    first = kitting_problem(ws, goal, variant=spec.variant, name=name)
+    if not spec.missing(first.pddl.features):
+        return first
+    for other in ("classical", "numeric"):
+        if other != spec.variant:
+            second = kitting_problem(ws, goal, variant=other, name=name)
+            if not spec.missing(second.pddl.features):
+                return second
+    return first
+
+
+def steps_in_ontology_names(task: Any, result: PlanResult) -> tuple[tuple[str, ...], ...]:
+    """A kitting plan's steps with the workstation's object names instead of PDDL symbols."""
+    from kitpipe.pddl import plan_to_steps
+    from kitpipe.pddl.up_adapter import make_plan
+
+    plan = make_plan(task.problem, [(s[0], s[1:]) for s in result.steps])
+    return tuple(tuple(step.as_list()) for step in plan_to_steps(task, plan))

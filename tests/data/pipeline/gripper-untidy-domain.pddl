@@ -1,0 +1,21 @@
+; Gripper with a requirement it declares but never uses (:derived-predicates), as
+; NIST's 2013-2014 kitting domains do: planners accept it, so kitpipe must too.
+(define (domain gripper-typed)
+  (:requirements :strips :typing :derived-predicates)
+  (:types room ball gripper)
+  (:predicates (at-robby ?r - room)
+               (at ?b - ball ?r - room)
+               (free ?g - gripper)
+               (carry ?o - ball ?g - gripper))
+  (:action move
+    :parameters (?from ?to - room)
+    :precondition (at-robby ?from)
+    :effect (and (at-robby ?to) (not (at-robby ?from))))
+  (:action pick
+    :parameters (?obj - ball ?room - room ?gripper - gripper)
+    :precondition (and (at ?obj ?room) (at-robby ?room) (free ?gripper))
+    :effect (and (carry ?obj ?gripper) (not (at ?obj ?room)) (not (free ?gripper))))
+  (:action drop
+    :parameters (?obj - ball ?room - room ?gripper - gripper)
+    :precondition (and (carry ?obj ?gripper) (at-robby ?room))
+    :effect (and (at ?obj ?room) (free ?gripper) (not (carry ?obj ?gripper)))))
