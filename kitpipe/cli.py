@@ -32,7 +32,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "db": ("kitpipe.db.commands", "the pose database: load a workstation, dump it, query a pose"),
     "plan": ("kitpipe.pipeline.plan_commands", "plan a kitting order or any PDDL with a planner"),
     "planners": ("kitpipe.pipeline.planners_commands", "list the planners and what they support"),
-    "compare": ("kitpipe.pipeline.compare_commands", "compare planners on problems (CSV, table, plot)"),
+    "compare": ("kitpipe.pipeline.compare_commands", "compare planners on problems"),
 }
 
 
