@@ -32,6 +32,7 @@ def astar(graph: Graph, *, robots: int = 2, time_limit_s: float = 10.0) -> Astar
     height = graph.height
     full = (1 << n) - 1
     deadline = time.perf_counter() + max(0.0, time_limit_s)
+    check = 4095 if n < 100 else 15  # how often to look at the clock
 
     def h(placed: int) -> int:
         counts: dict[int, int] = {}
@@ -58,13 +59,15 @@ def astar(graph: Graph, *, robots: int = 2, time_limit_s: float = 10.0) -> Astar
         if placed == full:
             return AstarOutcome(_rebuild(parent, placed), True, expanded, g)
         expanded += 1
-        if expanded & 63 == 0 and time.perf_counter() > deadline:
+        if (expanded & 63 == 0 or n >= 100) and time.perf_counter() > deadline:
             return AstarOutcome(None, False, expanded, f)
         ready = [
             v for v in range(n) if not placed >> v & 1 and pred_mask[v] & placed == pred_mask[v]
         ]
         size = min(k, len(ready))
-        for window in itertools.combinations(ready, size):
+        for count, window in enumerate(itertools.combinations(ready, size)):
+            if count & check == check and time.perf_counter() > deadline:
+                return AstarOutcome(None, False, expanded, f)
             nxt = placed
             for v in window:
                 nxt |= 1 << v

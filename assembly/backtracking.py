@@ -69,24 +69,45 @@ class _Search:
         self.best_path: list[int] = []
         self.path: list[int] = []
 
-    def visit(self, state: Partial) -> None:
-        self.nodes += 1
-        if self.nodes & 1023 == 0 and time.perf_counter() > self.deadline:
-            raise _OutOfTime
+    def visit(self, root: Partial) -> None:
+        """Depth-first over placeable pieces (an explicit stack: structures can be deep)."""
         ev = self.ev
-        if state.length == ev.graph.n:
-            self.leaves += 1
-            score = score_of(ev, state, lookahead=False)
-            if self.best is None or score > self.best:
-                self.best = score
-                self.best_path = list(self.path)
-                if self.stop and score[1] == self.perfect:
-                    raise _Perfect
-            return
-        window = 0 if state.in_window == ev.k else state.window
-        children = ev.placeable(state.placed)
-        children.sort(key=lambda v: (ev.pred_mask[v] & window != 0, -ev.base_weight[v], v))
-        for v in children:
+        n = ev.graph.n
+        check = 1023 if n < 200 else 15
+        stack: list[tuple[Partial, list[int], int]] = [(root, self.children(root), 0)]
+        self.nodes += 1
+        while stack:
+            state, children, i = stack[-1]
+            if i == len(children):
+                stack.pop()
+                if self.path:
+                    self.path.pop()
+                continue
+            stack[-1] = (state, children, i + 1)
+            v = children[i]
+            child = step(ev, state, v)
             self.path.append(v)
-            self.visit(step(ev, state, v))
-            self.path.pop()
+            self.nodes += 1
+            if self.nodes & check == 0 and time.perf_counter() > self.deadline:
+                raise _OutOfTime
+            if child.length == n:
+                self.leaf(child)
+                self.path.pop()
+                continue
+            stack.append((child, self.children(child), 0))
+
+    def children(self, state: Partial) -> list[int]:
+        ev = self.ev
+        window = 0 if state.in_window == ev.k else state.window
+        out = ev.placeable(state.placed)
+        out.sort(key=lambda v: (ev.pred_mask[v] & window != 0, -ev.base_weight[v], v))
+        return out
+
+    def leaf(self, state: Partial) -> None:
+        self.leaves += 1
+        score = score_of(self.ev, state, lookahead=False)
+        if self.best is None or score > self.best:
+            self.best = score
+            self.best_path = list(self.path)
+            if self.stop and score[1] == self.perfect:
+                raise _Perfect

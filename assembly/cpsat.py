@@ -15,6 +15,8 @@ from dataclasses import dataclass
 from kitpipe.assembly.model import Graph
 from kitpipe.errors import SequencingError
 
+MAX_CELLS = 400_000  # piece-window Booleans beyond which no model is built
+
 
 @dataclass(frozen=True)
 class CpSatWindows:
@@ -48,6 +50,9 @@ def solve_windows(
     last = [horizon - graph.height[v] for v in range(n)]
     if any(first[v] > last[v] for v in range(n)):
         return CpSatWindows(best, len(best), True)
+    cells = sum(last[v] - first[v] + 1 for v in range(n))
+    if cells > MAX_CELLS or cells * max(1, graph.num_edges) // max(1, n) > MAX_CELLS * 4:
+        return CpSatWindows(best, lower_bound, False)  # too large a model to build here
     x: dict[tuple[int, int], cp_model.IntVar] = {}
     for v in range(n):
         for t in range(first[v], last[v] + 1):

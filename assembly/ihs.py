@@ -52,6 +52,11 @@ def ihs(
     used_bound = 0
     timed_out = False
     while len(order) < graph.n:
+        if time.perf_counter() > deadline and iterations:
+            # the time limit is spent: finish with the heuristic order (placeable, base first)
+            order.extend(_greedy_rest(graph, ev, order))
+            timed_out = True
+            break
         iterations += 1
         remaining = graph.n - len(order)
         depth = max(1, min(c, remaining))
@@ -83,6 +88,25 @@ def ihs(
     return IhsOutcome(tuple(order), iterations, used_bound, nodes_total, timed_out)
 
 
+def _greedy_rest(graph: Graph, ev: Evaluator, order: list[int]) -> list[int]:
+    """The remaining pieces, each time the placeable one of lowest level first (linear time)."""
+    import heapq
+
+    done = set(order)
+    missing = [sum(1 for u in graph.preds[v] if u not in done) for v in range(graph.n)]
+    ready = [(-ev.base_weight[v], v) for v in range(graph.n) if v not in done and missing[v] == 0]
+    heapq.heapify(ready)
+    rest: list[int] = []
+    while ready:
+        _, v = heapq.heappop(ready)
+        rest.append(v)
+        for w in graph.succs[v]:
+            missing[w] -= 1
+            if missing[w] == 0:
+                heapq.heappush(ready, (-ev.base_weight[w], w))
+    return rest
+
+
 class _BoundedSearch:
     """One bounded depth-first search from a state; keeps the best leaf path."""
 
@@ -91,6 +115,7 @@ class _BoundedSearch:
         self.depth = depth
         self.deadline = deadline
         self.nodes = 0
+        self.check = 255 if ev.graph.n < 200 else 7
         self.best: Score | None = None
         self.best_path: list[int] = []
         self._path: list[int] = []
@@ -115,7 +140,7 @@ class _BoundedSearch:
 
     def _visit(self, state: Partial, depth: int) -> None:
         self.nodes += 1
-        if self.nodes & 255 == 0 and time.perf_counter() > self.deadline:
+        if self.nodes & self.check == 0 and time.perf_counter() > self.deadline:
             raise _OutOfTime
         if depth == 0 or state.length == self.ev.graph.n:
             score = score_of(self.ev, state)

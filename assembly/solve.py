@@ -107,8 +107,8 @@ def sequence(
         if order is None:  # not even one complete sequence within the time limit
             status = "no-sequence"
             order = []
-        elif algorithm == "backtracking" and not dict(stats).get("complete", 0):
-            status = "timeout"
+        elif dict(stats).get("timed_out", 0) or not dict(stats).get("complete", 1):
+            status = "timeout"  # IHS finished greedily, or Backtracking+ did not finish
         windows_idx = greedy_windows(graph, order, robots)
         lower = level_lower_bound(graph, robots)
         optimal = bool(order) and len(windows_idx) <= lower
@@ -153,7 +153,12 @@ def _search_order(
 
         run = ihs(graph, robots=robots, time_limit_s=time_limit_s, bound=bound)
         stats.extend(
-            [("iterations", run.iterations), ("bound", run.max_bound), ("nodes", run.nodes)]
+            [
+                ("iterations", run.iterations),
+                ("bound", run.max_bound),
+                ("nodes", run.nodes),
+                ("timed_out", float(run.timed_out)),
+            ]
         )
         return list(run.order)
     from kitpipe.assembly.backtracking import backtracking

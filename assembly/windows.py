@@ -99,10 +99,17 @@ def transitive_reduction(graph: Graph) -> Graph:
     )
 
 
+REDUCTION_MAX_PIECES = 30_000  # bit-set reachability needs n * n bits
+
+
 def coffman_graham(graph: Graph, k: int = 2) -> list[list[int]]:
-    """The Coffman–Graham schedule (optimal for k = 2), computed on the transitive reduction."""
-    labels = coffman_graham_labels(transitive_reduction(graph))
-    return list_schedule(graph, k, labels)
+    """The Coffman–Graham schedule (optimal for k = 2), computed on the transitive reduction.
+
+    Beyond ``REDUCTION_MAX_PIECES`` pieces the labels are computed on the graph as given, and
+    the schedule is only claimed optimal where it meets the lower bound.
+    """
+    reduced = transitive_reduction(graph) if graph.n <= REDUCTION_MAX_PIECES else graph
+    return list_schedule(graph, k, coffman_graham_labels(reduced))
 
 
 def is_in_forest(graph: Graph) -> bool:
@@ -175,7 +182,8 @@ def schedule_from_order(graph: Graph, order: Sequence[int], k: int) -> list[list
 
 def best_heuristic(graph: Graph, k: int) -> tuple[list[list[int]], str]:
     """The shortest of several list schedules (Coffman–Graham, Hu, and tie-broken variants)."""
-    cg_labels = coffman_graham_labels(transitive_reduction(graph))
+    reduced = transitive_reduction(graph) if graph.n <= REDUCTION_MAX_PIECES else graph
+    cg_labels = coffman_graham_labels(reduced)
     n = graph.n
     descendants = _descendant_counts(graph) if n <= 5000 else [len(s) for s in graph.succs]
     rules: list[tuple[str, Sequence[float]]] = [
@@ -222,6 +230,8 @@ def optimal_windows(graph: Graph, k: int, *, time_limit_s: float = 10.0) -> Wind
     if k == 2:
         windows = coffman_graham(graph, 2)
         lb = level_lower_bound(graph, 2)
+        if graph.n > REDUCTION_MAX_PIECES and len(windows) > lb:
+            return WindowsOutcome(_freeze(windows), lb, False, "coffman-graham (unreduced)")
         return WindowsOutcome(_freeze(windows), max(lb, len(windows)), True, "coffman-graham")
     if is_in_forest(graph) or is_out_forest(graph):
         windows = hu_schedule(graph, k)

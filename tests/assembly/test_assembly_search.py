@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import random
+import time
 
 import pytest
 from assembly_checks import brute_force_windows, linear_extensions, respects
@@ -13,6 +14,7 @@ from kitpipe.assembly.heuristic import Evaluator
 from kitpipe.assembly.ihs import ihs
 from kitpipe.assembly.model import Piece, Structure
 from kitpipe.assembly.paper import cube, square
+from kitpipe.assembly.solve import sequence
 
 
 def test_evaluation_counts_clean_windows() -> None:
@@ -76,3 +78,17 @@ def test_astar_is_optimal(seed: int) -> None:
         out = astar(s.graph, robots=k, time_limit_s=10)
         assert out.optimal and out.windows is not None
         assert len(out.windows) == brute_force_windows(n, edges, k)
+
+
+@pytest.mark.parametrize("algorithm", ["ihs", "backtracking", "astar"])
+def test_deep_structures_within_the_time_limit(algorithm: str) -> None:
+    # a chain of 1,200 pieces with a free piece beside every tenth: deeper than Python's recursion
+    n = 1200
+    chain = [(i, i + 1) for i in range(n - 1)]
+    extra = [(i, n + i // 10) for i in range(0, n, 10)]
+    s = Structure("deep", tuple(Piece(i) for i in range(n + n // 10)), tuple(chain + extra))
+    start = time.perf_counter()
+    r = sequence(s, algorithm=algorithm, robots=2, time_limit_s=1.0)
+    assert time.perf_counter() - start < 6
+    if r.status != "no-sequence":
+        assert respects(s, r.sequence) and r.lower_bound == n <= r.num_windows
