@@ -14,7 +14,7 @@ from lxml import etree
 
 from kitpipe.errors import OntologyError
 from kitpipe.ontology.node import Node, Value
-from kitpipe.ontology.schema import ClassDef, FieldDef, KittingSchema, load_schema
+from kitpipe.ontology.schema import ClassDef, KittingSchema, load_schema
 
 KITTING_XML_NS = "urn:kitting"
 XSI_NS = "http://www.w3.org/2001/XMLSchema-instance"
@@ -112,12 +112,16 @@ class _Reader:
     def __init__(self, schema: KittingSchema, source: str | Path) -> None:
         self.schema = schema
         self.source = source
-        self._fields: dict[str, dict[str, FieldDef]] = {}
+        # class -> {namespaced tag: (element, nested class or None for a text value)}
+        self._fields: dict[str, dict[str, tuple[str, str | None]]] = {}
 
-    def fields_of(self, cls: str) -> dict[str, FieldDef]:
+    def fields_of(self, cls: str) -> dict[str, tuple[str, str | None]]:
         found = self._fields.get(cls)
         if found is None:
-            found = {f.element: f for f in self.schema.cls(cls).fields}
+            found = {
+                f"{_NS}{f.element}": (f.element, f.range if f.kind == "object" else None)
+                for f in self.schema.cls(cls).fields
+            }
             self._fields[cls] = found
         return found
 
@@ -135,21 +139,24 @@ class _Reader:
             )
         fields = self.fields_of(cls)
         values: list[tuple[str, Value]] = []
+        append = values.append
         for child in element:
-            if not isinstance(child.tag, str):
-                continue
-            tag = child.tag[len(_NS) :] if child.tag.startswith(_NS) else child.tag
-            fdef = fields.get(tag)
-            if fdef is None:
+            entry = fields.get(child.tag)
+            if entry is None:
+                if not isinstance(child.tag, str):
+                    continue  # a processing instruction
+                tag = child.tag[len(_NS) :] if child.tag.startswith(_NS) else child.tag
                 raise OntologyError(
                     f"{cls} has no property {tag!r} in the kitting ontology",
                     path=self.source,
                     line=child.sourceline,
                 )
-            if fdef.kind == "object":
-                values.append((tag, self.node(child, fdef.range)))
+            name, nested = entry
+            if nested is not None:
+                append((name, self.node(child, nested)))
             else:
-                values.append((tag, (child.text or "").strip()))
+                text = child.text
+                append((name, text.strip() if text else ""))
         return Node(cls, tuple(values), element.sourceline)
 
 
