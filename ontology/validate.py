@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+from functools import cache
+
 from kitpipe.errors import OntologyError
 from kitpipe.ontology.node import Node
+from kitpipe.ontology.schema import KittingSchema
 from kitpipe.ontology.workstation import Workstation, pose_of
 
 ORTHOGONAL_TOLERANCE = 1e-3
@@ -11,32 +14,33 @@ ORTHOGONAL_TOLERANCE = 1e-3
 
 def check_workstation(ws: Workstation) -> Workstation:
     """Raise OntologyError naming the object for the first inconsistency found; else return ws."""
-    nodes = {n: ws.node(n) for n in _names(ws.root)}
+    nodes = ws._nodes
     schema = ws.schema
+    references, posed = _class_facts(schema)
+    is_a = schema.is_a
     for node in ws.root.walk():
-        cdef = schema.cls(node.cls)
-        for fdef in cdef.fields:
-            if fdef.kind != "reference":
-                continue
-            for value in node.all(fdef.element):
-                if not isinstance(value, str):
+        refs = references[node.cls]
+        if refs:
+            for element, value in node.fields:
+                rng = refs.get(element)
+                if rng is None or not isinstance(value, str):
                     continue
                 target = nodes.get(value)
                 if target is None:
                     raise OntologyError(
-                        f"{fdef.element} names {value!r}, which is not in the workstation",
+                        f"{element} names {value!r}, which is not in the workstation",
                         path=ws.source,
                         line=node.line,
                         name=node.name,
                     )
-                if not schema.is_a(target.cls, fdef.range):
+                if not is_a(target.cls, rng):
                     raise OntologyError(
-                        f"{fdef.element} names {value!r}, a {target.cls}, not a {fdef.range}",
+                        f"{element} names {value!r}, a {target.cls}, not a {rng}",
                         path=ws.source,
                         line=node.line,
                         name=node.name,
                     )
-        if "Point" in (key for key, _ in node.fields) and "XAxis" in (k for k, _ in node.fields):
+        if node.cls in posed:
             pose = pose_of(node, node.name or "")
             if pose is not None and not pose.is_orthogonal(ORTHOGONAL_TOLERANCE):
                 owner = _owner_of(ws, node)
@@ -54,8 +58,19 @@ def check_workstation(ws: Workstation) -> Workstation:
     return ws
 
 
-def _names(root: Node) -> list[str]:
-    return [n.name for n in root.walk() if n.name is not None]
+@cache
+def _class_facts(schema: KittingSchema) -> tuple[dict[str, dict[str, str]], frozenset[str]]:
+    """Per class: its reference fields (element -> range class); the classes carrying a pose."""
+    references = {
+        name: {f.element: f.range for f in cdef.fields if f.kind == "reference"}
+        for name, cdef in schema.classes.items()
+    }
+    posed = frozenset(
+        name
+        for name, cdef in schema.classes.items()
+        if cdef.field("Point") is not None and cdef.field("XAxis") is not None
+    )
+    return references, posed
 
 
 def _owner_of(ws: Workstation, location: Node) -> str | None:

@@ -73,22 +73,32 @@ class KitDesign:
 def _vec(node: Node | None, names: tuple[str, str, str], owner: str) -> Vec3:
     if node is None:
         raise OntologyError("missing point or axis", name=owner)
+    values = dict(node.fields)
     try:
-        a, b, c = (float(node.text(n) or "nan") for n in names)
-    except ValueError:
+        return (
+            float(values.get(names[0]) or "nan"),
+            float(values.get(names[1]) or "nan"),
+            float(values.get(names[2]) or "nan"),
+        )
+    except (TypeError, ValueError):
         raise OntologyError("a coordinate is not a number", name=node.name or owner) from None
-    return (a, b, c)
+
+
+_POINT = ("X", "Y", "Z")
+_AXIS = ("I", "J", "K")
 
 
 def pose_of(node: Node, owner: str) -> Pose | None:
     """The pose carried by a PoseLocation or PartRefAndPose node (None if it has none)."""
-    point = node.child("Point")
-    if point is None:
+    parts = dict(node.fields)
+    point = parts.get("Point")
+    if not isinstance(point, Node):
         return None
+    x_axis, z_axis = parts.get("XAxis"), parts.get("ZAxis")
     return Pose(
-        _vec(point, ("X", "Y", "Z"), owner),
-        _vec(node.child("XAxis"), ("I", "J", "K"), owner),
-        _vec(node.child("ZAxis"), ("I", "J", "K"), owner),
+        _vec(point, _POINT, owner),
+        _vec(x_axis if isinstance(x_axis, Node) else None, _AXIS, owner),
+        _vec(z_axis if isinstance(z_axis, Node) else None, _AXIS, owner),
     )
 
 
