@@ -5,7 +5,10 @@ for N kits: N kit trays in the empty-kit-tray box and 2N, N and N parts in the p
 SKUs a, b and c (copies stacked over the originals), a finished-kit box of capacity N. For each
 N the order is N kits of kit_design_a2b1c1. Every plan is validated with unified-planning's
 validator; a counted plan is also mapped to named parts and validated against the classical
-problem. Figures: medians over the repeats, and the ratio classical / counted of one run.
+problem. Two times per run: ``up`` is unified-planning's one-shot solve in this process (it
+writes the PDDL, runs Fast Downward, reads the plan back), ``fd`` is the Fast Downward driver
+alone (translate + search, lama-first as up-fast-downward calls it) on the written files.
+Figures: medians over the repeats, and the ratio classical / counted of the same run.
 
     python bench/pddl_encodings.py [--kits 1 2 5 10 20] [--repeats 3] [--timeout 120]
     python bench/pddl_encodings.py --write-fixture tests/data/pddl/a2b1c1_x20.xml --kits 20
@@ -16,6 +19,7 @@ from __future__ import annotations
 import argparse
 import copy
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -76,10 +80,28 @@ def scaled_nist(kits: int, source: Path = NIST_INIT) -> bytes:
     return bytes(etree.tostring(root, xml_declaration=True, encoding="UTF-8"))
 
 
+def _fd_driver() -> Path:
+    import up_fast_downward
+
+    return Path(up_fast_downward.__file__).parent / "downward" / "fast-downward.py"
+
+
+def _run_fd(directory: Path, timeout: float) -> float:
+    """Wall time of the Fast Downward driver on domain.pddl and problem.pddl of a directory."""
+    start = time.perf_counter()
+    subprocess.run(
+        [sys.executable, str(_fd_driver()), "--alias", "lama-first", "--plan-file",
+         str(directory / "plan.txt"), str(directory / "domain.pddl"),
+         str(directory / "problem.pddl")],
+        cwd=directory, capture_output=True, timeout=timeout, check=True,
+    )  # fmt: skip
+    return time.perf_counter() - start
+
+
 def _measure(kits_list: list[int], repeats: int, timeout: float) -> list[dict[str, object]]:
     from kitpipe.ontology import load_workstation
     from kitpipe.ontology.goal import order_goal
-    from kitpipe.pddl import build_task, plan_to_steps, steps_to_plan, validate_plan
+    from kitpipe.pddl import build_task, plan_to_steps, steps_to_plan, validate_plan, write_pddl
     from kitpipe.pddl.up_adapter import solve_here
 
     rows: list[dict[str, object]] = []
@@ -91,9 +113,12 @@ def _measure(kits_list: list[int], repeats: int, timeout: float) -> list[dict[st
             goal = order_goal(ws, {"kit_design_a2b1c1": kits})
             classical = build_task(ws, goal, variant="classical")
             for variant in ("classical", "counted"):
-                times, length, valid = [], None, True
-                for _ in range(repeats):
+                times, fd_times, length, valid = [], [], None, True
+                for r in range(repeats):
                     task = build_task(ws, goal, variant=variant)
+                    files = Path(tmp) / f"{variant}_{kits}_{r}"
+                    write_pddl(task, files)
+                    fd_times.append(_run_fd(files, timeout))
                     start = time.perf_counter()
                     plan = solve_here(task.problem, "fast-downward", timeout_s=timeout)
                     times.append(time.perf_counter() - start)
@@ -110,13 +135,14 @@ def _measure(kits_list: list[int], repeats: int, timeout: float) -> list[dict[st
                         "kits": kits,
                         "variant": variant,
                         "median_s": statistics.median(times),
+                        "fd_s": statistics.median(fd_times),
                         "length": length,
                         "valid": valid,
                     }
                 )
                 print(
-                    f"{kits:>4} kits  {variant:<9}  {statistics.median(times):7.2f} s  "
-                    f"length {length}  valid {valid}",
+                    f"{kits:>4} kits  {variant:<9}  up {statistics.median(times):6.2f} s  "
+                    f"fd {statistics.median(fd_times):6.2f} s  length {length}  valid {valid}",
                     flush=True,
                 )
     return rows
@@ -133,15 +159,19 @@ def main(argv: list[str] | None = None) -> int:
         Path(args.write_fixture).write_bytes(scaled_nist(max(args.kits)))
         return 0
     rows = _measure(args.kits, args.repeats, args.timeout)
-    print("\n| kits | classical: median s / length | counted: median s / length | ratio |")
-    print("|---:|---:|---:|---:|")
+    print(
+        "\n| kits | classical up s | classical fd s | length | counted up s | counted fd s "
+        "| length | ratio up | ratio fd |"
+    )
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for kits in args.kits:
         c = next(r for r in rows if r["kits"] == kits and r["variant"] == "classical")
         n = next(r for r in rows if r["kits"] == kits and r["variant"] == "counted")
-        ratio = float(c["median_s"]) / float(n["median_s"])  # type: ignore[arg-type]
+        up = float(c["median_s"]) / float(n["median_s"])  # type: ignore[arg-type]
+        fd = float(c["fd_s"]) / float(n["fd_s"])  # type: ignore[arg-type]
         print(
-            f"| {kits} | {c['median_s']:.2f} / {c['length']} | {n['median_s']:.2f} / "
-            f"{n['length']} | {ratio:.1f}× |"
+            f"| {kits} | {c['median_s']:.2f} | {c['fd_s']:.2f} | {c['length']} "
+            f"| {n['median_s']:.2f} | {n['fd_s']:.2f} | {n['length']} | {up:.1f}× | {fd:.1f}× |"
         )
     return 0
 

@@ -457,3 +457,37 @@ def problem_facts(ws: Workstation, goal: Goal, domain: Domain) -> ProblemFacts:
         goal=tuple(goal_atoms),
         counted=counted,
     )
+
+
+def diagnose(ws: Workstation, goal: Goal) -> tuple[str, ...]:
+    """Reasons, visible in the workstation alone, why no plan can reach the goal."""
+    w = _World(ws, goal)
+    notes: list[str] = []
+    needed: dict[str, str] = {}  # SKU -> an object of it the goal moves
+    for k in goal.kits:
+        for name in (k.kit_tray, *(part for _, part in k.parts)):
+            sku = ws.object(name).sku if name in w.solid else None
+            if sku is not None:
+                needed.setdefault(sku, name)
+    effectors = set(w.of("EndEffector"))
+    for sku, example in needed.items():
+        handlers = [
+            e for e in (ws.skus[sku].end_effectors if sku in ws.skus else ()) if e in effectors
+        ]
+        if not handlers:
+            notes.append(f"no end effector of the workstation handles {sku} (needed for {example})")
+    if goal.kits and not w.of("WorkTable"):
+        notes.append("the workstation has no WorkTable to build kits on")
+    free_holders = _holder_empty(w)
+    for robot, effector in _robot_end_effector(w):
+        if free_holders:
+            continue
+        others = sorted(
+            sku for sku in needed if sku in ws.skus and effector not in ws.skus[sku].end_effectors
+        )
+        if others:
+            notes.append(
+                f"{robot} holds {effector} and no EndEffectorHolder is empty, so it can never "
+                f"change end effectors, yet {effector} cannot handle {', '.join(others)}"
+            )
+    return tuple(notes)

@@ -19,7 +19,7 @@ from kitpipe.ontology.soap import VARIANTS, load_soap
 from kitpipe.ontology.workstation import Workstation
 from kitpipe.pddl import up_adapter
 from kitpipe.pddl.names import NameMap
-from kitpipe.pddl.problem import CountedParts, problem_facts
+from kitpipe.pddl.problem import CountedParts, diagnose, problem_facts
 from kitpipe.pddl.steps import PlanStep
 
 FOREIGN = "pddl"
@@ -30,7 +30,9 @@ class PlanningTask:
     """A planning problem ready for a planner, and how to read its plans.
 
     ``variant`` is "classical", "numeric", "counted" (generated from soap.owl) or "pddl"
-    (read from files). ``problem`` is a unified-planning Problem.
+    (read from files). ``problem`` is a unified-planning Problem. ``notes``: for a generated
+    task, reasons visible in the workstation why no plan can exist (empty if none); for a
+    read task, what the reader tidied.
     """
 
     problem: Any
@@ -65,7 +67,13 @@ def build_task(
     taken += [f.name for f in domain.functions] + [a.name for a in domain.actions]
     names = NameMap.build((name for name, _ in facts.objects), taken=taken)
     problem = up_adapter.domain_to_problem(domain, facts, names)
-    return PlanningTask(problem=problem, names=names, variant=variant, counted=facts.counted)
+    return PlanningTask(
+        problem=problem,
+        names=names,
+        variant=variant,
+        counted=facts.counted,
+        notes=diagnose(ws, goal),
+    )
 
 
 def render_pddl(task: PlanningTask) -> tuple[str, str]:

@@ -125,3 +125,28 @@ def test_a_predicate_without_an_initial_state_rule(
         PddlError, match="no initial-state rule for the SOAP predicate 'robot-idle'"
     ):
         build_task(nist_init, nist_goal, soap_path=path)
+
+
+def test_no_notes_for_the_nist_example(nist_init: Workstation, nist_goal: Goal) -> None:
+    assert build_task(nist_init, nist_goal).notes == ()
+
+
+def test_a_robot_that_cannot_change_end_effectors_is_noted(tmp_path: Path) -> None:
+    from lxml import etree
+
+    from kitpipe.ontology import load_workstation
+    from kitpipe.ontology.goal import order_goal
+
+    parser = etree.XMLParser(resolve_entities=False, no_network=True, load_dtd=False)
+    nist = Path("/work/shared/reference/nist/examples")
+    tree = etree.parse(str(nist / "kittingInstancesInit1.xml"), parser)
+    ns = {"k": "urn:kitting"}
+    (holder,) = tree.xpath("//k:EndEffectorHolders[k:Name='tray_gripper_holder']", namespaces=ns)
+    holder.getparent().remove(holder)
+    path = tmp_path / "no_free_holder.xml"
+    tree.write(str(path))
+    ws = load_workstation(path)
+    task = build_task(ws, order_goal(ws, {"kit_design_a2b1c1": 1}))
+    assert len(task.notes) == 1
+    assert task.notes[0].startswith("robot_1 holds tray_gripper and no EndEffectorHolder is empty")
+    assert "stock_keeping_unit_part_a" in task.notes[0]
