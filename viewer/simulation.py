@@ -223,10 +223,25 @@ class Simulator:
     ) -> None:
         """Execute every command in order; ``after`` is called after each one."""
         it: Iterator[Command] = iter(commands)
+        dispatch = self._dispatch
         cmd = next(it, None)
         while cmd is not None:
             nxt = next(it, None)
-            self.execute(cmd, last=nxt is None)
+            kind = type(cmd)
+            handler = dispatch.get(kind)
+            if (
+                handler is not None
+                and nxt is not None
+                and self.state == READY
+                and kind is not InitCanon
+                and kind is not EndCanon
+            ):
+                # the common case, as execute() would do it: a command in sequence
+                self.message = ""
+                self.index += 1
+                handler(cmd)
+            else:
+                self.execute(cmd, last=nxt is None)
             if after is not None:
                 after(cmd)
             cmd = nxt
@@ -476,8 +491,14 @@ class Simulator:
         total_dist = 0.0
         total_time = 0.0
         sqrt = math.sqrt
+        targets = self._targets
+        factor = self.length_factor
         for pose in poses:
-            b, bx, bz = self._target(cmd, pose)
+            hit = targets.get(id(pose))
+            if hit is not None and hit[0] is pose and hit[1] == factor:
+                b, bx, bz = hit[2]
+            else:
+                b, bx, bz = self._target(cmd, pose)
             dx, dy, dz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
             dist = sqrt(dx * dx + dy * dy + dz * dz)
             leg_rot = 0.0
@@ -515,10 +536,7 @@ class Simulator:
         if effector is not None:
             # the gripper's pose relative to the quill (whose Z axis is 0,0,-1)
             effector.rel = Frame((0.0, 0.0, 0.0), (ax[0], -ax[1], -ax[2]), (az[0], -az[1], -az[2]))
-        robot = w.things[w.robot]
-        quill = (a[0] - length * az[0], a[1] - length * az[1], a[2] - length * az[2])
-        robot.rel = Frame(quill, robot.rel.x_axis, robot.rel.z_axis)
-        self.robot_dirty = True
+        self.robot_dirty = True  # the quill's pose follows in _refresh_robot
         if errors:
             self.motion_errors += 1
         else:
@@ -573,6 +591,11 @@ class Simulator:
         self.robot_dirty = False
         w = self.world
         robot = w.things[w.robot]
+        effector = w.things.get(w.robot_effector) if w.robot_effector else None
+        length = effector.length if effector is not None else 0.0
+        a, az = self.now, self.now_z
+        quill = (a[0] - length * az[0], a[1] - length * az[1], a[2] - length * az[2])
+        robot.rel = Frame(quill, robot.rel.x_axis, robot.rel.z_axis)
         robot.world = robot.rel
         for child in robot.children:
             w.update_subtree(child, robot.world)
@@ -616,14 +639,19 @@ class Simulator:
         if not w.can_handle(gripper.name, sku):
             return
         gx, gz = gripper.world.x_axis, gripper.world.z_axis
-        if self.compat:
-            vertical = gx == (1.0, 0.0, 0.0) and gz == (0.0, 0.0, -1.0)
-        else:
-            vertical = all(
-                abs(c - e) <= TINYVAL
-                for c, e in zip(gx + gz, (1.0, 0.0, 0.0, 0.0, 0.0, -1.0), strict=True)
+        # the 2013 program wants these exactly; the manual allows the vector tolerance
+        exact = gx == (1.0, 0.0, 0.0) and gz == (0.0, 0.0, -1.0)
+        if not exact and (
+            self.compat
+            or not (
+                abs(gx[0] - 1.0) <= TINYVAL
+                and abs(gx[1]) <= TINYVAL
+                and abs(gx[2]) <= TINYVAL
+                and abs(gz[0]) <= TINYVAL
+                and abs(gz[1]) <= TINYVAL
+                and abs(gz[2] + 1.0) <= TINYVAL
             )
-        if not vertical:
+        ):
             return
         height = 0.0
         if solid.kind == "Part":
@@ -645,7 +673,7 @@ class Simulator:
             and len(old_ref.children) == 1
         ):
             self._dissolve_supply(old_ref)
-        self._refresh_robot()
+        w.update_subtree(solid.name, gripper.world)
 
     def _find_gripped(self) -> Thing | None:
         """The part, tray, kit or parts tray with parts under the cup (name order)."""

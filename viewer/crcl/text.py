@@ -215,49 +215,58 @@ def _args(cmd: Command) -> tuple[object, ...]:
     return tuple(getattr(cmd, f) for f in type(cmd).__slots__)
 
 
-def _iter_strict(lines: _Lines) -> Iterator[Command]:
+def _iter_strict(source: Iterable[str]) -> Iterator[Command]:
     # lines repeat a lot in robot programs: remember what each text parses to (bounded)
     cache: dict[str, tuple[Callable[..., Command], tuple[object, ...]]] = {}
     get = cache.get
+    it = iter(source)
+    number = 0
+    pending: str | None = None
     while True:
-        raw = lines.next()
-        if raw is None:
-            return
+        raw: str | None
+        if pending is not None:
+            raw, pending = pending, None
+        else:
+            raw = next(it, None)
+            if raw is None:
+                return
+        number += 1
         stripped = raw.strip()
         hit = get(stripped)
         if hit is not None:
-            yield hit[0](*hit[1], line=lines.number)
+            yield hit[0](*hit[1], line=number)
             continue
         if not stripped:
             continue
-        number = lines.number
+        first = number
         body = raw.rstrip("\r\n")
         if stripped.startswith("MoveThroughTo") and body.count("(") > body.count(")"):
             parts = [body]
             depth = body.count("(") - body.count(")")
             while depth > 0:
-                nxt = lines.next()
+                nxt = next(it, None)
                 if nxt is None:
                     break
                 cont = nxt.lstrip()
                 if not cont or cont[0] not in "{},)":
-                    lines.push_back(nxt)
+                    pending = nxt
                     break
+                number += 1
                 nxt = nxt.rstrip("\r\n")
                 parts.append(nxt)
                 depth += nxt.count("(") - nxt.count(")")
             text = "\n".join(parts)
             hit = get(text)
             if hit is not None:
-                yield hit[0](*hit[1], line=number)
+                yield hit[0](*hit[1], line=first)
                 continue
-            cmd = _strict_through(text, number)
+            cmd = _strict_through(text, first)
             if len(parts) == 1:  # an unfinished command: it depends on what follows
                 yield cmd
                 continue
             key = text  # contains a line break, so never equal to a one-line key
         else:
-            cmd = _strict_command(body, number)
+            cmd = _strict_command(body, first)
             key = stripped
         if len(cache) >= _CACHE_LIMIT:
             cache.clear()
@@ -376,8 +385,7 @@ def _iter_compat(lines: _Lines) -> Iterator[Command]:
 # ------------------------------------------------------------------------------------- API
 def iter_text_crcl(lines: Iterable[str], *, compat: bool = False) -> Iterator[Command]:
     """Stream the commands of text CRCL from lines (with or without their line endings)."""
-    numbered = _Lines(lines)
-    return _iter_compat(numbered) if compat else _iter_strict(numbered)
+    return _iter_compat(_Lines(lines)) if compat else _iter_strict(lines)
 
 
 def parse_text_crcl(text: str, *, compat: bool = False, source: str | None = None) -> CrclProgram:
