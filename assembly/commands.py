@@ -43,6 +43,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="IHS: fixed depth bound (default adaptive)",
     )
     parser.add_argument(
+        "--design",
+        metavar="NAME",
+        default=None,
+        help="FILE is a workstation (NIST XML or OWL): sequence the slots of this kit design",
+    )
+    parser.add_argument(
         "--pddl",
         metavar="DIR",
         default=None,
@@ -63,7 +69,13 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--time-limit must not be negative, not {args.time_limit}")
     if args.bound is not None and args.bound < 1:
         raise UsageError(f"--bound must be at least 1, not {args.bound}")
-    structure = load_structure(args.file)
+    if args.design is not None:
+        from kitpipe.assembly.kits import kit_structure
+        from kitpipe.ontology import load_workstation
+
+        structure = kit_structure(load_workstation(args.file), args.design)
+    else:
+        structure = load_structure(args.file)
     if args.pddl is not None:
         from kitpipe.assembly.pddl import write_structure_pddl
 

@@ -6,7 +6,7 @@ import json
 from pathlib import Path
 
 import pytest
-from assembly_checks import respects
+from assembly_checks import NIST_INIT, respects, stacked
 
 from kitpipe.assembly.formats import load_structure
 from kitpipe.cli import main
@@ -81,3 +81,18 @@ def test_bad_robots_is_a_usage_error(capsys: pytest.CaptureFixture[str]) -> None
 def test_distance_without_positions_is_an_input_error(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["sequence", str(SALBP / "JACKSON.IN2"), "-a", "distance"]) == 3
     assert "storage and position" in capsys.readouterr().err
+
+
+def test_kit_design_of_a_workstation(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # part c moved onto part b's top in NIST's design: c must come in a later window than b
+    b1, c1 = "part_ref_and_pose_kit_a2b1c1_b_1", "part_ref_and_pose_kit_a2b1c1_c_1"
+    path = stacked(tmp_path, {c1: ((0.14, -0.07, 0.15), (1, 0, 0))})
+    assert main(["sequence", str(path), "--design", "kit_design_a2b1c1", "-k", "4", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    when = {p: t for t, w in enumerate(out["windows"]) for p in w}
+    assert when[b1] < when[c1] and out["num_windows"] == 2 and out["optimal"]
+
+
+def test_unknown_kit_design_is_an_input_error(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["sequence", str(NIST_INIT), "--design", "no_such_design"]) == 3
+    assert "no such kit design" in capsys.readouterr().err

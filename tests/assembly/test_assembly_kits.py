@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
 
 import pytest
-from assembly_checks import respects
+from assembly_checks import respects, stacked
 
 from kitpipe.assembly.geometry import Box, resting_pairs
 from kitpipe.assembly.kits import kit_placement_order, kit_structure
@@ -15,35 +14,6 @@ from kitpipe.ontology import load_workstation
 NIST_INIT = Path("/work/shared/reference/nist/examples/kittingInstancesInit1.xml")
 DESIGN = "kit_design_a2b1c1"
 A1, C1, B1 = (f"part_ref_and_pose_kit_a2b1c1_{s}" for s in ("a_1", "c_1", "b_1"))
-
-
-def move_slot(
-    text: str, slot: str, point: tuple[float, float, float], x_axis: tuple[float, float, float]
-) -> str:
-    """NIST's file with one slot of the design moved (its Point and XAxis replaced)."""
-    suffix = slot.rsplit("_", 2)[-2] + "_" + slot.rsplit("_", 1)[-1]
-    block = re.compile(
-        rf"(<Name>point_kit_a2b1c1_{suffix}</Name>\s*<X>)[^<]*(</X>\s*<Y>)[^<]*(</Y>\s*<Z>)[^<]*(</Z>.*?"
-        rf"<Name>x_axis_kit_a2b1c1_{suffix}</Name>\s*<I>)[^<]*(</I>\s*<J>)[^<]*(</J>\s*<K>)[^<]*(</K>)",
-        re.S,
-    )
-    values = (*point, *x_axis)
-    new, count = block.subn(
-        lambda m: "".join(m.group(i + 1) + f"{values[i]:f}" for i in range(6)) + m.group(7), text
-    )
-    assert count == 1
-    return new
-
-
-def stacked(
-    tmp_path: Path, moves: dict[str, tuple[tuple[float, float, float], tuple[float, float, float]]]
-) -> Path:
-    text = NIST_INIT.read_text()
-    for slot, (point, axis) in moves.items():
-        text = move_slot(text, slot, point, axis)
-    path = tmp_path / "stacked.xml"
-    path.write_text(text)
-    return path
 
 
 def test_nist_design_lies_flat() -> None:
