@@ -52,7 +52,7 @@ def brute_force_windows(n: int, edges: Iterable[tuple[int, int]], k: int) -> int
 
 def linear_extensions(n: int, edges: Iterable[tuple[int, int]]) -> list[tuple[int, ...]]:
     """All valid orders (for small graphs), by plain recursion."""
-    preds = [set() for _ in range(n)]
+    preds: list[set[int]] = [set() for _ in range(n)]
     for a, b in edges:
         preds[b].add(a)
     out: list[tuple[int, ...]] = []
