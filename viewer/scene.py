@@ -1,0 +1,297 @@
+"""Scene geometry of a workstation state: coloured boxes in the workstation frame (meters).
+
+Every object with a boxy shape becomes a body made of boxes in its own frame (origin in the
+middle of the bottom, as kitting.xsd places it): one box when the shape has a top, a floor and
+four walls when it is open (trays, large containers). An end effector is drawn as its body
+and cup, from the quill down to the controlled point. An object whose shape is external or
+unknown gets a small grey stand-in cube. Composite objects (kits, parts trays with parts,
+large boxes with kits, the changing station) are drawn through their components.
+
+The gantry robot spans the workstation: two rails on legs, a bridge that travels along X, a
+carriage that travels along the bridge, and a vertical quill down to the end effector. Its
+parts are computed from the quill position alone, so an animation can move it freely.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from kitpipe.viewer.playback import Body, Step
+from kitpipe.viewer.world import Box, Vec3
+
+Rgb = tuple[int, int, int]
+Matrix = tuple[Vec3, Vec3, Vec3]  # rows
+
+IDENTITY_ROTATION: Matrix = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+
+#: colours of the Kitting Viewer's display: blue furniture, green containers
+COLORS: dict[str, Rgb] = {
+    "WorkTable": (50, 80, 200),
+    "Other": (70, 110, 215),  # mechanical components (the changing station's base)
+    "EndEffectorHolder": (175, 185, 215),
+    "PartsTray": (40, 160, 70),
+    "KitTray": (120, 205, 90),
+    "LargeContainer": (30, 120, 55),
+    "EndEffector": (70, 70, 75),
+    "Robot": (160, 160, 168),
+    "Quill": (105, 105, 115),
+    "StandIn": (150, 150, 150),
+}
+#: table colour as a test can look for it
+TABLE_COLOR = COLORS["WorkTable"]
+PART_COLORS: tuple[Rgb, ...] = (
+    (215, 55, 45),
+    (240, 160, 30),
+    (230, 215, 50),
+    (165, 80, 200),
+    (235, 110, 160),
+    (40, 190, 200),
+)
+FLOOR_COLOR: Rgb = (222, 222, 215)
+GRID_COLOR: Rgb = (150, 150, 145)
+
+STAND_IN_SIZE = 0.04  # m
+GANTRY_CLEARANCE = 0.3  # m above the highest object
+RAIL_OFFSET = 0.25  # m outside the workstation's objects
+QUILL_WIDTH = 0.05
+EFFECTOR_WIDTH = 0.03
+
+
+@dataclass(frozen=True, slots=True)
+class Piece:
+    """A box of a body, in the body's frame: centre and size along its X, Y, Z axes (m)."""
+
+    center: Vec3
+    size: Vec3
+
+
+@dataclass(frozen=True, slots=True)
+class SceneBody:
+    """One drawn thing: a frame in the workstation and the coloured boxes it is made of."""
+
+    name: str
+    kind: str
+    position: Vec3
+    rotation: Matrix  # columns are the body's X, Y, Z axes
+    pieces: tuple[Piece, ...]
+    color: Rgb
+
+    def moved(self, offset: Vec3) -> SceneBody:
+        """The same body translated by ``offset`` (m)."""
+        p = self.position
+        return SceneBody(
+            self.name,
+            self.kind,
+            (p[0] + offset[0], p[1] + offset[1], p[2] + offset[2]),
+            self.rotation,
+            self.pieces,
+            self.color,
+        )
+
+
+@dataclass(frozen=True, slots=True)
+class Stage:
+    """What stays put during a playback: the floor and the gantry's span and height (m)."""
+
+    x_min: float
+    x_max: float
+    y_min: float
+    y_max: float
+    height: float
+    grid_step: float = 0.5
+
+    @property
+    def center(self) -> Vec3:
+        return ((self.x_min + self.x_max) / 2, (self.y_min + self.y_max) / 2, self.height / 3)
+
+    @property
+    def size(self) -> float:
+        return max(self.x_max - self.x_min, self.y_max - self.y_min, self.height)
+
+
+@dataclass(frozen=True, slots=True)
+class Scene:
+    """Everything drawn for one state: the bodies and the floor grid."""
+
+    stage: Stage
+    bodies: tuple[SceneBody, ...]
+
+    def body(self, name: str) -> SceneBody | None:
+        return next((b for b in self.bodies if b.name == name), None)
+
+
+# -------------------------------------------------------------------- geometry helpers
+def rotation_of(x_axis: Vec3, z_axis: Vec3) -> Matrix:
+    """The rotation whose columns are X, Y = Z × X, and Z."""
+    x, z = x_axis, z_axis
+    y = (z[1] * x[2] - z[2] * x[1], z[2] * x[0] - z[0] * x[2], z[0] * x[1] - z[1] * x[0])
+    return ((x[0], y[0], z[0]), (x[1], y[1], z[1]), (x[2], y[2], z[2]))
+
+
+def apply(rotation: Matrix, v: Vec3) -> Vec3:
+    r = rotation
+    return (
+        r[0][0] * v[0] + r[0][1] * v[1] + r[0][2] * v[2],
+        r[1][0] * v[0] + r[1][1] * v[1] + r[1][2] * v[2],
+        r[2][0] * v[0] + r[2][1] * v[1] + r[2][2] * v[2],
+    )
+
+
+def quaternion_wxyz(rotation: Matrix) -> tuple[float, float, float, float]:
+    """The unit quaternion (w, x, y, z) of a rotation matrix."""
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = rotation
+    trace = m00 + m11 + m22
+    if trace > 0:
+        s = 0.5 / math.sqrt(trace + 1.0)
+        q = (0.25 / s, (m21 - m12) * s, (m02 - m20) * s, (m10 - m01) * s)
+    elif m00 > m11 and m00 > m22:
+        s = 2.0 * math.sqrt(max(1e-12, 1.0 + m00 - m11 - m22))
+        q = ((m21 - m12) / s, 0.25 * s, (m01 + m10) / s, (m02 + m20) / s)
+    elif m11 > m22:
+        s = 2.0 * math.sqrt(max(1e-12, 1.0 + m11 - m00 - m22))
+        q = ((m02 - m20) / s, (m01 + m10) / s, 0.25 * s, (m12 + m21) / s)
+    else:
+        s = 2.0 * math.sqrt(max(1e-12, 1.0 + m22 - m00 - m11))
+        q = ((m10 - m01) / s, (m02 + m20) / s, (m12 + m21) / s, 0.25 * s)
+    n = math.sqrt(sum(c * c for c in q)) or 1.0
+    return (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
+
+
+def box_pieces(box: Box) -> tuple[Piece, ...]:
+    """The boxes of a boxy shape (mm in, m out): solid with a top, else floor and four walls."""
+    length, width, height = box.length / 1000, box.width / 1000, box.height / 1000
+    if box.has_top:
+        return (Piece((0.0, 0.0, height / 2), (length, width, height)),)
+    t = min(0.01, 0.1 * min(length, width), height / 2) or 0.001
+    return (
+        Piece((0.0, 0.0, t / 2), (length, width, t)),
+        Piece((length / 2 - t / 2, 0.0, height / 2), (t, width, height)),
+        Piece((-length / 2 + t / 2, 0.0, height / 2), (t, width, height)),
+        Piece((0.0, width / 2 - t / 2, height / 2), (length - 2 * t, t, height)),
+        Piece((0.0, -width / 2 + t / 2, height / 2), (length - 2 * t, t, height)),
+    )
+
+
+def effector_pieces(length_mm: float) -> tuple[Piece, ...]:
+    """A vacuum gripper: a stem along its Z axis from the quill to the cup, and the cup."""
+    length = max(length_mm / 1000, 0.01)
+    cup = min(0.01, length / 4)
+    return (
+        Piece((0.0, 0.0, (length - cup) / 2), (EFFECTOR_WIDTH, EFFECTOR_WIDTH, length - cup)),
+        Piece((0.0, 0.0, length - cup / 2), (2 * EFFECTOR_WIDTH, 2 * EFFECTOR_WIDTH, cup)),
+    )
+
+
+def _mm(v: Vec3) -> Vec3:
+    return (v[0] / 1000, v[1] / 1000, v[2] / 1000)
+
+
+# -------------------------------------------------------------------- bodies
+def part_colors(step: Step) -> dict[str, Rgb]:
+    """One colour per part SKU, in SKU name order."""
+    skus = sorted({b.sku for b in step.bodies if b.kind == "Part" and b.sku})
+    return {sku: PART_COLORS[i % len(PART_COLORS)] for i, sku in enumerate(skus)}
+
+
+def object_body(body: Body, palette: dict[str, Rgb]) -> SceneBody | None:
+    """The drawn body of one workstation object (None for composites and the robot)."""
+    if body.kind in ("Kit", "PartsTrayWithParts", "LargeBoxWithKits", "Robot"):
+        return None
+    if body.kind in ("LargeBoxWithEmptyKitTrays", "EndEffectorChangingStation"):
+        return None
+    rotation = rotation_of(body.x_axis, body.z_axis)
+    position = _mm(body.point)
+    if body.kind == "EndEffector":
+        pieces = effector_pieces(body.length)
+        color = COLORS["EndEffector"]
+    elif body.box is not None:
+        pieces = box_pieces(body.box)
+        color = (
+            palette.get(body.sku or "", PART_COLORS[0])
+            if body.kind == "Part"
+            else COLORS.get(body.kind, COLORS["Other"])
+        )
+    else:
+        s = STAND_IN_SIZE
+        pieces = (Piece((0.0, 0.0, s / 2), (s, s, s)),)
+        color = COLORS["StandIn"]
+    return SceneBody(body.name, body.kind, position, rotation, pieces, color)
+
+
+def stage_of(step: Step) -> Stage:
+    """The floor and gantry span for a workstation state (its objects, with a margin)."""
+    xs: list[float] = []
+    ys: list[float] = []
+    top = step.robot.quill[2] / 1000
+    for body in step.bodies:
+        x, y, z = _mm(body.point)
+        reach = 0.0
+        height = 0.0
+        if body.box is not None:
+            reach = math.hypot(body.box.length, body.box.width) / 2000
+            height = body.box.height / 1000
+        xs += [x - reach, x + reach]
+        ys += [y - reach, y + reach]
+        top = max(top, z + height)
+    if not xs:
+        xs, ys = [0.0, 1.0], [0.0, 1.0]
+    margin = 0.5
+    x_min, x_max = math.floor(min(xs) - margin), math.ceil(max(xs) + margin)
+    y_min, y_max = math.floor(min(ys) - margin), math.ceil(max(ys) + margin)
+    return Stage(float(x_min), float(x_max), float(y_min), float(y_max), top + GANTRY_CLEARANCE)
+
+
+def robot_bodies(stage: Stage, quill_mm: Vec3) -> tuple[SceneBody, ...]:
+    """The gantry robot with its quill end at ``quill_mm``."""
+    qx, qy, qz = _mm(quill_mm)
+    h = stage.height
+    y0, y1 = stage.y_min + RAIL_OFFSET, stage.y_max - RAIL_OFFSET
+    x0, x1 = stage.x_min + RAIL_OFFSET, stage.x_max - RAIL_OFFSET
+    rail = 0.08
+    color = COLORS["Robot"]
+    identity = IDENTITY_ROTATION
+
+    def solid(name: str, center: Vec3, size: Vec3, rgb: Rgb = color) -> SceneBody:
+        return SceneBody(name, "Robot", center, identity, (Piece((0.0, 0.0, 0.0), size),), rgb)
+
+    parts = [
+        solid("robot/rail_low", ((x0 + x1) / 2, y0, h), (x1 - x0, rail, rail)),
+        solid("robot/rail_high", ((x0 + x1) / 2, y1, h), (x1 - x0, rail, rail)),
+    ]
+    for i, (lx, ly) in enumerate(((x0, y0), (x1, y0), (x0, y1), (x1, y1))):
+        parts.append(solid(f"robot/leg_{i}", (lx, ly, h / 2), (rail, rail, h)))
+    parts.append(solid("robot/bridge", (qx, (y0 + y1) / 2, h + rail), (0.1, y1 - y0, rail)))
+    parts.append(solid("robot/carriage", (qx, qy, h + rail), (0.2, 0.2, 0.14)))
+    length = max(h + rail - qz, 0.01)
+    parts.append(
+        solid(
+            "robot/quill",
+            (qx, qy, qz + length / 2),
+            (QUILL_WIDTH, QUILL_WIDTH, length),
+            COLORS["Quill"],
+        )
+    )
+    return tuple(parts)
+
+
+def build_scene(step: Step, stage: Stage | None = None) -> Scene:
+    """The scene of a workstation state (``stage`` defaults to the state's own)."""
+    stage = stage or stage_of(step)
+    palette = part_colors(step)
+    bodies = [b for b in (object_body(body, palette) for body in step.bodies) if b is not None]
+    return Scene(stage, (*robot_bodies(stage, step.robot.quill), *bodies))
+
+
+def world_box_corners(body: SceneBody, piece: Piece) -> tuple[Vec3, ...]:
+    """The eight corners of a piece in the workstation frame (m)."""
+    cx, cy, cz = piece.center
+    sx, sy, sz = (s / 2 for s in piece.size)
+    out = []
+    for dx in (-sx, sx):
+        for dy in (-sy, sy):
+            for dz in (-sz, sz):
+                v = apply(body.rotation, (cx + dx, cy + dy, cz + dz))
+                p = body.position
+                out.append((p[0] + v[0], p[1] + v[1], p[2] + v[2]))
+    return tuple(out)

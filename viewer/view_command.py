@@ -1,0 +1,123 @@
+"""``kitpipe view``: the Kitting Viewer in the browser, on the evaluator's simulation."""
+
+from __future__ import annotations
+
+import argparse
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from kitpipe.viewer.playback import Playback
+
+
+def add_evaluation_arguments(parser: argparse.ArgumentParser) -> None:
+    """The inputs and options shared with ``kitpipe evaluate`` (NIST's -c -i -g -s -e -t)."""
+    parser.add_argument(
+        "--commands",
+        required=True,
+        metavar="FILE",
+        help="CRCL program: NIST text CRCL or CRCL XML (detected)",
+    )
+    parser.add_argument("--init", required=True, metavar="FILE", help="initial workstation state")
+    parser.add_argument("--goal", required=True, metavar="FILE", help="goal workstation state")
+    parser.add_argument(
+        "--scoring", metavar="FILE", help="scoring file (scoreKitting.xsd); default: NIST's"
+    )
+    parser.add_argument(
+        "--interchangeable",
+        action="store_true",
+        help="parts of one SKU and kits of one design may swap goal positions",
+    )
+    parser.add_argument(
+        "--tolerance-mm",
+        type=float,
+        default=0.2,
+        metavar="X",
+        help="location tolerance in millimeters (default 0.2)",
+    )
+    parser.add_argument(
+        "--compat",
+        choices=["kittingviewer-2013"],
+        help="reproduce the 2013 program where it departs from its documentation",
+    )
+    parser.add_argument(
+        "--timing",
+        choices=["nist", "trapezoid"],
+        default="nist",
+        help="execution time model (default: NIST's constant speed)",
+    )
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``kitpipe view``."""
+    add_evaluation_arguments(parser)
+    parser.add_argument(
+        "--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)"
+    )
+    parser.add_argument(
+        "--port", type=int, default=8080, help="port to listen on (default 8080; 0: any free port)"
+    )
+    parser.add_argument(
+        "--speed",
+        type=float,
+        default=1.0,
+        metavar="X",
+        help="animation speed: 1 moves the robot at the commanded speed (default 1)",
+    )
+    parser.add_argument(
+        "--dump-dir",
+        default=".",
+        metavar="DIR",
+        help="where the d and t keys save kittingViewer_NNNN.ppm/.txt (default: here)",
+    )
+    parser.add_argument(
+        "--json", action="store_true", help='print {"url": ...} as JSON once the viewer listens'
+    )
+
+
+def load_playback(args: argparse.Namespace) -> Playback:
+    """The playback of the arguments' inputs (errors exactly as ``kitpipe evaluate`` gives)."""
+    from kitpipe.errors import UsageError
+    from kitpipe.viewer.playback import Playback, load_inputs
+
+    if args.tolerance_mm < 0:
+        raise UsageError(f"--tolerance-mm must not be negative (got {args.tolerance_mm})")
+    inputs = load_inputs(
+        args.commands,
+        args.init,
+        args.goal,
+        args.scoring,
+        interchangeable=args.interchangeable,
+        tolerance_mm=args.tolerance_mm,
+        compat=args.compat == "kittingviewer-2013",
+        timing=args.timing,
+    )
+    return Playback(inputs)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Serve the viewer until interrupted (Ctrl-C)."""
+    import sys
+    import threading
+
+    from kitpipe.cli import print_json
+    from kitpipe.errors import UsageError
+    from kitpipe.viewer.web import KittingViewer
+
+    if not 0 <= args.port <= 65535:
+        raise UsageError(f"--port must be between 0 and 65535 (got {args.port})")
+    if args.speed <= 0:
+        raise UsageError(f"--speed must be positive (got {args.speed})")
+    playback = load_playback(args)
+    viewer = KittingViewer(
+        playback, host=args.host, port=args.port, speed=args.speed, dump_dir=args.dump_dir
+    )
+    try:
+        if args.json:
+            print_json({"url": viewer.url, "commands": playback.count})
+        else:
+            print(f"Kitting Viewer: {viewer.url}  (g: next command, Ctrl-C: stop)")
+        sys.stdout.flush()
+        threading.Event().wait()
+    finally:
+        viewer.close()
+    return 0

@@ -1,0 +1,512 @@
+"""The Kitting Viewer in the browser: the 3D window and its two text windows, served by viser.
+
+This is the one module that uses viser. ``KittingViewer(playback)`` serves:
+
+* the Kitting Viewer window: the workstation in 3D over a floor grid, the gantry robot with its
+  end effector, objects moving only when the robot carries them; the robot moves at the
+  commanded speed, times an animation speed that changes nothing in the metrics;
+* the Metrics & Settings window: every metric after the current command (12 in phase 1, all
+  with the score in phase 2), the 13 robot settings and the 2 viewer settings;
+* the Command & Messages window: the current (or last) command and its message, then in
+  phase 2 each goal object's check and its result;
+* the controls: next command (the g key, as in the original, or the button), run to the end,
+  pause, faster (f) and slower (s), restart (a), jump to command N, save an image (d) or the
+  text of both windows (t). After the last command, next checks the next goal object.
+
+As in the original, "next" does nothing while an action command is still being animated.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import html
+import itertools
+import re
+import socket
+import sys
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, cast
+
+from kitpipe.errors import ViewerError
+from kitpipe.viewer.crcl import render_command
+from kitpipe.viewer.playback import (
+    METRIC_LABELS,
+    PHASE_ONE_KEYS,
+    Check,
+    Playback,
+    Step,
+    format_metric,
+)
+from kitpipe.viewer.scene import (
+    Scene,
+    SceneBody,
+    Stage,
+    build_scene,
+    quaternion_wxyz,
+    robot_bodies,
+    stage_of,
+)
+from kitpipe.viewer.world import Vec3
+
+FRAME_S = 1 / 30
+MIN_SPEED, MAX_SPEED = 0.125, 1024.0
+
+
+# ==================================================================== animation (no viser)
+@dataclass(frozen=True, slots=True)
+class Motion:
+    """The animation of one command: the controlled point along its path, in simulated time."""
+
+    before: Step
+    after: Step
+    duration_s: float
+
+    def controlled_at(self, t: float) -> Vec3:
+        """The controlled point (mm) ``t`` seconds into the command."""
+        path = self.after.path
+        if len(path) < 2 or self.duration_s <= 0:
+            return self.after.robot.controlled
+        legs = [
+            sum((b[i] - a[i]) ** 2 for i in range(3)) ** 0.5 for a, b in itertools.pairwise(path)
+        ]
+        total = sum(legs)
+        if total <= 0:
+            return self.after.robot.controlled
+        covered = max(0.0, min(1.0, t / self.duration_s)) * total
+        for (a, b), leg in zip(itertools.pairwise(path), legs, strict=True):
+            if covered <= leg and leg > 0:
+                f = covered / leg
+                return (
+                    a[0] + f * (b[0] - a[0]),
+                    a[1] + f * (b[1] - a[1]),
+                    a[2] + f * (b[2] - a[2]),
+                )
+            covered -= leg
+        return path[-1]
+
+    def scene_at(self, stage: Stage, t: float) -> Scene:
+        """The scene ``t`` seconds into the command: the robot and what it carries have moved."""
+        end = build_scene(self.after, stage)
+        robot = self.after.robot
+        point = self.controlled_at(t)
+        offset = tuple((point[i] - robot.controlled[i]) / 1000 for i in range(3))
+        if not any(offset):
+            return end
+        carried = set(robot.held)
+        if robot.effector:
+            carried.add(robot.effector)
+        quill = tuple(robot.quill[i] + offset[i] * 1000 for i in range(3))
+        bodies: list[SceneBody] = list(robot_bodies(stage, quill))
+        for body in end.bodies:
+            if body.kind == "Robot":
+                continue
+            bodies.append(body.moved(offset) if body.name in carried else body)
+        return Scene(stage, tuple(bodies))
+
+
+# ==================================================================== panel texts
+def _rows(rows: list[tuple[str, str, str]], table_id: str) -> str:
+    body = "".join(
+        f'<tr data-key="{html.escape(key)}"><td style="padding:1px 8px 1px 0">'
+        f'{html.escape(label)}</td><td style="text-align:right;font-family:monospace">'
+        f"{html.escape(value)}</td></tr>"
+        for key, label, value in rows
+    )
+    return (
+        f'<table id="{table_id}" style="font-size:0.85em;border-collapse:collapse">{body}</table>'
+    )
+
+
+def metrics_html(step: Step, check: Check | None, phase: int, count: int, goals: int) -> str:
+    """The Metrics & Settings window."""
+    if check is None:
+        values = step.metric_values()
+        keys = PHASE_ONE_KEYS
+    else:
+        values = check.metric_values()
+        keys = tuple(key for key, _ in METRIC_LABELS)
+    labels = dict(METRIC_LABELS)
+    metric_rows = [(k, labels[k], format_metric(k, values[k])) for k in keys]
+    setting_rows = [(label, label, value) for label, value in step.settings]
+    done = check.index if check is not None else 0
+    status = (
+        f'<div id="kv-status" data-phase="{phase}" data-command="{step.index}" '
+        f'data-commands="{count}" data-checked="{done}" data-goals="{goals}">'
+        f"<b>phase {phase}</b>: command {step.index} of {count}"
+        + (f", goal object {done} of {goals}" if phase == 2 else "")
+        + "</div>"
+    )
+    return (
+        status
+        + "<b>Metrics</b>"
+        + _rows(metric_rows, "kv-metrics")
+        + "<b>Settings</b>"
+        + _rows(setting_rows[:13], "kv-robot-settings")
+        + "<b>Kitting Viewer settings</b>"
+        + _rows(setting_rows[13:], "kv-viewer-settings")
+    )
+
+
+def command_html(step: Step, checks: tuple[Check, ...], executing: bool) -> str:
+    """The Command & Messages window."""
+    if step.command is None:
+        text = "(no command executed yet; press g)"
+    else:
+        text = render_command(step.command)
+    state = "executing" if executing else "last executed"
+    head = f"command {step.index}" + (f" (line {step.command.line})" if step.command else "")
+    parts = [
+        f'<div id="kv-command" data-index="{step.index}"><b>{html.escape(head)}, {state}</b>'
+        f'<pre style="white-space:pre-wrap;margin:2px 0">{html.escape(text)}</pre></div>'
+    ]
+    if step.message:
+        parts.append(f'<div id="kv-message">{html.escape(step.message)}</div>')
+    if checks:
+        items = "".join(
+            f'<li data-object="{html.escape(c.check.name)}" '
+            f'data-located="{"true" if c.check.located else "false"}">'
+            f"{html.escape(c.check.name)}: {html.escape(c.check.message)}</li>"
+            for c in checks
+        )
+        parts.append(
+            '<b>Goal objects</b><ol id="kv-checks" style="margin:2px 0;padding-left:1.4em">'
+            f"{items}</ol>"
+        )
+    return "".join(parts)
+
+
+def panel_text(step: Step, checks: tuple[Check, ...]) -> str:
+    """Both windows as plain text (the original's t key)."""
+    lines = ["Metrics & Settings"]
+    values = checks[-1].metric_values() if checks else step.metric_values()
+    for key, label in METRIC_LABELS:
+        if key in values:
+            lines.append(f"  {label}: {format_metric(key, values[key])}")
+    lines += [f"  {label}: {value}" for label, value in step.settings]
+    lines.append("Command & Messages")
+    if step.command is not None:
+        lines.append("  " + render_command(step.command).replace("\n", "\n  "))
+    if step.message:
+        lines.append("  " + step.message)
+    lines += [f"  {c.check.name}: {c.check.message}" for c in checks]
+    return "\n".join(lines) + "\n"
+
+
+# ==================================================================== the server
+def check_port_free(host: str, port: int) -> None:
+    """Raise a ViewerError if ``host:port`` cannot be listened on."""
+    if port == 0:
+        return
+    probe = socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET, socket.SOCK_STREAM)
+    try:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        probe.bind((host, port))
+    except OSError as exc:
+        if exc.errno == errno.EADDRINUSE:
+            raise ViewerError(
+                f"port {port} on {host} is already in use; choose another with --port"
+            ) from None
+        raise ViewerError(f"cannot listen on {host}:{port}: {exc.strerror}") from None
+    finally:
+        probe.close()
+
+
+def _node(name: str) -> str:
+    return "/kv/" + re.sub(r"[^A-Za-z0-9_-]", "_", name)
+
+
+class KittingViewer:
+    """A running viewer for one playback (stop it with ``close``)."""
+
+    def __init__(
+        self,
+        playback: Playback,
+        *,
+        host: str = "127.0.0.1",
+        port: int = 8080,
+        speed: float = 1.0,
+        dump_dir: str | Path = ".",
+    ) -> None:
+        import viser
+
+        check_port_free(host, port)
+        try:
+            # viser prints its banner on standard output, which belongs to --json
+            with contextlib.redirect_stdout(sys.stderr):
+                self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        except OSError as exc:
+            raise ViewerError(f"cannot start the viewer on {host}:{port}: {exc}") from None
+        if port and self.server.get_port() != port:
+            self._stop_server()
+            raise ViewerError(f"port {port} on {host} is already in use; choose another")
+        self.host = host
+        self.port = self.server.get_port()
+        self.pb = playback
+        self.stage = stage_of(playback.step)
+        self.dump_dir = Path(dump_dir)
+        self._dumps = 0
+        self._lock = threading.RLock()
+        self._phase = 1
+        self._checks: tuple[Check, ...] = ()
+        self._motion: Motion | None = None
+        self._motion_t = 0.0
+        self._running = False
+        self._speed = max(MIN_SPEED, min(MAX_SPEED, speed))
+        self._handles: dict[str, Any] = {}  # scene node handles by node name
+        self._stop = threading.Event()
+        self._setup_scene()
+        self._setup_gui()
+        self._show(build_scene(playback.step, self.stage))
+        self._refresh_panels()
+        self._thread = threading.Thread(target=self._loop, name="kitting-viewer", daemon=True)
+        self._thread.start()
+
+    @property
+    def url(self) -> str:
+        host = f"[{self.host}]" if ":" in self.host else self.host
+        return f"http://{host}:{self.port}/"
+
+    def close(self) -> None:
+        """Stop the animation and the server."""
+        self._stop.set()
+        self._thread.join(timeout=5)
+        self._stop_server()
+
+    def _stop_server(self) -> None:
+        with contextlib.redirect_stdout(sys.stderr):
+            self.server.stop()
+
+    # ---------------------------------------------------------------- setup
+    def _setup_scene(self) -> None:
+        scene = self.server.scene
+        scene.set_up_direction("+z")
+        # no image-based lighting and no shadows: cheap enough for software rendering
+        scene.configure_environment_map(hdri=None)
+        scene.configure_default_lights(enabled=False, cast_shadow=False)
+        st = self.stage
+        scene.add_light_ambient("/light/ambient", intensity=1.4)
+        scene.add_light_directional(
+            "/light/sun", intensity=2.2, position=(st.x_min - 4.0, st.y_min - 8.0, 12.0)
+        )
+        scene.add_grid(
+            "/floor",
+            width=st.x_max - st.x_min,
+            height=st.y_max - st.y_min,
+            cell_size=st.grid_step,
+            section_size=st.grid_step * 2,
+            position=((st.x_min + st.x_max) / 2, (st.y_min + st.y_max) / 2, 0.0),
+        )
+        cx, cy, cz = st.center
+        span = st.size
+        cam = self.server.initial_camera
+        cam.position = (cx - 0.25 * span, cy - 0.8 * span, cz + 0.55 * span)
+        cam.look_at = (cx, cy, cz * 0.6)
+        cam.up = (0.0, 0.0, 1.0)
+
+    def _setup_gui(self) -> None:
+        gui = self.server.gui
+        gui.configure_theme(titlebar_content=None, show_logo=False, show_share_button=False)
+        gui.main_panel.dock_left()
+        gui.main_panel.set_width(260)
+        with gui.add_folder("Kitting Viewer controls"):
+            nxt = gui.add_button("Next (g)")
+            run = gui.add_button("Run to end")
+            pause = gui.add_button("Pause")
+            restart = gui.add_button("Restart (a)")
+            speed = gui.add_slider("Animation speed", MIN_SPEED, MAX_SPEED, 0.125, self._speed)
+            jump_to = gui.add_number("Jump to command", 0, min=0, max=self.pb.count, step=1)
+            jump = gui.add_button("Jump")
+            dump = gui.add_button("Save image (d)")
+        self._speed_handle = speed
+        nxt.on_click(lambda _: self.next())
+        run.on_click(lambda _: self.run_to_end())
+        pause.on_click(lambda _: self.pause())
+        restart.on_click(lambda _: self.restart())
+        speed.on_update(lambda _: self._set_speed(float(speed.value)))
+        jump.on_click(lambda _: self.jump(int(jump_to.value)))
+        dump.on_click(self._trigger(self.dump_image))
+        for key, label, action in (
+            ("G", "Next command or goal object", self.next),
+            ("F", "Faster animation", lambda: self._set_speed(self._speed * 2)),
+            ("S", "Slower animation", lambda: self._set_speed(self._speed / 2)),
+            ("A", "Again: restart from the beginning", self.restart),
+            ("D", "Dump an image of the scene (PPM)", self.dump_image),
+            ("T", "Save the text of both windows", self.dump_text),
+        ):
+            handle = gui.add_command(label, hotkey=cast(Any, key))
+            handle.on_trigger(self._trigger(action))
+        metrics_panel = gui.add_panel()
+        with metrics_panel.add_tab("Metrics & Settings"):
+            self._metrics = gui.add_html("")
+        metrics_panel.dock_right()
+        metrics_panel.set_width(330)
+        command_panel = gui.add_panel()
+        with command_panel.add_tab("Command & Messages"):
+            self._command = gui.add_html("")
+        command_panel.dock_below(metrics_panel)
+
+    @staticmethod
+    def _trigger(action: Callable[[], object]) -> Callable[[object], None]:
+        def handler(_: object) -> None:
+            action()
+
+        return handler
+
+    # ---------------------------------------------------------------- actions
+    def next(self) -> None:
+        """Execute the next command, or check the next goal object; ignored while moving."""
+        with self._lock:
+            if self._motion is not None:
+                return
+            self._next_locked()
+
+    def _next_locked(self) -> bool:
+        if self._phase == 1:
+            before = self.pb.step
+            after = self.pb.advance()
+            if after is not None:
+                self._motion = Motion(before, after, after.duration_s)
+                self._motion_t = 0.0
+                self._refresh_command(executing=True)
+                return True
+            self._phase = 2
+        if len(self._checks) < len(self.pb.checks):
+            self._checks = self.pb.checks[: len(self._checks) + 1]
+            self._refresh_panels()
+            return True
+        self._refresh_panels()
+        return False
+
+    def run_to_end(self) -> None:
+        with self._lock:
+            self._running = True
+
+    def pause(self) -> None:
+        with self._lock:
+            self._running = False
+
+    def restart(self) -> None:
+        with self._lock:
+            self._running = False
+            self._motion = None
+            self._phase = 1
+            self._checks = ()
+            self.pb.restart()
+            self._show(build_scene(self.pb.step, self.stage))
+            self._refresh_panels()
+
+    def jump(self, index: int) -> None:
+        """Show the state after command ``index`` at once (no animation)."""
+        with self._lock:
+            self._running = False
+            self._motion = None
+            self._phase = 1
+            self._checks = ()
+            step = self.pb.jump(index)
+            self._show(build_scene(step, self.stage))
+            self._refresh_panels()
+
+    def _set_speed(self, value: float) -> None:
+        with self._lock:
+            self._speed = max(MIN_SPEED, min(MAX_SPEED, value))
+            if abs(float(self._speed_handle.value) - self._speed) > 1e-9:
+                self._speed_handle.value = self._speed  # type: ignore[misc]
+
+    def dump_image(self) -> Path:
+        """Save the current scene as kittingViewer_NNNN.ppm (the original's d key)."""
+        from kitpipe.viewer.render import render_image, write_image
+
+        with self._lock:
+            scene = build_scene(self.pb.step, self.stage)
+            path = self.dump_dir / f"kittingViewer_{self._dumps:04d}.ppm"
+            self._dumps += 1
+        write_image(render_image(scene), path)
+        return path
+
+    def dump_text(self) -> Path:
+        """Save the text of both windows as kittingViewer_NNNN.txt (the original's t key)."""
+        with self._lock:
+            text = panel_text(self.pb.step, self._checks)
+            path = self.dump_dir / f"kittingViewer_{self._dumps:04d}.txt"
+            self._dumps += 1
+        try:
+            path.write_text(text, encoding="utf-8")
+        except OSError as exc:
+            raise ViewerError(f"cannot write: {exc.strerror}", path=path) from exc
+        return path
+
+    # ---------------------------------------------------------------- drawing
+    def _refresh_panels(self) -> None:
+        check = self._checks[-1] if self._checks else None
+        self._metrics.content = metrics_html(
+            self.pb.step, check, self._phase, self.pb.count, len(self.pb.checks)
+        )
+        self._refresh_command(executing=False)
+
+    def _refresh_command(self, *, executing: bool) -> None:
+        self._command.content = command_html(self.pb.step, self._checks, executing)
+
+    def _show(self, scene: Scene) -> None:
+        """Put every body of the scene where it is (adding the ones not drawn yet)."""
+        seen: set[str] = set()
+        with self.server.atomic():
+            for body in scene.bodies:
+                node = _node(body.name)
+                seen.add(node)
+                frame = self._handles.get(node)
+                if body.name == "robot/quill":
+                    # the quill is a unit box scaled to its length
+                    size = body.pieces[0].size
+                    if frame is None:
+                        frame = self.server.scene.add_box(
+                            node,
+                            color=body.color,
+                            dimensions=(size[0], size[1], 1.0),
+                            cast_shadow=False,
+                            receive_shadow=False,
+                        )
+                        self._handles[node] = frame
+                    frame.scale = (1.0, 1.0, size[2])
+                    frame.position = body.position
+                    continue
+                if frame is None:
+                    frame = self.server.scene.add_frame(node, show_axes=False)
+                    for i, piece in enumerate(body.pieces):
+                        self.server.scene.add_box(
+                            f"{node}/p{i}",
+                            color=body.color,
+                            dimensions=piece.size,
+                            position=piece.center,
+                            cast_shadow=False,
+                            receive_shadow=False,
+                        )
+                    self._handles[node] = frame
+                frame.position = body.position
+                frame.wxyz = quaternion_wxyz(body.rotation)
+            for node in list(self._handles):
+                if node not in seen:
+                    self._handles.pop(node).remove()
+
+    def _loop(self) -> None:
+        last = time.monotonic()
+        while not self._stop.is_set():
+            time.sleep(FRAME_S)
+            now = time.monotonic()
+            dt, last = now - last, now
+            with self._lock:
+                motion = self._motion
+                if motion is not None:
+                    self._motion_t += dt * self._speed
+                    if self._motion_t >= motion.duration_s:
+                        self._motion = None
+                        self._show(build_scene(motion.after, self.stage))
+                        self._refresh_panels()
+                    else:
+                        self._show(motion.scene_at(self.stage, self._motion_t))
+                elif self._running and not self._next_locked():
+                    self._running = False
