@@ -28,6 +28,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "inspect": ("kitpipe.ontology.commands", "load a workstation file and summarise it"),
     "goal": ("kitpipe.ontology.goal_commands", "write the goal state of an order"),
     "evaluate": ("kitpipe.viewer.commands", "simulate a CRCL program and score it like NIST"),
+    "view": ("kitpipe.viewer.view_command", "the Kitting Viewer in the browser (g: next command)"),
+    "render": ("kitpipe.viewer.render_command", "image of the workstation after command N"),
     "sequence": ("kitpipe.assembly.commands", "sequence the assembly of a structure for k robots"),
     "db": ("kitpipe.db.commands", "the pose database: load a workstation, dump it, query a pose"),
     "plan": ("kitpipe.pipeline.plan_commands", "plan a kitting order or any PDDL with a planner"),
