@@ -76,7 +76,7 @@ _LABELS = (
 def run(args: argparse.Namespace) -> int:
     """Evaluate the program; exit 0 whatever the score."""
     from kitpipe.cli import print_json
-    from kitpipe.errors import UsageError
+    from kitpipe.errors import EvaluationError, UsageError
     from kitpipe.ontology import load_workstation
     from kitpipe.viewer.crcl import iter_program
     from kitpipe.viewer.evaluate import evaluate
@@ -99,17 +99,22 @@ def run(args: argparse.Namespace) -> int:
             def sink(record: dict[str, object]) -> None:
                 out.write(json.dumps(record) + "\n")
 
-        result = evaluate(
-            iter_program(args.commands, compat=compat),
-            init,
-            goal,
-            scoring=scoring,
-            interchangeable=args.interchangeable,
-            tolerance_mm=args.tolerance_mm,
-            compat=compat,
-            timing=args.timing,
-            trace=sink,
-        )
+        try:
+            result = evaluate(
+                iter_program(args.commands, compat=compat),
+                init,
+                goal,
+                scoring=scoring,
+                interchangeable=args.interchangeable,
+                tolerance_mm=args.tolerance_mm,
+                compat=compat,
+                timing=args.timing,
+                trace=sink,
+            )
+        except EvaluationError as exc:
+            if exc.line is None or exc.path is not None:
+                raise
+            raise EvaluationError(exc.message, path=args.commands, line=exc.line) from exc
     data = result.to_json()
     if args.json:
         print_json(data)

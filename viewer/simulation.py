@@ -299,6 +299,8 @@ class Simulator:
             where = "before InitCanon" if self.state == UNREADY else "after EndCanon"
             self.message = f"Error: {cmd.name} {where}"
             self.sequence_errors += 1
+            if isinstance(cmd, Unreadable):  # a line the parser could not read, wherever it is
+                self.parse_errors += 1
             return
         if isinstance(cmd, EndCanon) and not last:
             self.message = "Error: EndCanon is not the last command"

@@ -85,7 +85,8 @@ def test_unreadable_line_is_a_parse_error_unless_out_of_sequence(init, goal) -> 
     old = run(init, goal, late, compat=True).metrics
     assert (old.parse_errors, old.command_sequence_errors) == (0, 1)
     doc = run(init, goal, late).metrics
-    assert (doc.parse_errors, doc.command_sequence_errors) == (0, 2)
+    # documented: every unreadable line is a parse error; EndCanon not last and Fly() after it
+    assert (doc.parse_errors, doc.command_sequence_errors) == (1, 2)
 
 
 # ------------------------------------------------------------------------------ ranges
