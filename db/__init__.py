@@ -1,0 +1,27 @@
+"""kitpipe.db: a workstation's objects and poses in SQL, in a schema generated from the ontology.
+
+``PoseDatabase(url)`` opens a SQLite file (default ``sqlite:///kitpipe.db``), SQLite in memory
+(``sqlite://``) or MySQL/MariaDB (``mysql+pymysql://user:password@host:port/db``);
+``load(ws)``, ``workstation()``, the queries and the updates are its methods. The mapping is
+described in docs/database.md.
+"""
+
+from __future__ import annotations
+
+from kitpipe.db.database import PoseDatabase
+from kitpipe.db.engine import DEFAULT_URL, ConflictError, mask_url
+from kitpipe.db.mapping import FORMAT_VERSION, Mapping, mapping_for
+from kitpipe.db.queries import LENGTH_TO_METERS, ObjectPose, PoseView
+
+__all__ = [
+    "DEFAULT_URL",
+    "FORMAT_VERSION",
+    "LENGTH_TO_METERS",
+    "ConflictError",
+    "Mapping",
+    "ObjectPose",
+    "PoseDatabase",
+    "PoseView",
+    "mapping_for",
+    "mask_url",
+]

@@ -1,0 +1,304 @@
+"""The pose database: load a workstation, read it back, query it, update it while a plan runs.
+
+``PoseDatabase(url)`` opens (lazily) a SQLite file (default ``sqlite:///kitpipe.db``), SQLite in
+memory (``sqlite://``) or MySQL/MariaDB (``mysql+pymysql://user:password@host:port/db``).
+Loading replaces the whole content in one transaction; every update is one transaction.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from typing import Any
+
+import sqlalchemy as sa
+from sqlalchemy import exc
+from sqlalchemy.engine import Connection
+
+from kitpipe.db import updates
+from kitpipe.db.engine import (
+    DEFAULT_URL,
+    Backend,
+    database_error,
+    in_transaction,
+    open_backend,
+)
+from kitpipe.db.mapping import FORMAT_VERSION, POSE_COLUMNS, WORLD_COLUMNS, Mapping, mapping_for
+from kitpipe.db.queries import ObjectPose, PoseView, pose_values
+from kitpipe.db.store import Rows, assemble, read_all, tree_rows
+from kitpipe.errors import DatabaseError
+from kitpipe.ontology.pose import Pose
+from kitpipe.ontology.schema import KittingSchema, load_schema
+from kitpipe.ontology.workstation import KitDesign, Shape, Slot, Workstation
+
+Progress = Callable[[int, int], None]  # (rows inserted so far, rows in all)
+
+
+class PoseDatabase:
+    """A workstation's objects and poses in SQL."""
+
+    def __init__(self, url: str = DEFAULT_URL, *, schema: KittingSchema | None = None) -> None:
+        self.backend: Backend = open_backend(url)
+        self.mapping: Mapping = mapping_for(schema or load_schema())
+        self._state: tuple[str, int] | None = None  # (workstation name, root id) once checked
+
+    @property
+    def url(self) -> str:
+        """The database URL with the password masked."""
+        return self.backend.shown
+
+    def close(self) -> None:
+        self.backend.engine.dispose()
+
+    def __enter__(self) -> PoseDatabase:
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        self.close()
+
+    # ---- schema and version ------------------------------------------------------------
+    def _read_meta(self, conn: Connection) -> dict[str, str] | None:
+        if not sa.inspect(conn).has_table(self.mapping.meta.name):
+            return None
+        meta = self.mapping.meta
+        return {row.key: row.value for row in conn.execute(sa.select(meta))}
+
+    def _check(self, conn: Connection) -> tuple[str, int]:
+        if self._state is not None:
+            return self._state
+        meta = self._read_meta(conn)
+        if meta is None or "workstation" not in meta:
+            raise DatabaseError(
+                f"no workstation loaded in {self.url} (run: kitpipe db load WORKSTATION)"
+            )
+        version = meta.get("format_version")
+        if version != str(FORMAT_VERSION):
+            raise DatabaseError(
+                f"{self.url} has database format version {version}, this kitpipe reads version "
+                f"{FORMAT_VERSION}; load the workstation again (kitpipe db load)"
+            )
+        if meta.get("ontology_digest") != self.mapping.digest:
+            raise DatabaseError(
+                f"{self.url} was generated from another version of the kitting ontology "
+                f"(schema {meta.get('ontology_digest')}, expected {self.mapping.digest}); "
+                "load the workstation again (kitpipe db load)"
+            )
+        self._state = (meta["workstation"], int(meta["root_id"]))
+        return self._state
+
+    def schema_version(self) -> dict[str, str]:
+        """The stored format version and ontology digest."""
+        with self._connect() as conn:
+            meta = self._read_meta(conn) or {}
+        return {k: meta[k] for k in ("format_version", "ontology_digest") if k in meta}
+
+    @contextmanager
+    def _connect(self) -> Iterator[Connection]:
+        try:
+            with self.backend.engine.connect() as conn:
+                yield conn
+        except exc.SQLAlchemyError as error:
+            raise database_error(error, self.backend) from None
+
+    # ---- loading -----------------------------------------------------------------------
+    def load(self, ws: Workstation, *, progress: Progress | None = None) -> int:
+        """Replace the database's content by the workstation, all or nothing; the row count."""
+        if (
+            ws.schema is not self.mapping.schema
+            and mapping_for(ws.schema).digest != self.mapping.digest
+        ):
+            raise DatabaseError(
+                "the workstation follows another kitting ontology than this database", name=ws.name
+            )
+        rows = tree_rows(
+            self.mapping, ws.root, first_id=1, parent_id=None, parent_field=None, position=0
+        )
+        objects = self._object_rows(ws, rows)
+        total = len(rows.nodes) + sum(map(len, rows.classes.values()))
+        total += sum(map(len, rows.lists.values())) + len(objects) + 7
+        mapping = self.mapping
+        meta_rows = [
+            {"key": "format_version", "value": str(FORMAT_VERSION)},
+            {"key": "ontology_digest", "value": mapping.digest},
+            {"key": "tables", "value": json.dumps(mapping.table_names())},
+            {"key": "workstation", "value": ws.name},
+            {"key": "root_id", "value": "1"},
+            {"key": "next_id", "value": str(len(rows.nodes) + 1)},
+            {"key": "source", "value": ws.source or ""},
+        ]
+        if self.backend.dialect == "mysql":
+            # MySQL commits DDL at once: the tables are made before the data transaction
+            in_transaction(self.backend, self._prepare_tables, write=False)
+
+        rows.extra = [(mapping.obj, objects), (mapping.meta, meta_rows)]
+
+        def work(conn: Connection) -> int:
+            mysql = self.backend.dialect == "mysql"
+            if not mysql:
+                self._prepare_tables(conn)
+            else:  # every row is replaced by a consistent set: no per-row foreign key checks
+                conn.exec_driver_sql("SET SESSION foreign_key_checks = 0")
+            try:
+                for table in reversed(mapping.metadata.sorted_tables):
+                    conn.execute(table.delete())
+                for done in rows.insert(conn, mapping):
+                    if progress is not None:
+                        progress(done, total)
+            finally:
+                if mysql:
+                    conn.exec_driver_sql("SET SESSION foreign_key_checks = 1")
+            return total
+
+        count = in_transaction(self.backend, work, bulk=True)
+        self._state = None
+        return count
+
+    def _prepare_tables(self, conn: Connection) -> None:
+        """Create the tables; drop those of another ontology or format version first."""
+        meta = self._read_meta(conn)
+        current = meta is not None and (
+            meta.get("ontology_digest") == self.mapping.digest
+            and meta.get("format_version") == str(FORMAT_VERSION)
+        )
+        if not current:
+            names = set(self.mapping.table_names())
+            if meta is not None and "tables" in meta:
+                names |= set(json.loads(meta["tables"]))
+            existing = set(sa.inspect(conn).get_table_names())
+            fixed = ["kp_object", "kp_meta", "kp_node"]
+            order = sorted(n for n in names if n not in fixed) + fixed
+            preparer = conn.dialect.identifier_preparer
+            for name in order:
+                if name in existing:
+                    conn.exec_driver_sql(f"DROP TABLE {preparer.quote_identifier(name)}")
+        self.mapping.metadata.create_all(conn, checkfirst=True)
+
+    def _object_rows(self, ws: Workstation, rows: Rows) -> list[dict[str, Any]]:
+        out = []
+        for obj in ws.objects:
+            out.append(
+                {
+                    "node_id": rows.ids[obj.name],
+                    "name": obj.name,
+                    "cls": obj.cls,
+                    "ref_object": obj.ref_object,
+                    "location_cls": obj.location_cls,
+                    "sku": obj.sku,
+                    "parent": obj.parent,
+                    "version": 0,
+                    **pose_values(obj.pose, POSE_COLUMNS),
+                    **pose_values(ws.world_pose(obj.name), WORLD_COLUMNS),
+                }
+            )
+        return out
+
+    def workstation(self) -> Workstation:
+        """The workstation as the database holds it now."""
+
+        def work(conn: Connection) -> Workstation:
+            _, root_id = self._check(conn)
+            root = assemble(self.mapping, read_all(conn, self.mapping), root_id)
+            return Workstation(root, schema=self.mapping.schema, source=self.url)
+
+        return in_transaction(self.backend, work, write=False)
+
+    # ---- queries -----------------------------------------------------------------------
+    @contextmanager
+    def view(self) -> Iterator[PoseView]:
+        """Queries on one connection and one consistent snapshot."""
+        try:
+            with self.backend.engine.connect() as conn, conn.begin():
+                name, root_id = self._check(conn)
+                yield PoseView(conn, self.mapping, name, root_id)
+        except exc.SQLAlchemyError as error:
+            raise database_error(error, self.backend) from None
+
+    def object_pose(self, name: str) -> ObjectPose:
+        with self.view() as v:
+            return v.object_pose(name)
+
+    def world_pose(self, name: str) -> Pose:
+        with self.view() as v:
+            return v.world_pose(name)
+
+    def children(self, name: str) -> tuple[str, ...]:
+        with self.view() as v:
+            return v.children(name)
+
+    def contents(self, name: str) -> tuple[str, ...]:
+        with self.view() as v:
+            return v.contents(name)
+
+    def holder_of(self, end_effector: str) -> str | None:
+        with self.view() as v:
+            return v.holder_of(end_effector)
+
+    def kit_design(self, name: str) -> KitDesign:
+        with self.view() as v:
+            return v.kit_design(name)
+
+    def slot_world_poses(self, design: str, kit_tray: str) -> tuple[tuple[Slot, Pose], ...]:
+        with self.view() as v:
+            return v.slot_world_poses(design, kit_tray)
+
+    def sku_of(self, name: str) -> str | None:
+        with self.view() as v:
+            return v.sku_of(name)
+
+    def shape_of(self, name: str) -> Shape | None:
+        with self.view() as v:
+            return v.shape_of(name)
+
+    @property
+    def length_unit(self) -> str:
+        with self.view() as v:
+            return v.length_unit
+
+    # ---- updates (each one transaction) ------------------------------------------------
+    def _update(self, change: Callable[[PoseView], Any]) -> Any:
+        def work(conn: Connection) -> Any:
+            name, root_id = self._check(conn)
+            return change(PoseView(conn, self.mapping, name, root_id))
+
+        return in_transaction(self.backend, work)
+
+    def move(
+        self,
+        name: str,
+        ref_object: str,
+        pose: Pose,
+        *,
+        location_cls: str | None = None,
+        expected_version: int | None = None,
+    ) -> ObjectPose:
+        """Locate an object relative to a new reference object; returns its new pose."""
+        result: ObjectPose = self._update(
+            lambda v: updates.move(
+                v,
+                name,
+                ref_object,
+                pose,
+                location_cls=location_cls,
+                expected_version=expected_version,
+            )
+        )
+        return result
+
+    def create_kit(
+        self, kit: str, *, design: str, tray: str, expected_version: int | None = None
+    ) -> ObjectPose:
+        """Make a kit of a kit tray (the kit takes the tray's location); returns the kit's pose."""
+        result: ObjectPose = self._update(
+            lambda v: updates.create_kit(
+                v, kit, design=design, tray=tray, expected_version=expected_version
+            )
+        )
+        return result
+
+    def remove_parts_tray(self, name: str, *, expected_version: int | None = None) -> str:
+        """Replace an emptied PartsTrayWithParts by its PartsTray; returns the tray's name."""
+        result: str = self._update(
+            lambda v: updates.remove_parts_tray(v, name, expected_version=expected_version)
+        )
+        return result

@@ -1,0 +1,196 @@
+"""The SQL schema, generated from the kitting ontology (see docs/database.md for the mapping).
+
+Fixed tables:
+
+- ``kp_meta``: key/value pairs (format version, ontology digest, tables, workstation name).
+- ``kp_node``: every thing of the node tree (a solid object, a location, a point, a SKU, ...):
+  its id (document order), class, parent node, the parent's field it sits in, its position among
+  that field's values, its Name, and (rarely) its field order if that is not schema order.
+- ``kp_object``: every solid object but the workstation, with its reference object, SKU,
+  enclosing object, pose relative to its reference object and pose in the workstation frame
+  (doubles), and a version counter for optimistic locking.
+
+Generated tables, one per class of the ontology (``KitTray`` -> ``kit_tray``): ``node_id`` and one
+column per single-valued data or reference field (``SkuName`` -> ``sku_name``), holding the lexical
+text of the file; one link table per multi-valued data or reference field
+(``stock_keeping_unit__end_effector_name``: node_id, position, value). Nested things (object
+fields) are rows of ``kp_node`` pointing to their parent.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import re
+from dataclasses import dataclass
+from functools import cache
+from typing import Any
+
+import sqlalchemy as sa
+
+from kitpipe.errors import DatabaseError
+from kitpipe.ontology.schema import FieldDef, KittingSchema
+
+FORMAT_VERSION = 1  # the layout of the fixed tables and of the generated ones
+MAX_IDENTIFIER = 60  # MySQL allows 64
+NAME_LENGTH = 255
+_TABLE_OPTIONS: dict[str, Any] = {
+    "mysql_engine": "InnoDB",
+    "mysql_charset": "utf8mb4",
+    "mysql_collate": "utf8mb4_bin",
+}
+POSE_COLUMNS = ("px", "py", "pz", "xi", "xj", "xk", "zi", "zj", "zk")
+WORLD_COLUMNS = tuple("w" + c for c in POSE_COLUMNS)
+
+
+def snake(name: str) -> str:
+    """``PartsTrayWithParts`` -> ``parts_tray_with_parts``, ``XAxis`` -> ``x_axis``."""
+    text = re.sub(r"(?<=[a-z0-9])(?=[A-Z])|(?<=[A-Z])(?=[A-Z][a-z])", "_", name)
+    return re.sub(r"[^0-9a-zA-Z_]", "_", text).lower()
+
+
+def identifier(name: str) -> str:
+    """A SQL identifier no longer than MySQL allows (long ones end in a short hash)."""
+    if len(name) <= MAX_IDENTIFIER:
+        return name
+    digest = hashlib.sha1(name.encode()).hexdigest()[:8]
+    return f"{name[: MAX_IDENTIFIER - 9]}_{digest}"
+
+
+@dataclass(frozen=True)
+class ClassTable:
+    """The table of one class: which column or link table holds each data/reference field."""
+
+    cls: str
+    table: sa.Table
+    columns: dict[str, sa.Column[str]]  # element -> column (single-valued data/reference fields)
+    lists: dict[str, sa.Table]  # element -> link table (multi-valued data/reference fields)
+
+
+@dataclass(frozen=True)
+class Mapping:
+    """The SQL schema of one kitting schema."""
+
+    schema: KittingSchema
+    metadata: sa.MetaData
+    meta: sa.Table
+    node: sa.Table
+    obj: sa.Table
+    classes: dict[str, ClassTable]
+    digest: str
+
+    def class_table(self, cls: str) -> ClassTable:
+        try:
+            return self.classes[cls]
+        except KeyError:
+            raise DatabaseError(f"class {cls!r} is not in the kitting ontology", name=cls) from None
+
+    def table_names(self) -> tuple[str, ...]:
+        return tuple(t.name for t in self.metadata.sorted_tables)
+
+
+def schema_digest(schema: KittingSchema) -> str:
+    """A digest of everything in the ontology that shapes the SQL schema."""
+    content = [
+        (c.name, c.parent, c.abstract, [_field_key(f) for f in c.fields])
+        for c in sorted(schema.classes.values(), key=lambda c: c.name)
+    ]
+    text = json.dumps([FORMAT_VERSION, content], separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _field_key(f: FieldDef) -> tuple[str, str, str, int, int | None]:
+    return (f.element, f.kind, f.range, f.min_occurs, f.max_occurs)
+
+
+@cache
+def mapping_for(schema: KittingSchema) -> Mapping:
+    """The generated SQL schema of a kitting schema."""
+    md = sa.MetaData()
+    meta = sa.Table(
+        "kp_meta",
+        md,
+        sa.Column("key", sa.String(64), primary_key=True),
+        sa.Column("value", sa.Text, nullable=False),
+        **_TABLE_OPTIONS,
+    )
+    node = sa.Table(
+        "kp_node",
+        md,
+        sa.Column("id", sa.Integer, primary_key=True, autoincrement=False),
+        sa.Column("cls", sa.String(128), nullable=False),
+        sa.Column("parent_id", sa.Integer, nullable=True),
+        sa.Column("field", sa.String(128), nullable=True),
+        sa.Column("position", sa.Integer, nullable=False),
+        sa.Column("name", sa.String(NAME_LENGTH), nullable=True, unique=True),
+        sa.Column("field_order", sa.Text, nullable=True),
+        sa.Index("ix_kp_node_parent", "parent_id", "field", "position"),
+        **_TABLE_OPTIONS,
+    )
+    pose_columns = [sa.Column(c, sa.Double, nullable=True) for c in POSE_COLUMNS]
+    world_columns = [sa.Column(c, sa.Double, nullable=False) for c in WORLD_COLUMNS]
+    obj = sa.Table(
+        "kp_object",
+        md,
+        sa.Column("node_id", sa.Integer, sa.ForeignKey("kp_node.id"), primary_key=True),
+        sa.Column("name", sa.String(NAME_LENGTH), nullable=False, unique=True),
+        sa.Column("cls", sa.String(128), nullable=False),
+        sa.Column("ref_object", sa.String(NAME_LENGTH), nullable=True, index=True),
+        sa.Column("location_cls", sa.String(128), nullable=False),
+        sa.Column("sku", sa.String(NAME_LENGTH), nullable=True),
+        sa.Column("parent", sa.String(NAME_LENGTH), nullable=True),
+        *pose_columns,
+        *world_columns,
+        sa.Column("version", sa.Integer, nullable=False),
+        **_TABLE_OPTIONS,
+    )
+    reserved = {t.name for t in (meta, node, obj)}
+    classes: dict[str, ClassTable] = {}
+    for cdef in schema.classes.values():
+        table_name = identifier(snake(cdef.name))
+        if table_name in reserved:
+            raise DatabaseError(
+                f"class {cdef.name!r} maps to table {table_name!r}, which is already used",
+                name=cdef.name,
+            )
+        reserved.add(table_name)
+        columns: dict[str, sa.Column[str]] = {}
+        lists: dict[str, sa.Table] = {}
+        used = {"node_id"}
+        for f in cdef.fields:
+            if f.kind == "object":
+                continue
+            column_name = identifier(snake(f.element))
+            if column_name in used:
+                raise DatabaseError(
+                    f"field {f.element!r} of {cdef.name} maps to column {column_name!r} twice",
+                    name=cdef.name,
+                )
+            used.add(column_name)
+            value_type: sa.types.TypeEngine[str] = (
+                sa.String(NAME_LENGTH) if f.kind == "reference" else sa.Text()
+            )
+            if f.multiple:
+                link_name = identifier(f"{table_name}__{column_name}")
+                if link_name in reserved:
+                    raise DatabaseError(f"link table {link_name!r} is used twice", name=cdef.name)
+                reserved.add(link_name)
+                lists[f.element] = sa.Table(
+                    link_name,
+                    md,
+                    sa.Column("node_id", sa.Integer, sa.ForeignKey("kp_node.id"), primary_key=True),
+                    sa.Column("position", sa.Integer, primary_key=True, autoincrement=False),
+                    sa.Column("value", value_type, nullable=False),
+                    **_TABLE_OPTIONS,
+                )
+            else:
+                columns[f.element] = sa.Column(column_name, value_type, nullable=True)
+        table = sa.Table(
+            table_name,
+            md,
+            sa.Column("node_id", sa.Integer, sa.ForeignKey("kp_node.id"), primary_key=True),
+            *columns.values(),
+            **_TABLE_OPTIONS,
+        )
+        classes[cdef.name] = ClassTable(cdef.name, table, columns, lists)
+    return Mapping(schema, md, meta, node, obj, classes, schema_digest(schema))

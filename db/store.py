@@ -1,0 +1,294 @@
+"""Node trees to rows and back: the lossless part of the mapping.
+
+Each node becomes a ``kp_node`` row, a row of its class table, and link-table rows for its
+multi-valued data and reference fields; nested nodes point to their parent. Reading assembles the
+same tree: fields in schema order (or in the recorded ``field_order`` when the file had another),
+each field's values by position.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterable, Iterator, Sequence
+from dataclasses import dataclass, field
+from functools import cache
+from typing import Any
+
+import sqlalchemy as sa
+from sqlalchemy.engine import Connection
+
+from kitpipe.db.mapping import Mapping
+from kitpipe.errors import DatabaseError
+from kitpipe.ontology.node import Node, Value
+from kitpipe.ontology.schema import KittingSchema
+
+CHUNK = 500  # values per IN (...) list
+
+
+@dataclass
+class Rows:
+    """The rows of some node trees, grouped by table."""
+
+    nodes: list[dict[str, Any]] = field(default_factory=list)
+    classes: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
+    lists: dict[tuple[str, str], list[dict[str, Any]]] = field(default_factory=dict)
+    ids: dict[str, int] = field(default_factory=dict)  # name -> node id
+    extra: list[tuple[sa.Table, list[dict[str, Any]]]] = field(default_factory=list)
+
+    def insert(self, conn: Connection, mapping: Mapping, *, batch: int = 20000) -> Iterator[int]:
+        """Insert every row (node rows first); yields the running row count after each batch."""
+        done = 0
+        tables: list[tuple[sa.Table, list[dict[str, Any]]]] = [(mapping.node, self.nodes)]
+        tables += [(mapping.classes[c].table, rows) for c, rows in self.classes.items()]
+        tables += [(mapping.classes[c].lists[e], rows) for (c, e), rows in self.lists.items()]
+        tables += self.extra
+        for table, rows in tables:
+            if not rows:
+                continue
+            sql, keys = insert_sql(conn, table)
+            for start in range(0, len(rows), batch):
+                chunk = [tuple(row[k] for k in keys) for row in rows[start : start + batch]]
+                conn.exec_driver_sql(sql, chunk)
+                done += len(chunk)
+                yield done
+
+
+def insert_sql(conn: Connection, table: sa.Table) -> tuple[str, list[str]]:
+    """A parameterised INSERT of every column of a table, for the driver's executemany."""
+    preparer = conn.dialect.identifier_preparer
+    keys = [c.name for c in table.columns]
+    mark = "?" if conn.dialect.paramstyle == "qmark" else "%s"
+    columns = ", ".join(preparer.quote(k) for k in keys)
+    marks = ", ".join(mark for _ in keys)
+    return f"INSERT INTO {preparer.format_table(table)} ({columns}) VALUES ({marks})", keys
+
+
+def tree_rows(
+    mapping: Mapping,
+    root: Node,
+    *,
+    first_id: int,
+    parent_id: int | None,
+    parent_field: str | None,
+    position: int,
+    rows: Rows | None = None,
+) -> Rows:
+    """The rows of a node tree, with ids from ``first_id`` in document order."""
+    rows = rows if rows is not None else Rows()
+    schema = mapping.schema
+    next_id = first_id
+    blank: dict[str, dict[str, Any]] = {}
+    stack: list[tuple[Node, int | None, str | None, int]] = [
+        (root, parent_id, parent_field, position)
+    ]
+    while stack:
+        node, parent, in_field, pos = stack.pop()
+        node_id = next_id
+        next_id += 1
+        cdef = schema.classes.get(node.cls)
+        if cdef is None:
+            raise DatabaseError(
+                f"class {node.cls!r} is not in the kitting ontology", name=node.name
+            )
+        ct = mapping.classes[node.cls]
+        template = blank.get(node.cls)
+        if template is None:
+            template = {"node_id": None, **{c.name: None for c in ct.columns.values()}}
+            blank[node.cls] = template
+        row = dict(template)
+        row["node_id"] = node_id
+        counts: dict[str, int] = {}
+        children: list[tuple[Node, int | None, str | None, int]] = []
+        for element, value in node.fields:
+            index = counts.get(element, 0)
+            counts[element] = index + 1
+            if isinstance(value, Node):
+                fdef = cdef.field(element)
+                if fdef is None or fdef.kind != "object":
+                    raise _misfit(node, element, "a nested thing")
+                children.append((value, node_id, element, index))
+            elif element in ct.columns:
+                column = ct.columns[element].name
+                if row[column] is not None:
+                    raise _misfit(node, element, "a second value of a single-valued field")
+                row[column] = value
+            elif element in ct.lists:
+                key = (node.cls, element)
+                rows.lists.setdefault(key, []).append(
+                    {"node_id": node_id, "position": index, "value": value}
+                )
+            else:
+                raise _misfit(node, element, "a text value")
+        rows.nodes.append(
+            {
+                "id": node_id,
+                "cls": node.cls,
+                "parent_id": parent,
+                "field": in_field,
+                "position": pos,
+                "name": node.name,
+                "field_order": _field_order(mapping, node),
+            }
+        )
+        rows.classes.setdefault(node.cls, []).append(row)
+        if node.name is not None:
+            if node.name in rows.ids:
+                raise DatabaseError("the name is used twice", name=node.name)
+            rows.ids[node.name] = node_id
+        stack.extend(reversed(children))
+    return rows
+
+
+def _misfit(node: Node, element: str, what: str) -> DatabaseError:
+    return DatabaseError(
+        f"{node.cls} cannot store {what} in field {element!r} (not so in the kitting ontology)",
+        name=node.name,
+    )
+
+
+def _field_order(mapping: Mapping, node: Node) -> str | None:
+    """The node's element sequence as JSON if it differs from schema order, else None."""
+    rank = mapping_rank(mapping, node.cls)
+    last = -1
+    for element, _ in node.fields:
+        here = rank.get(element, len(rank))
+        if here < last:
+            return json.dumps([e for e, _ in node.fields])
+        last = here
+    return None
+
+
+def mapping_rank(mapping: Mapping, cls: str) -> dict[str, int]:
+    """Each element of a class by its place in schema order."""
+    return _rank(mapping.schema, cls)
+
+
+@cache
+def _rank(schema: KittingSchema, cls: str) -> dict[str, int]:
+    return {f.element: i for i, f in enumerate(schema.cls(cls).fields)}
+
+
+# ---- reading ---------------------------------------------------------------------------------
+@dataclass
+class NodeRows:
+    """The rows of some nodes, as read back."""
+
+    nodes: dict[int, sa.Row[Any]] = field(default_factory=dict)
+    data: dict[int, dict[str, list[tuple[int, str]]]] = field(default_factory=dict)
+
+    def add_value(self, node_id: int, element: str, position: int, value: str) -> None:
+        self.data.setdefault(node_id, {}).setdefault(element, []).append((position, value))
+
+
+def read_all(conn: Connection, mapping: Mapping) -> NodeRows:
+    """Every node with its data values."""
+    out = NodeRows()
+    for row in conn.execute(sa.select(mapping.node)):
+        out.nodes[row.id] = row
+    for ct in mapping.classes.values():
+        if not ct.columns and not ct.lists:
+            continue
+        _read_class(conn, ct, out, None)
+    return out
+
+
+def read_subtrees(conn: Connection, mapping: Mapping, root_ids: Sequence[int]) -> NodeRows:
+    """The nodes under (and including) the given nodes, with their data values."""
+    out = NodeRows()
+    node = mapping.node
+    level = list(root_ids)
+    for ids in _chunks(level):
+        for row in conn.execute(sa.select(node).where(node.c.id.in_(ids))):
+            out.nodes[row.id] = row
+    while level:
+        found: list[int] = []
+        for ids in _chunks(level):
+            for row in conn.execute(sa.select(node).where(node.c.parent_id.in_(ids))):
+                out.nodes[row.id] = row
+                found.append(row.id)
+        level = found
+    by_class: dict[str, list[int]] = {}
+    for row in out.nodes.values():
+        by_class.setdefault(row.cls, []).append(row.id)
+    for cls, ids in by_class.items():
+        _read_class(conn, mapping.class_table(cls), out, ids)
+    return out
+
+
+def _read_class(conn: Connection, ct: Any, out: NodeRows, ids: list[int] | None) -> None:
+    chunks: Iterable[list[int] | None] = [None] if ids is None else _chunks(ids)
+    for chunk in chunks:
+        if ct.columns:
+            query = sa.select(ct.table)
+            if chunk is not None:
+                query = query.where(ct.table.c.node_id.in_(chunk))
+            columns = list(ct.columns.items())
+            for row in conn.execute(query):
+                mapping_row = row._mapping
+                for element, column in columns:
+                    value = mapping_row[column.name]
+                    if value is not None:
+                        out.add_value(row.node_id, element, 0, value)
+        for element, link in ct.lists.items():
+            query = sa.select(link)
+            if chunk is not None:
+                query = query.where(link.c.node_id.in_(chunk))
+            for row in conn.execute(query):
+                out.add_value(row.node_id, element, row.position, row.value)
+
+
+def _chunks(ids: Sequence[int]) -> Iterator[list[int]]:
+    for start in range(0, len(ids), CHUNK):
+        yield list(ids[start : start + CHUNK])
+
+
+def assemble(mapping: Mapping, rows: NodeRows, root_id: int) -> Node:
+    """The node tree rooted at ``root_id``."""
+    children: dict[int, dict[str, list[tuple[int, int]]]] = {}
+    for row in rows.nodes.values():
+        if row.parent_id is not None and row.parent_id in rows.nodes:
+            children.setdefault(row.parent_id, {}).setdefault(row.field, []).append(
+                (row.position, row.id)
+            )
+    built: dict[int, Node] = {}
+    # post-order without recursion
+    stack: list[tuple[int, bool]] = [(root_id, False)]
+    while stack:
+        node_id, ready = stack.pop()
+        if not ready:
+            stack.append((node_id, True))
+            for items in children.get(node_id, {}).values():
+                stack.extend((child, False) for _, child in items)
+            continue
+        built[node_id] = _build(mapping, rows, node_id, children.get(node_id, {}), built)
+    return built[root_id]
+
+
+def _build(
+    mapping: Mapping,
+    rows: NodeRows,
+    node_id: int,
+    children: dict[str, list[tuple[int, int]]],
+    built: dict[int, Node],
+) -> Node:
+    row = rows.nodes[node_id]
+    values: dict[str, list[tuple[int, Value]]] = {}
+    for element, items in rows.data.get(node_id, {}).items():
+        values.setdefault(element, []).extend(items)
+    for element, kids in children.items():
+        values.setdefault(element, []).extend((pos, built[child]) for pos, child in kids)
+    queues = {
+        e: [v for _, v in sorted(items, key=lambda item: item[0])] for e, items in values.items()
+    }
+    fields: list[tuple[str, Value]] = []
+    if row.field_order is not None:
+        for element in json.loads(row.field_order):
+            queue = queues.get(element)
+            if queue:
+                fields.append((element, queue.pop(0)))
+        leftovers = [(e, v) for e, q in queues.items() for v in q]
+        fields.extend(leftovers)
+    else:
+        for fdef in mapping.schema.cls(row.cls).fields:
+            fields.extend((fdef.element, v) for v in queues.get(fdef.element, ()))
+    return Node(row.cls, tuple(fields))

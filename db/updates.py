@@ -1,0 +1,594 @@
+"""Changes made while a plan is interpreted: move an object, create a kit, remove an emptied tray.
+
+Each function runs inside the caller's transaction and locks the rows it reads (``FOR UPDATE``;
+SQLite locks the whole file with ``BEGIN IMMEDIATE``), so concurrent writers serialise on what
+they share. Every change of an object's own location bumps its ``version``; a caller passing the
+version it read (``expected_version``) gets a ConflictError if another writer came first.
+
+The node tree follows the change: a moved object's node is put into the nearest thing around
+its new reference object with a field that takes it (a Part into a Kit's ``Part``, anything into
+a gripper's ``HeldObject``, a Kit into a LargeBoxWithKits' ``Kit``), as in NIST's goal files.
+"""
+
+from __future__ import annotations
+
+import json
+from decimal import Decimal
+from typing import Any
+
+import sqlalchemy as sa
+
+from kitpipe.db.engine import ConflictError
+from kitpipe.db.mapping import POSE_COLUMNS, WORLD_COLUMNS
+from kitpipe.db.queries import ObjectPose, PoseView, pose_from, pose_values
+from kitpipe.db.store import Rows, tree_rows
+from kitpipe.errors import DatabaseError
+from kitpipe.ontology.node import Node, Value
+from kitpipe.ontology.pose import IDENTITY, Pose
+
+
+def decimal_text(x: float) -> str:
+    """The shortest decimal text that reads back as ``x`` (xsd:decimal: no exponent)."""
+    text = format(Decimal(repr(float(x))), "f")
+    return "0" if text in ("-0", "-0.0") else text
+
+
+# ---- reading with locks ---------------------------------------------------------------------
+def _object_row(view: PoseView, name: str) -> Any:
+    obj = view.mapping.obj
+    row = view.conn.execute(sa.select(obj).where(obj.c.name == name).with_for_update()).first()
+    if row is None:
+        raise DatabaseError("no such object in the database", name=name)
+    return row
+
+
+def _node_row(view: PoseView, name: str) -> Any:
+    node = view.mapping.node
+    row = view.conn.execute(sa.select(node).where(node.c.name == name).with_for_update()).first()
+    if row is None:
+        raise DatabaseError("no such thing in the database", name=name)
+    return row
+
+
+def _node_by_id(view: PoseView, node_id: int) -> Any:
+    node = view.mapping.node
+    return view.conn.execute(sa.select(node).where(node.c.id == node_id)).first()
+
+
+def _child(view: PoseView, parent_id: int, element: str) -> Any:
+    node = view.mapping.node
+    query = (
+        sa.select(node)
+        .where(node.c.parent_id == parent_id, node.c.field == element)
+        .order_by(node.c.position)
+    )
+    return view.conn.execute(query).first()
+
+
+def _check_version(row: Any, expected: int | None) -> None:
+    if expected is not None and row.version != expected:
+        raise ConflictError(
+            f"changed by another writer (version {row.version}, expected {expected}); "
+            "read it again and retry",
+            name=row.name,
+        )
+
+
+def _ref_world(view: PoseView, ref: str) -> tuple[Pose, str | None]:
+    """The world pose and class of a reference object (locked)."""
+    if ref == view.workstation:
+        return IDENTITY, None
+    row = _object_row(view, ref)
+    world = pose_from(row._mapping, WORLD_COLUMNS)
+    return (world if world is not None else IDENTITY), row.cls
+
+
+def _allocate_ids(view: PoseView, count: int) -> int:
+    """Reserve ``count`` new node ids; the first one."""
+    meta = view.mapping.meta
+    current = view.conn.execute(
+        sa.select(meta.c.value).where(meta.c.key == "next_id").with_for_update()
+    ).scalar()
+    first = int(current or 1)
+    view.conn.execute(meta.update().where(meta.c.key == "next_id").values(value=str(first + count)))
+    return first
+
+
+# ---- tree edits -----------------------------------------------------------------------------
+def _insert_tree(view: PoseView, node: Node, parent_id: int, element: str, position: int) -> Rows:
+    count = sum(1 for _ in node.walk())
+    first = _allocate_ids(view, count)
+    rows = tree_rows(
+        view.mapping,
+        node,
+        first_id=first,
+        parent_id=parent_id,
+        parent_field=element,
+        position=position,
+    )
+    for _ in rows.insert(view.conn, view.mapping):
+        pass
+    return rows
+
+
+def _subtree_ids(view: PoseView, root_id: int, *, keep: int | None = None) -> list[tuple[int, str]]:
+    """(id, class) of a node and everything below it, except the subtree of ``keep``."""
+    node = view.mapping.node
+    out: list[tuple[int, str]] = []
+    level = [root_id]
+    first = view.conn.execute(sa.select(node.c.id, node.c.cls).where(node.c.id == root_id)).first()
+    if first is not None:
+        out.append((first.id, first.cls))
+    while level:
+        rows = view.conn.execute(
+            sa.select(node.c.id, node.c.cls).where(node.c.parent_id.in_(level))
+        ).all()
+        rows = [r for r in rows if r.id != keep]
+        out.extend((r.id, r.cls) for r in rows)
+        level = [r.id for r in rows]
+    return out
+
+
+def _delete_nodes(view: PoseView, nodes: list[tuple[int, str]]) -> None:
+    mapping = view.mapping
+    by_class: dict[str, list[int]] = {}
+    for node_id, cls in nodes:
+        by_class.setdefault(cls, []).append(node_id)
+    ids = [n for n, _ in nodes]
+    for cls, class_ids in by_class.items():
+        ct = mapping.class_table(cls)
+        for link in ct.lists.values():
+            view.conn.execute(link.delete().where(link.c.node_id.in_(class_ids)))
+        view.conn.execute(ct.table.delete().where(ct.table.c.node_id.in_(class_ids)))
+    view.conn.execute(mapping.obj.delete().where(mapping.obj.c.node_id.in_(ids)))
+    view.conn.execute(mapping.node.delete().where(mapping.node.c.id.in_(ids)))
+
+
+def _set_data(view: PoseView, node_id: int, cls: str, values: dict[str, str]) -> None:
+    ct = view.mapping.class_table(cls)
+    columns = {ct.columns[e].name: v for e, v in values.items()}
+    view.conn.execute(ct.table.update().where(ct.table.c.node_id == node_id).values(**columns))
+
+
+def _vector_node(cls: str, name: str, keys: tuple[str, str, str], v: tuple[float, ...]) -> Node:
+    return Node(
+        cls, (("Name", name), *((k, decimal_text(c)) for k, c in zip(keys, v, strict=True)))
+    )
+
+
+def _set_location(
+    view: PoseView, obj_id: int, owner: str, ref: str, pose: Pose, cls: str | None
+) -> str:
+    """Give an object a new PrimaryLocation (ref + pose); in place when possible. Its class."""
+    schema = view.mapping.schema
+    loc = _child(view, obj_id, "PrimaryLocation")
+    parts = {}
+    if loc is not None:
+        for element in ("Point", "XAxis", "ZAxis"):
+            parts[element] = _child(view, loc.id, element)
+    has_pose = loc is not None and all(parts.values())
+    if has_pose and (cls is None or cls == loc.cls):
+        _set_data(view, loc.id, loc.cls, {"RefObject": ref})
+        point, x_axis, z_axis = parts["Point"], parts["XAxis"], parts["ZAxis"]
+        _set_data(
+            view, point.id, point.cls, dict(zip("XYZ", map(decimal_text, pose.point), strict=True))
+        )
+        _set_data(
+            view,
+            x_axis.id,
+            x_axis.cls,
+            dict(zip("IJK", map(decimal_text, pose.x_axis), strict=True)),
+        )
+        _set_data(
+            view,
+            z_axis.id,
+            z_axis.cls,
+            dict(zip("IJK", map(decimal_text, pose.z_axis), strict=True)),
+        )
+        return str(loc.cls)
+    # replace the location by a new PoseLocation, keeping the names it had
+    if cls is None:
+        cls = (
+            loc.cls
+            if loc is not None and schema.is_a(loc.cls, "PoseLocation")
+            else "PoseOnlyLocation"
+        )
+    if not schema.is_a(cls, "PoseLocation") or schema.cls(cls).abstract:
+        raise DatabaseError(f"{cls!r} is not a kind of PoseLocation", name=owner)
+    loc_name = loc.name if loc is not None and loc.name else f"{owner}_pose"
+    names = {e: (r.name if r is not None and r.name else None) for e, r in parts.items()}
+    node = Node(
+        cls,
+        (
+            ("Name", loc_name),
+            ("RefObject", ref),
+            (
+                "Point",
+                _vector_node(
+                    "Point", names.get("Point") or f"{loc_name}_point", ("X", "Y", "Z"), pose.point
+                ),
+            ),
+            (
+                "XAxis",
+                _vector_node(
+                    "Vector",
+                    names.get("XAxis") or f"{loc_name}_x_axis",
+                    ("I", "J", "K"),
+                    pose.x_axis,
+                ),
+            ),
+            (
+                "ZAxis",
+                _vector_node(
+                    "Vector",
+                    names.get("ZAxis") or f"{loc_name}_z_axis",
+                    ("I", "J", "K"),
+                    pose.z_axis,
+                ),
+            ),
+        ),
+    )
+    position = 0
+    if loc is not None:
+        position = loc.position
+        _delete_nodes(view, _subtree_ids(view, loc.id))
+    _insert_tree(view, node, obj_id, "PrimaryLocation", position)
+    return cls
+
+
+def _container(
+    view: PoseView, cls: str, start: str, moving_id: int | None
+) -> tuple[Any, str] | None:
+    """The nearest node at or around ``start`` with a field taking a ``cls``: (node row, field)."""
+    schema = view.mapping.schema
+    current = _node_row(view, start)
+    node = view.mapping.node
+    while current is not None:
+        if moving_id is not None and current.id == moving_id:
+            raise DatabaseError(f"{start} is inside the object being moved", name=start)
+        for fdef in schema.cls(current.cls).fields:
+            if fdef.kind != "object" or not schema.is_a(cls, fdef.range):
+                continue
+            if not fdef.multiple:
+                taken = view.conn.execute(
+                    sa.select(sa.func.count()).where(
+                        node.c.parent_id == current.id,
+                        node.c.field == fdef.element,
+                        node.c.id != (moving_id or -1),
+                    )
+                ).scalar()
+                if taken:
+                    continue
+            return current, fdef.element
+        current = _node_by_id(view, current.parent_id) if current.parent_id is not None else None
+    return None
+
+
+def _enclosing_object(view: PoseView, node_row: Any) -> str | None:
+    """The nearest named solid object at or above a node."""
+    schema = view.mapping.schema
+    current = node_row
+    while current is not None:
+        if current.name is not None and schema.is_a(current.cls, "SolidObject"):
+            return str(current.name)
+        current = _node_by_id(view, current.parent_id) if current.parent_id is not None else None
+    return None
+
+
+def _reparent(
+    view: PoseView, node_id: int, container: Any, element: str, position: int | None = None
+) -> None:
+    node = view.mapping.node
+    old = _node_by_id(view, node_id)
+    if position is None:
+        last = view.conn.execute(
+            sa.select(sa.func.max(node.c.position)).where(
+                node.c.parent_id == container.id, node.c.field == element
+            )
+        ).scalar()
+        position = 0 if last is None else int(last) + 1
+    view.conn.execute(
+        node.update()
+        .where(node.c.id == node_id)
+        .values(parent_id=container.id, field=element, position=position)
+    )
+    if old.parent_id is not None:
+        _order_remove(view, old.parent_id, old.field, old.position)
+    _order_add(view, container.id, element)
+
+
+def _order_remove(view: PoseView, parent_id: int, element: str, position: int) -> None:
+    """Keep a recorded field order in step when a child leaves (rare: non-schema order)."""
+    parent = _node_by_id(view, parent_id)
+    if parent is None or parent.field_order is None:
+        return
+    order: list[str] = json.loads(parent.field_order)
+    node = view.mapping.node
+    before = (
+        view.conn.execute(
+            sa.select(sa.func.count()).where(
+                node.c.parent_id == parent_id, node.c.field == element, node.c.position < position
+            )
+        ).scalar()
+        or 0
+    )
+    seen = 0
+    for i, e in enumerate(order):
+        if e == element:
+            if seen == before:
+                del order[i]
+                break
+            seen += 1
+    view.conn.execute(
+        node.update().where(node.c.id == parent_id).values(field_order=json.dumps(order))
+    )
+
+
+def _order_add(view: PoseView, parent_id: int, element: str) -> None:
+    parent = _node_by_id(view, parent_id)
+    if parent is None or parent.field_order is None:
+        return
+    order: list[str] = json.loads(parent.field_order)
+    where = max((i for i, e in enumerate(order) if e == element), default=len(order) - 1)
+    order.insert(where + 1, element)
+    node = view.mapping.node
+    view.conn.execute(
+        node.update().where(node.c.id == parent_id).values(field_order=json.dumps(order))
+    )
+
+
+def _update_object(view: PoseView, node_id: int, **values: Any) -> None:
+    obj = view.mapping.obj
+    view.conn.execute(obj.update().where(obj.c.node_id == node_id).values(**values))
+
+
+def _refresh_world(view: PoseView, name: str, world: Pose, *, forbid: str | None = None) -> None:
+    """Recompute the world poses of everything located through ``name``."""
+    obj = view.mapping.obj
+    level: dict[str, Pose] = {name: world}
+    seen = {name}
+    while level:
+        rows = view.conn.execute(
+            sa.select(obj).where(obj.c.ref_object.in_(list(level))).with_for_update()
+        ).all()
+        updates = []
+        next_level: dict[str, Pose] = {}
+        for row in rows:
+            if row.name in seen:
+                continue
+            if row.name == forbid:
+                raise DatabaseError(
+                    f"{forbid} is located through {name}: that would be a RefObject cycle",
+                    name=name,
+                )
+            seen.add(row.name)
+            base = level[row.ref_object]
+            local = pose_from(row._mapping, POSE_COLUMNS)
+            new = base.compose(local) if local is not None else base
+            next_level[row.name] = new
+            updates.append({"b_id": row.node_id, **pose_values(new, WORLD_COLUMNS)})
+        if updates:
+            statement = (
+                obj.update()
+                .where(obj.c.node_id == sa.bindparam("b_id"))
+                .values({c: sa.bindparam(c) for c in WORLD_COLUMNS})
+            )
+            view.conn.execute(statement, updates)
+        level = next_level
+
+
+# ---- the three updates ------------------------------------------------------------------------
+def move(
+    view: PoseView,
+    name: str,
+    ref_object: str,
+    pose: Pose,
+    *,
+    location_cls: str | None = None,
+    expected_version: int | None = None,
+) -> ObjectPose:
+    """Locate ``name`` relative to ``ref_object`` at ``pose``; world poses follow."""
+    row = _object_row(view, name)
+    _check_version(row, expected_version)
+    if ref_object == name:
+        raise DatabaseError("an object cannot be located relative to itself", name=name)
+    ref_world, _ = _ref_world(view, ref_object)
+    world = ref_world.compose(pose)
+    # the world poses of what it carries follow (and a RefObject cycle is refused)
+    _refresh_world(view, name, world, forbid=ref_object)
+    loc_cls = _set_location(view, row.node_id, name, ref_object, pose, location_cls)
+    parent = row.parent
+    if ref_object != row.ref_object:
+        found = _container(view, row.cls, ref_object, row.node_id)
+        current = _node_by_id(view, row.node_id)
+        if found is not None and found[0].id != current.parent_id:
+            _reparent(view, row.node_id, found[0], found[1])
+            parent = _enclosing_object(view, found[0])
+    _update_object(
+        view,
+        row.node_id,
+        ref_object=ref_object,
+        location_cls=loc_cls,
+        parent=parent,
+        version=row.version + 1,
+        **pose_values(pose, POSE_COLUMNS),
+        **pose_values(world, WORLD_COLUMNS),
+    )
+    return view.object_pose(name)
+
+
+def create_kit(
+    view: PoseView, kit: str, *, design: str, tray: str, expected_version: int | None = None
+) -> ObjectPose:
+    """Make a Kit of a kit tray: the kit takes the tray's place and location; the tray goes in."""
+    schema = view.mapping.schema
+    tray_row = _object_row(view, tray)
+    _check_version(tray_row, expected_version)
+    if not schema.is_a(tray_row.cls, "KitTray"):
+        raise DatabaseError(f"{tray} is a {tray_row.cls}, not a KitTray", name=tray)
+    design_row = _node_row(view, design)
+    if not schema.is_a(design_row.cls, "KitDesign"):
+        raise DatabaseError(f"{design} is a {design_row.cls}, not a KitDesign", name=design)
+    node = view.mapping.node
+    if view.conn.execute(sa.select(node.c.id).where(node.c.name == kit)).first() is not None:
+        raise DatabaseError("the name is already used", name=kit)
+    tray_node = _node_by_id(view, tray_row.node_id)
+    local = pose_from(tray_row._mapping, POSE_COLUMNS) or IDENTITY
+    world = pose_from(tray_row._mapping, WORLD_COLUMNS) or IDENTITY
+    ref = tray_row.ref_object or view.workstation
+    # the Kit node (without its tray), fields in schema order
+    loc_cls = (
+        tray_row.location_cls
+        if schema.is_a(tray_row.location_cls, "PoseLocation")
+        else "PoseOnlyLocation"
+    )
+    loc_name = f"{kit}_pose"
+    location = Node(
+        loc_cls,
+        (
+            ("Name", loc_name),
+            ("RefObject", ref),
+            ("Point", _vector_node("Point", f"{kit}_point", ("X", "Y", "Z"), local.point)),
+            ("XAxis", _vector_node("Vector", f"{kit}_x_axis", ("I", "J", "K"), local.x_axis)),
+            ("ZAxis", _vector_node("Vector", f"{kit}_z_axis", ("I", "J", "K"), local.z_axis)),
+        ),
+    )
+    given: dict[str, Value] = {
+        "Name": kit,
+        "PrimaryLocation": location,
+        "DesignName": design,
+        "Finished": "false",
+    }
+    kit_node = Node(
+        "Kit",
+        tuple(
+            (f.element, given[f.element]) for f in schema.cls("Kit").fields if f.element in given
+        ),
+    )
+    # where the kit goes: the tray's place if that field takes a Kit, else around the ref object
+    parent = _node_by_id(view, tray_node.parent_id) if tray_node.parent_id is not None else None
+    fdef = schema.cls(parent.cls).field(tray_node.field) if parent is not None else None
+    if parent is not None and fdef is not None and schema.is_a("Kit", fdef.range):
+        container, element, position = parent, tray_node.field, tray_node.position
+    else:
+        found = _container(view, "Kit", ref, tray_row.node_id)
+        if found is None:
+            raise DatabaseError("no place in the workstation takes a Kit", name=kit)
+        container, element = found
+        position = None
+    if position is None:
+        last = view.conn.execute(
+            sa.select(sa.func.max(node.c.position)).where(
+                node.c.parent_id == container.id, node.c.field == element
+            )
+        ).scalar()
+        position = 0 if last is None else int(last) + 1
+    # free the tray's place, then put the kit there and the tray in the kit
+    view.conn.execute(node.update().where(node.c.id == tray_row.node_id).values(parent_id=None))
+    rows = _insert_tree(view, kit_node, container.id, element, position)
+    kit_id = rows.ids[kit]
+    if parent is not None and container.id != parent.id:
+        _order_remove(view, parent.id, tray_node.field, tray_node.position)
+        _order_add(view, container.id, element)
+    view.conn.execute(
+        node.update()
+        .where(node.c.id == tray_row.node_id)
+        .values(parent_id=kit_id, field="Tray", position=0)
+    )
+    enclosing = _enclosing_object(view, container)
+    view.conn.execute(
+        view.mapping.obj.insert().values(
+            node_id=kit_id,
+            name=kit,
+            cls="Kit",
+            ref_object=ref,
+            location_cls=loc_cls,
+            sku=None,
+            parent=enclosing,
+            version=0,
+            **pose_values(local, POSE_COLUMNS),
+            **pose_values(world, WORLD_COLUMNS),
+        )
+    )
+    tray_loc_cls = _set_location(view, tray_row.node_id, tray, kit, IDENTITY, None)
+    _update_object(
+        view,
+        tray_row.node_id,
+        ref_object=kit,
+        location_cls=tray_loc_cls,
+        parent=kit,
+        version=tray_row.version + 1,
+        **pose_values(IDENTITY, POSE_COLUMNS),
+    )
+    return view.object_pose(kit)
+
+
+def remove_parts_tray(view: PoseView, name: str, *, expected_version: int | None = None) -> str:
+    """Replace an emptied PartsTrayWithParts by its PartsTray (same world pose); the tray's name."""
+    schema = view.mapping.schema
+    row = _object_row(view, name)
+    _check_version(row, expected_version)
+    if not schema.is_a(row.cls, "PartsTrayWithParts"):
+        raise DatabaseError(f"{name} is a {row.cls}, not a PartsTrayWithParts", name=name)
+    node = view.mapping.node
+    parts = view.conn.execute(
+        sa.select(sa.func.count()).where(node.c.parent_id == row.node_id, node.c.field == "Part")
+    ).scalar()
+    if parts:
+        raise DatabaseError(
+            f"still holds {parts} part(s); only an emptied one can be removed", name=name
+        )
+    tray_node = _child(view, row.node_id, "PartsTray")
+    if tray_node is None or tray_node.name is None:
+        raise DatabaseError("has no PartsTray", name=name)
+    tray = str(tray_node.name)
+    obj = view.mapping.obj
+    others = (
+        view.conn.execute(sa.select(obj.c.name).where(obj.c.ref_object == name, obj.c.name != tray))
+        .scalars()
+        .all()
+    )
+    if others:
+        raise DatabaseError(f"{', '.join(others)} still located relative to it", name=name)
+    tray_row = _object_row(view, tray)
+    supply_local = pose_from(row._mapping, POSE_COLUMNS)
+    tray_local = pose_from(tray_row._mapping, POSE_COLUMNS)
+    if supply_local is None:
+        new_local = tray_local or IDENTITY
+    else:
+        new_local = supply_local.compose(tray_local) if tray_local is not None else supply_local
+    ref = row.ref_object or view.workstation
+    supply_node = _node_by_id(view, row.node_id)
+    parent = _node_by_id(view, supply_node.parent_id) if supply_node.parent_id is not None else None
+    fdef = schema.cls(parent.cls).field(supply_node.field) if parent is not None else None
+    loc_cls = _set_location(view, tray_row.node_id, tray, ref, new_local, None)
+    # the tray takes the supply's place (or the nearest place that takes it)
+    view.conn.execute(node.update().where(node.c.id == tray_row.node_id).values(parent_id=None))
+    doomed = _subtree_ids(view, row.node_id, keep=tray_row.node_id)
+    if parent is not None and fdef is not None and schema.is_a(tray_row.cls, fdef.range):
+        _delete_nodes(view, doomed)
+        view.conn.execute(
+            node.update()
+            .where(node.c.id == tray_row.node_id)
+            .values(parent_id=parent.id, field=supply_node.field, position=supply_node.position)
+        )
+        enclosing = _enclosing_object(view, parent)
+    else:
+        found = _container(view, tray_row.cls, ref, None)
+        _delete_nodes(view, doomed)
+        if found is None:
+            raise DatabaseError("no place in the workstation takes the parts tray", name=tray)
+        if parent is not None:
+            _order_remove(view, parent.id, supply_node.field, supply_node.position)
+        _reparent(view, tray_row.node_id, found[0], found[1])
+        enclosing = _enclosing_object(view, found[0])
+    _update_object(
+        view,
+        tray_row.node_id,
+        ref_object=ref,
+        location_cls=loc_cls,
+        parent=enclosing,
+        version=tray_row.version + 1,
+        **pose_values(new_local, POSE_COLUMNS),
+    )
+    return tray

@@ -1,0 +1,92 @@
+"""Backends for the database tests: every test taking ``db_url`` runs on SQLite and on MariaDB.
+
+The MariaDB server is a throwaway one started from the installed binaries (Debian's
+``mariadb-server``): private data directory, a free port on 127.0.0.1, removed at the end of the
+session. Missing binaries fail the tests; they are never skipped.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from kitpipe.errors import DatabaseError, OntologyError
+from kitpipe.ontology import Workstation, load_workstation
+
+ROOT = Path(__file__).resolve().parents[2]
+NIST_EXAMPLES = ROOT.parent / "shared" / "reference" / "nist" / "examples"
+EXAMPLES = ROOT / "examples"
+BACKENDS = ("sqlite", "mariadb")
+_counter = itertools.count()
+
+
+@pytest.fixture(scope="session")
+def mariadb_server() -> Iterator[object]:
+    from kitpipe.db.testserver import throwaway_mariadb
+
+    try:
+        context = throwaway_mariadb()
+        server = context.__enter__()
+    except DatabaseError as exc:
+        pytest.fail(f"cannot start the throwaway MariaDB server: {exc}", pytrace=False)
+    try:
+        yield server
+    finally:
+        context.__exit__(None, None, None)
+
+
+def make_url(backend: str, request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[str]:
+    if backend == "sqlite":
+        yield f"sqlite:///{tmp_path / 'kitpipe.db'}"
+        return
+    server = request.getfixturevalue("mariadb_server")
+    name = f"kp_test_{next(_counter)}"
+    url = server.create_database(name)
+    try:
+        yield url
+    finally:
+        server.drop_database(name)
+
+
+@pytest.fixture(params=BACKENDS)
+def db_url(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[str]:
+    """A fresh empty database on each backend."""
+    yield from make_url(request.param, request, tmp_path)
+
+
+@pytest.fixture(params=BACKENDS)
+def backend(request: pytest.FixtureRequest) -> str:
+    return str(request.param)
+
+
+def workstation_files() -> list[Path]:
+    """NIST's XML examples and every file in examples/ that load_workstation accepts."""
+    files = sorted(NIST_EXAMPLES.glob("kittingInstances*.xml"))
+    files += sorted(p for p in EXAMPLES.rglob("*") if p.suffix in (".xml", ".owl") and p.is_file())
+    return files
+
+
+_loaded: dict[Path, Workstation | None] = {}
+
+
+def loaded(path: Path) -> Workstation | None:
+    """The workstation of a file (cached), None if load_workstation does not accept it."""
+    if path not in _loaded:
+        try:
+            _loaded[path] = load_workstation(path)
+        except OntologyError:
+            _loaded[path] = None
+    return _loaded[path]
+
+
+@pytest.fixture(scope="session")
+def nist_init() -> Workstation:
+    return load_workstation(NIST_EXAMPLES / "kittingInstancesInit1.xml")
+
+
+@pytest.fixture(scope="session")
+def nist_goal() -> Workstation:
+    return load_workstation(NIST_EXAMPLES / "kittingInstancesGoal1.xml")

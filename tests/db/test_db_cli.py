@@ -1,0 +1,126 @@
+"""``kitpipe db load|dump|pose`` end to end, and the errors users see."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from kitpipe.cli import main
+from kitpipe.ontology import Workstation, load_workstation, write_workstation
+
+INIT = (
+    Path(__file__).resolve().parents[3] / "shared/reference/nist/examples/kittingInstancesInit1.xml"
+)
+
+
+def test_load_pose_dump(db_url: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["db", "load", str(INIT), "--db", db_url]) == 0
+    capsys.readouterr()
+    assert main(["db", "pose", "part_a_1", "--db", db_url, "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert list(data) == ["name", "ref_object", "point", "x_axis", "z_axis", "world"]
+    assert data["name"] == "part_a_1" and data["ref_object"] == "part_a_supply"
+    assert data["point"] == pytest.approx([0.159, 0.1, 0.0001])
+    assert data["x_axis"] == [1.0, 0.0, 0.0] and data["z_axis"] == [0.0, 0.0, 1.0]
+    assert list(data["world"]) == ["point", "x_axis", "z_axis"]
+    assert data["world"]["point"] == pytest.approx([5.659, 1.1, 0.0001])
+    for suffix in (".xml", ".owl"):
+        out = tmp_path / f"dump{suffix}"
+        assert main(["db", "dump", "--db", db_url, "--out", str(out)]) == 0
+        assert load_workstation(out).root == load_workstation(INIT).root
+
+
+def test_pose_json_is_in_meters(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    ws = load_workstation(INIT)
+    fields = tuple((e, "millimeter" if e == "LengthUnit" else v) for e, v in ws.root.fields)
+    mm = tmp_path / "mm.xml"
+    write_workstation(Workstation(ws.root.with_fields(fields)), mm)
+    url = f"sqlite:///{tmp_path / 'mm.db'}"
+    assert main(["db", "load", str(mm), "--db", url]) == 0
+    capsys.readouterr()
+    assert main(["db", "pose", "part_a_1", "--db", url, "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["point"] == pytest.approx([0.000159, 0.0001, 0.0000001])
+    assert data["world"]["point"] == pytest.approx([0.005659, 0.0011, 0.0000001])
+
+
+def test_default_database_is_kitpipe_db_here(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    assert main(["db", "load", str(INIT)]) == 0
+    assert (tmp_path / "kitpipe.db").is_file()
+    assert main(["db", "pose", "kit_tray_1"]) == 0
+
+
+def test_dump_to_stdout_is_nist_xml(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    url = f"sqlite:///{tmp_path / 'k.db'}"
+    assert main(["db", "load", str(INIT), "--db", url]) == 0
+    capsys.readouterr()
+    assert main(["db", "dump", "--db", url]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("<?xml") and "urn:kitting" in out
+
+
+def test_unknown_object_is_an_input_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    url = f"sqlite:///{tmp_path / 'k.db'}"
+    main(["db", "load", str(INIT), "--db", url])
+    capsys.readouterr()
+    assert main(["db", "pose", "nothing_here", "--db", url]) == 3
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "nothing_here" in err and "Traceback" not in err
+
+
+def _one_line_without(password: str, capsys: pytest.CaptureFixture[str]) -> str:
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1, err
+    assert password not in err
+    assert "Traceback" not in err
+    return err
+
+
+def test_wrong_credentials(
+    backend: str, request: pytest.FixtureRequest, capsys: pytest.CaptureFixture[str]
+) -> None:
+    if backend == "sqlite":  # a SQLite URL has no credentials: a file that is not a database
+        assert main(["db", "pose", "x", "--db", f"sqlite:///{INIT}"]) == 3
+        assert "not a SQLite database" in _one_line_without("\x00", capsys)
+        return
+    server = request.getfixturevalue("mariadb_server")
+    url = server.create_database("kp_wrong_password")
+    try:
+        wrong = url.replace(server.password, "Wr0ngSecret")
+        assert main(["db", "pose", "x", "--db", wrong]) == 3
+        err = _one_line_without("Wr0ngSecret", capsys)
+        assert "access denied" in err and server.password not in err
+        assert main(["db", "load", str(INIT), "--db", wrong]) == 3
+        _one_line_without("Wr0ngSecret", capsys)
+    finally:
+        server.drop_database("kp_wrong_password")
+
+
+def test_unreachable_server(capsys: pytest.CaptureFixture[str]) -> None:
+    from kitpipe.db.testserver import free_port
+
+    url = f"mysql+pymysql://kitpipe:S3cretPass@127.0.0.1:{free_port()}/kitpipe"
+    assert main(["db", "pose", "x", "--db", url]) == 3
+    err = _one_line_without("S3cretPass", capsys)
+    assert "cannot reach the database server" in err and "kitpipe:***@127.0.0.1" in err
+
+
+@pytest.mark.parametrize(
+    "url, message",
+    [
+        ("postgresql://u:S3cretPass@localhost/db", "unsupported database"),
+        ("mysql+mysqldb://u:S3cretPass@localhost/db", "unsupported MySQL driver"),
+        ("mysql+pymysql://u:S3cretPass@localhost:notaport/db", "not a database URL"),
+        ("sqlite:////no/such/folder/k.db", "cannot open the SQLite file"),
+    ],
+)
+def test_wrong_urls(url: str, message: str, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["db", "pose", "x", "--db", url]) == 3
+    assert message in _one_line_without("S3cretPass", capsys)
