@@ -53,7 +53,7 @@ def default_camera(scene: Scene) -> Camera:
     stage = scene.stage
     cx, cy, cz = stage.center
     span = math.hypot(stage.x_max - stage.x_min, stage.y_max - stage.y_min)
-    distance = 0.95 * span + stage.height
+    distance = 0.72 * span + stage.height
     direction = np.array([-0.30, -1.0, 0.72])
     direction = direction / np.linalg.norm(direction)
     eye = (cx + distance * direction[0], cy + distance * direction[1], cz + distance * direction[2])
