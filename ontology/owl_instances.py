@@ -7,6 +7,7 @@ are typed literals. Several values of one property keep their order through ``ki
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from xml.sax.saxutils import escape
 
@@ -88,88 +89,239 @@ def render_owl_instances(
 def parse_owl_instances(
     data: bytes | str, *, source: str | Path = "<string>", schema: KittingSchema | None = None
 ) -> Node:
-    """Read a kitpipe OWL instance file back into its node tree."""
+    """Read a kitpipe OWL instance file back into its node tree.
+
+    The plain RDF/XML that ``render_owl_instances`` writes (one ``owl:NamedIndividual`` element
+    per thing, one property element per value) is read directly with lxml; any other RDF/XML
+    goes through rdflib. Both give the same tree.
+    """
     schema = schema or load_schema()
-    text = data.decode("utf-8") if isinstance(data, bytes) else data
-    g = parse_graph(source, data=text)
-    return _Builder(g, schema, source).root()
+    raw = data.encode("utf-8") if isinstance(data, str) else data
+    store: _Store | None = _read_plain_rdfxml(raw, source)
+    if store is None:
+        store = _GraphStore(parse_graph(source, data=raw.decode("utf-8")))
+    return _Builder(store, schema, source).root()
+
+
+# A value of a property: (True, IRI) for a resource, (False, lexical form) for a literal.
+Term = tuple[bool, str]
+
+
+class _Store:
+    """The statements of an instance file, as plain strings."""
+
+    def types(self, subject: str) -> list[str]:
+        raise NotImplementedError
+
+    def objects(self, subject: str, predicate: str) -> list[Term]:
+        raise NotImplementedError
+
+    def predicates(self, subject: str) -> set[str]:
+        raise NotImplementedError
+
+    def subjects_of_type(self, cls: str) -> list[str]:
+        raise NotImplementedError
+
+    def line(self, subject: str) -> int | None:
+        return None
+
+
+class _GraphStore(_Store):
+    """Any RDF/XML, through rdflib."""
+
+    def __init__(self, g: Graph) -> None:
+        self.g = g
+
+    def types(self, subject: str) -> list[str]:
+        return [str(o) for o in self.g.objects(URIRef(subject), RDF.type) if isinstance(o, URIRef)]
+
+    def objects(self, subject: str, predicate: str) -> list[Term]:
+        return [
+            (isinstance(o, URIRef), str(o))
+            for o in self.g.objects(URIRef(subject), URIRef(predicate))
+            if isinstance(o, URIRef | Literal)
+        ]
+
+    def predicates(self, subject: str) -> set[str]:
+        return {str(p) for p in self.g.predicates(URIRef(subject), None)}
+
+    def subjects_of_type(self, cls: str) -> list[str]:
+        return [str(s) for s in self.g.subjects(RDF.type, URIRef(cls)) if isinstance(s, URIRef)]
+
+
+_RDF = str(RDF)
+_OWL = "http://www.w3.org/2002/07/owl#"
+_XML_BASE = "{http://www.w3.org/XML/1998/namespace}base"
+_ABOUT, _RESOURCE, _DATATYPE = f"{{{_RDF}}}about", f"{{{_RDF}}}resource", f"{{{_RDF}}}datatype"
+_SKIPPED = frozenset({f"{{{_OWL}}}Ontology", f"{{{_OWL}}}AnnotationProperty"})
+_INDIVIDUAL = f"{{{_OWL}}}NamedIndividual"
+_TYPE = f"{_RDF}type"
+_ABSOLUTE = re.compile(r"[A-Za-z][A-Za-z0-9+.-]*:")
+
+
+class _PlainStore(_Store):
+    """The plain RDF/XML of kitpipe's writer, read with lxml."""
+
+    def __init__(self) -> None:
+        self.statements: dict[str, dict[str, list[Term]]] = {}
+        self.lines: dict[str, int] = {}
+        self.by_type: dict[str, list[str]] = {}
+
+    def types(self, subject: str) -> list[str]:
+        return [text for _, text in self.statements.get(subject, {}).get(_TYPE, [])]
+
+    def objects(self, subject: str, predicate: str) -> list[Term]:
+        return self.statements.get(subject, {}).get(predicate, [])
+
+    def predicates(self, subject: str) -> set[str]:
+        return set(self.statements.get(subject, {}))
+
+    def subjects_of_type(self, cls: str) -> list[str]:
+        return self.by_type.get(cls, [])
+
+    def line(self, subject: str) -> int | None:
+        return self.lines.get(subject)
+
+
+def _read_plain_rdfxml(data: bytes, source: str | Path) -> _PlainStore | None:
+    """The statements of plain RDF/XML as kitpipe writes it; None for any other RDF/XML."""
+    from lxml import etree
+
+    from kitpipe.ontology.nist_xml import xml_parser
+
+    try:
+        root = etree.fromstring(data, xml_parser())
+    except etree.XMLSyntaxError as exc:
+        line, column = exc.position
+        raise OntologyError(
+            f"not readable as OWL (xml): {exc.msg}", path=source, line=line, column=column
+        ) from None
+    base = root.get(_XML_BASE)
+    if (
+        root.tag != f"{{{_RDF}}}RDF"
+        or base is None
+        or "#" in base
+        or (root.text and root.text.strip())
+    ):
+        return None
+    store = _PlainStore()
+    for element in root:
+        if element.tag in _SKIPPED:
+            continue
+        about = element.get(_ABOUT)
+        if element.tag != _INDIVIDUAL or about is None or len(element.attrib) != 1:
+            return None  # typed node elements, rdf:Description, blank nodes, ...
+        subject = _resolve(about, base)
+        if subject is None:
+            return None
+        statements = store.statements.setdefault(subject, {})
+        store.lines.setdefault(subject, element.sourceline or 0)
+        for prop in element:
+            if not isinstance(prop.tag, str) or len(prop) or prop.tag[0] != "{":
+                return None
+            attrib = prop.attrib
+            resource = attrib.get(_RESOURCE)
+            term: Term
+            if resource is not None:
+                iri = _resolve(resource, base)
+                if iri is None or len(attrib) != 1:
+                    return None
+                term = (True, iri)
+            elif len(attrib) == (1 if _DATATYPE in attrib else 0):
+                term = (False, prop.text or "")
+            else:
+                return None  # xml:lang, rdf:parseType, rdf:nodeID, ...
+            predicate = prop.tag[1:].replace("}", "", 1)
+            values = statements.setdefault(predicate, [])
+            if term not in values:
+                values.append(term)
+                if predicate == _TYPE:
+                    store.by_type.setdefault(term[1], []).append(subject)
+    return store
+
+
+def _resolve(reference: str, base: str) -> str | None:
+    """An rdf:about or rdf:resource as an absolute IRI (None if it is a relative path)."""
+    if reference.startswith("#"):
+        return base + reference
+    if _ABSOLUTE.match(reference):
+        return reference
+    return None
 
 
 class _Builder:
-    def __init__(self, g: Graph, schema: KittingSchema, source: str | Path) -> None:
-        self.g = g
+    def __init__(self, store: _Store, schema: KittingSchema, source: str | Path) -> None:
+        self.store = store
         self.schema = schema
         self.source = source
         self.kit = str(KIT)
+        self.sequence = f"{self.kit}sequence"
 
-    def class_of(self, subject: URIRef) -> str:
-        classes = [
-            local(o)
-            for o in self.g.objects(subject, RDF.type)
-            if isinstance(o, URIRef) and str(o).startswith(self.kit)
-        ]
+    def error(self, message: str, subject: str) -> OntologyError:
+        return OntologyError(
+            message, path=self.source, line=self.store.line(subject), name=local(subject)
+        )
+
+    def class_of(self, subject: str) -> str:
+        classes = [local(o) for o in self.store.types(subject) if o.startswith(self.kit)]
         if not classes:
-            raise OntologyError(
-                "individual has no kitting class", path=self.source, name=local(subject)
-            )
+            raise self.error("individual has no kitting class", subject)
         for cls in classes:
             if cls not in self.schema.classes:
-                raise OntologyError(
-                    f"unknown class {cls!r} in the kitting ontology",
-                    path=self.source,
-                    name=local(subject),
-                )
+                raise self.error(f"unknown class {cls!r} in the kitting ontology", subject)
         # the most specific of its classes
         classes.sort(key=lambda c: -len(self.schema.ancestors(c)))
         return classes[0]
 
-    def _sequence(self, subject: URIRef) -> int:
-        value = self.g.value(subject, KIT.sequence)
-        return int(str(value)) if isinstance(value, Literal) else 0
+    def _sequence(self, subject: str) -> int:
+        for is_iri, text in self.store.objects(subject, self.sequence):
+            if not is_iri:
+                try:
+                    return int(text)
+                except ValueError:
+                    raise self.error(f"kit:sequence {text!r} is not an integer", subject) from None
+        return 0
 
     def root(self) -> Node:
-        roots = list(self.g.subjects(RDF.type, KIT[self.schema.root_class]))
+        roots = self.store.subjects_of_type(f"{self.kit}{self.schema.root_class}")
         if len(roots) != 1:
             raise OntologyError(
                 f"expected exactly one {self.schema.root_class} individual, found {len(roots)}",
                 path=self.source,
             )
-        subject = roots[0]
-        assert isinstance(subject, URIRef)
-        return self.node(subject, frozenset())
+        return self.node(roots[0], frozenset())
 
-    def node(self, subject: URIRef, seen: frozenset[str]) -> Node:
+    def node(self, subject: str, seen: frozenset[str]) -> Node:
         name = local(subject)
         if name in seen:
-            raise OntologyError("individual contains itself", path=self.source, name=name)
+            raise self.error("individual contains itself", subject)
         cls = self.class_of(subject)
         cdef = self.schema.cls(cls)
-        known = {KIT[f.prop]: f for f in cdef.fields}
-        for pred in set(self.g.predicates(subject, None)):
-            if str(pred).startswith(self.kit) and pred not in known and pred != KIT.sequence:
-                raise OntologyError(
+        known = {f"{self.kit}{f.prop}" for f in cdef.fields}
+        for pred in self.store.predicates(subject):
+            if pred.startswith(self.kit) and pred not in known and pred != self.sequence:
+                raise self.error(
                     f"property {local(pred)!r} is not a property of {cls} in the kitting ontology",
-                    path=self.source,
-                    name=name,
+                    subject,
                 )
         values: list[tuple[str, Value]] = []
         for fdef in cdef.fields:
             if fdef.element == "Name":
                 values.append(("Name", name))
                 continue
-            objects = list(self.g.objects(subject, KIT[fdef.prop]))
+            objects = self.store.objects(subject, f"{self.kit}{fdef.prop}")
             if fdef.kind == "object":
-                children = [o for o in objects if isinstance(o, URIRef)]
+                children = [text for is_iri, text in objects if is_iri]
                 children.sort(key=lambda o: (self._sequence(o), local(o)))
                 for child in children:
                     values.append((fdef.element, self.node(child, seen | {name})))
             elif fdef.kind == "reference":
-                for o in sorted(objects, key=str):
-                    values.append((fdef.element, local(o)))
+                for _, text in sorted(objects, key=lambda term: term[1]):
+                    values.append((fdef.element, local(text)))
             else:
-                for o in sorted(objects, key=str):
-                    values.append((fdef.element, str(o)))
-        return Node(cls, tuple(values))
+                for _, text in sorted(objects, key=lambda term: term[1]):
+                    values.append((fdef.element, text))
+        return Node(cls, tuple(values), self.store.line(subject))
 
 
 def load_owl_instances(path: str | Path) -> Node:
