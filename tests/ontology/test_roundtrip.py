@@ -82,3 +82,31 @@ def test_write_workstation_by_extension(tmp_path: Path) -> None:
     for name in ("out.xml", "out.owl"):
         write_workstation(ws, tmp_path / name)
         assert load_workstation(tmp_path / name) == ws
+
+
+@pytest.mark.parametrize(
+    "path", EXAMPLE_FILES, ids=[f"{p.parent.name}/{p.name}" for p in EXAMPLE_FILES]
+)
+def test_plain_rdfxml_reader_agrees_with_rdflib(path: Path) -> None:
+    """The lxml reader of kitpipe's plain RDF/XML and rdflib's generic reader give one tree."""
+    from kitpipe.ontology.owl_instances import _Builder, _GraphStore, _read_plain_rdfxml
+    from kitpipe.ontology.rdf_adapter import parse_graph
+    from kitpipe.ontology.schema import load_schema
+
+    data = path.read_bytes()
+    assert _read_plain_rdfxml(data, path) is not None  # the fast path applies to our files
+    graph = parse_graph(path, data=data.decode("utf-8"))
+    assert _Builder(_GraphStore(graph), load_schema(), path).root() == parse_owl_instances(data)
+
+
+def test_other_rdfxml_is_read_through_rdflib() -> None:
+    """RDF/XML written differently (rdflib's pretty-xml: typed node elements) still reads."""
+    from rdflib import Graph
+
+    from kitpipe.ontology.owl_instances import _read_plain_rdfxml
+
+    root = read_tree(NIST_FILES[0])
+    graph = Graph().parse(data=render_owl_instances(root), format="xml")
+    pretty = graph.serialize(format="pretty-xml").encode("utf-8")
+    assert _read_plain_rdfxml(pretty, "pretty.owl") is None
+    assert parse_owl_instances(pretty) == root
