@@ -33,6 +33,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "sequence": ("kitpipe.assembly.commands", "sequence the assembly of a structure for k robots"),
     "db": ("kitpipe.db.commands", "the pose database: load a workstation, dump it, query a pose"),
     "plan": ("kitpipe.pipeline.plan_commands", "plan a kitting order or any PDDL with a planner"),
+    "run": ("kitpipe.pipeline.run_commands", "the main job: goal → plan → CRCL → score"),
     "planners": ("kitpipe.pipeline.planners_commands", "list the planners and what they support"),
     "compare": ("kitpipe.pipeline.compare_commands", "compare planners on problems"),
 }

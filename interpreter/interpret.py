@@ -1,0 +1,610 @@
+"""Plan steps + poses → a CRCL program.
+
+Each plan action becomes a Message naming it and the robot commands that carry it out, with
+poses read from the state store in the action's own transaction, in which the action's changes
+are then recorded (the robot's new pose, what it grasped or released, a kit created, an emptied
+PartsTrayWithParts removed). Motion follows ``geometry``: up, across at the lowest safe
+height, down. The controlled point is the tip of the end effector (its origin, where it meets
+the tool changer, plus its ``Length`` along its Z axis), or the tool changer without one.
+
+Grasp poses are those the Kitting Viewer's CloseGripper rule attaches at: the middle of the top
+of a part, the origin (middle of the bottom) of a kit tray, gripper Z axis (0,0,-1). Tool
+changes put the tool changer at the end effector's origin in its holder.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Protocol
+
+from kitpipe.errors import InterpretationError, KitpipeError
+from kitpipe.interpreter.geometry import (
+    Box,
+    bounding_box,
+    merge,
+    safe_path,
+)
+from kitpipe.interpreter.settings import METERS_PER_UNIT, MotionSettings
+from kitpipe.interpreter.state import StateStore, StateView
+from kitpipe.ontology.goal import Goal
+from kitpipe.ontology.node import Node
+from kitpipe.ontology.pose import Pose, Vec3
+from kitpipe.ontology.workstation import Shape, Slot, Workstation
+from kitpipe.viewer.crcl.model import (
+    CloseGripper,
+    CloseToolChanger,
+    Command,
+    CrclProgram,
+    EndCanon,
+    InitCanon,
+    Message,
+    MoveThroughTo,
+    MoveTo,
+    OpenGripper,
+    OpenToolChanger,
+    SetEndPointTolerance,
+    SetIntermediatePointTolerance,
+    SetLengthUnits,
+    SetRelativeAcceleration,
+    SetRelativeSpeed,
+)
+from kitpipe.viewer.crcl.model import Pose as CrclPose
+
+DOWN: Vec3 = (0.0, 0.0, -1.0)
+
+
+def _snap(v: Vec3) -> Vec3:
+    """Coordinates rounded to 1e-9 (no floating-point noise in the program; -0 written 0)."""
+    a, b, c = (round(x, 9) + 0.0 for x in v)
+    return (a, b, c)
+
+
+class StepLike(Protocol):
+    """What the interpreter needs of a plan step (``kitpipe.pddl.PlanStep`` has it)."""
+
+    @property
+    def action(self) -> str: ...
+
+    @property
+    def args(self) -> tuple[str, ...]: ...
+
+
+@dataclass(frozen=True, slots=True)
+class Interpretation:
+    """The program, the warnings raised while interpreting, and a few figures."""
+
+    program: CrclProgram
+    warnings: tuple[str, ...] = ()
+    actions: int = 0
+
+
+@dataclass(slots=True)
+class _Carry:
+    name: str
+    names: tuple[str, ...]  # the object and everything in it
+    hang: float  # how far the lowest carried point is below the controlled point
+    reach: float  # horizontal reach of the carried object around the controlled point
+
+
+@dataclass(slots=True)
+class _Robot:
+    name: str
+    effector: str | None
+    tip: Vec3
+    x_axis: Vec3
+    carrying: _Carry | None = None
+
+
+@dataclass
+class _Interpreter:
+    ws: Workstation
+    goal: Goal | None
+    store: StateStore
+    settings: MotionSettings
+    commands: list[Command] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        unit = self.ws.length_unit
+        if unit not in METERS_PER_UNIT:
+            raise InterpretationError(f"unknown length unit {unit!r}", name=self.ws.name)
+        self.unit = unit
+        self.per_m = 1.0 / METERS_PER_UNIT[unit]
+        self.clearance = self.settings.clearance_m * self.per_m
+        self.side = self.settings.side_clearance_m * self.per_m
+        self.shapes: dict[str, Shape] = {}
+        for obj in self.ws.objects:
+            shape = self.ws.shape_of(obj.name)
+            if shape is not None and shape.cls == "BoxyShape" and shape.height is not None:
+                self.shapes[obj.name] = shape
+        self.volume = self._work_volume()
+        # goal knowledge: each goal kit's design, tray, slot of each part and place in its box
+        self.kit_design: dict[str, str] = {}
+        self.kit_tray: dict[str, str] = {}
+        self.part_slot: dict[tuple[str, str], str] = {}
+        self.filled: dict[str, set[str]] = {}
+        if self.goal is not None:
+            for kit in self.goal.kits:
+                self.kit_design[kit.kit] = kit.design
+                self.kit_tray[kit.kit] = kit.kit_tray
+                for slot, part in kit.parts:
+                    self.part_slot[(kit.kit, part)] = slot
+        robot = self.ws.robot.name
+        effector = self.ws.robot_end_effector
+
+        def start(view: StateView) -> _Robot:
+            flange = view.world_pose(robot)
+            if effector is None:
+                return _Robot(robot, None, flange.point, (1.0, 0.0, 0.0))
+            frame = view.world_pose(effector)
+            return _Robot(robot, effector, self._tip(frame, effector), frame.x_axis)
+
+        self.robot = self.store.transact(start)
+        self.start_effector = effector
+
+    # ---- static knowledge --------------------------------------------------------------------
+    def _work_volume(self) -> tuple[Vec3, Vec3] | None:
+        volume = self.ws.node(self.ws.robot.name).child("WorkVolume")
+        if volume is None:
+            return None
+        points = []
+        for element in ("MinimumPoint", "MaximumPoint"):
+            point = volume.child(element)
+            if not isinstance(point, Node):
+                return None
+            try:
+                points.append(tuple(float(point.text(c) or "nan") for c in ("X", "Y", "Z")))
+            except ValueError:
+                return None
+        low, high = points
+        return (low[0], low[1], low[2]), (high[0], high[1], high[2])
+
+    def _length(self, effector: str) -> float:
+        text = self.ws.node(effector).text("Length")
+        try:
+            return float(text) if text else 0.0
+        except ValueError:
+            raise InterpretationError(
+                "end effector Length is not a number", name=effector
+            ) from None
+
+    def _tip(self, frame: Pose, effector: str | None) -> Vec3:
+        """The controlled point of an end effector at ``frame`` (its origin)."""
+        return frame.point if effector is None else frame.apply((0.0, 0.0, self._length(effector)))
+
+    def _sku(self, name: str) -> str | None:
+        return self.ws.object(name).sku if self.ws.has_object(name) else None
+
+    def _check_handles(self, step: StepLike, obj: str, sku: str | None) -> None:
+        effector = self.robot.effector
+        if effector is None:
+            raise InterpretationError(
+                f"{step.action}: the robot holds no end effector to grasp {obj}", name=obj
+            )
+        if sku is None or sku not in self.ws.skus:
+            raise InterpretationError(f"{step.action}: {obj} has no stock keeping unit", name=obj)
+        handlers = self.ws.skus[sku].end_effectors
+        if effector not in handlers:
+            can = ", ".join(handlers) or "no end effector"
+            raise InterpretationError(
+                f"{step.action}: end effector {effector} cannot handle {obj} "
+                f"(SKU {sku} is handled by {can})",
+                name=obj,
+            )
+
+    # ---- reading poses -----------------------------------------------------------------------
+    def _world(self, view: StateView, step: StepLike, name: str) -> Pose:
+        try:
+            return view.world_pose(name)
+        except KitpipeError as exc:
+            raise InterpretationError(
+                f"{step.action}: {name} has no pose in the pose database ({exc.message})",
+                name=name,
+            ) from None
+
+    def _obstacles(self, view: StateView, exclude: set[str]) -> list[Box]:
+        names = [n for n in self.shapes if n not in exclude]
+        try:
+            poses = view.world_poses(names)
+        except KitpipeError:
+            poses = {}
+            for n in names:
+                try:
+                    poses[n] = view.world_pose(n)
+                except KitpipeError:
+                    continue  # gone (a removed PartsTrayWithParts has no shape anyway)
+        boxes = [bounding_box(poses[n], self.shapes[n]) for n in names if n in poses]
+        boxes.sort(key=lambda b: b.top, reverse=True)
+        return boxes
+
+    def _carried_names(self) -> set[str]:
+        carry = self.robot.carrying
+        return set() if carry is None else set(carry.names)
+
+    # ---- emitting ------------------------------------------------------------------------------
+    def _move(
+        self,
+        view: StateView,
+        step: StepLike,
+        target: Vec3,
+        *,
+        x_axis: Vec3 | None = None,
+        exclude: set[str] | None = None,
+        stop_above: bool = False,
+    ) -> None:
+        """Go from the controlled point's place to ``target`` by a safe transfer.
+
+        With ``stop_above`` the transfer ends at the approach point above ``target``.
+        """
+        carry = self.robot.carrying
+        hang = carry.hang if carry else 0.0
+        reach = (carry.reach if carry else 0.0) + self.side
+        obstacles = self._obstacles(view, self._carried_names() | (exclude or set()))
+        start = self.robot.tip
+        points = safe_path(
+            start, target, obstacles, radius=reach, hang=hang, clearance=self.clearance
+        )
+        if stop_above and len(points) > 1:
+            points = points[:-1]
+        points = [_snap(p) for p in points]
+        if not points or points[-1] == start:
+            return
+        x_new = _snap(x_axis) if x_axis is not None else self.robot.x_axis
+        poses = [CrclPose(p, DOWN, self.robot.x_axis) for p in points[:-1]]
+        poses.append(CrclPose(points[-1], DOWN, x_new))
+        self._check_volume(step, points)
+        if len(poses) == 1:
+            self.commands.append(MoveTo(poses[0]))
+        else:
+            self.commands.append(MoveThroughTo(tuple(poses)))
+        self.robot.tip = points[-1]
+        self.robot.x_axis = x_new
+
+    def _check_volume(self, step: StepLike, points: Sequence[Vec3]) -> None:
+        if self.volume is None:
+            return
+        low, high = self.volume
+        for p in points:
+            if any(p[i] < low[i] - 1e-9 or p[i] > high[i] + 1e-9 for i in range(3)):
+                self.warnings.append(
+                    f"{step.action} {' '.join(step.args)}: target "
+                    f"({p[0]:g}, {p[1]:g}, {p[2]:g}) is outside the robot's work volume"
+                )
+                return
+
+    # ---- recording the robot's pose ----------------------------------------------------------
+    def _effector_frame(self, tip: Vec3, x_axis: Vec3) -> Pose:
+        """The end effector's frame (Z down) when its controlled point is at ``tip``."""
+        length = self._length(self.robot.effector) if self.robot.effector else 0.0
+        return Pose((tip[0], tip[1], tip[2] + length), x_axis, DOWN)
+
+    def _record_robot(self, view: StateView, step: StepLike) -> None:
+        """Move the robot in the state so that its controlled point is where it now is."""
+        robot = self.robot.name
+        world = self._world(view, step, robot)
+        frame = self._effector_frame(self.robot.tip, self.robot.x_axis)
+        if self.robot.effector is not None:
+            old_frame = self._world(view, step, self.robot.effector)
+            # robot = frame ∘ (effector relative to robot)⁻¹
+            rel = old_frame.relative_to(world)
+            new_world = frame.compose(rel.inverse())
+        else:
+            new_world = Pose(frame.point, world.x_axis, world.z_axis)
+        ref = view.ref_object(robot) or self.ws.name
+        ref_world = self._world(view, step, ref) if ref != self.ws.name else None
+        local = new_world.relative_to(ref_world) if ref_world is not None else new_world
+        view.move(robot, ref, local)
+
+    def _attach(self, view: StateView, step: StepLike, obj: str, to: str) -> None:
+        world = self._world(view, step, obj)
+        base = self._world(view, step, to)
+        view.move(obj, to, world.relative_to(base))
+
+    def _put(self, view: StateView, step: StepLike, obj: str, on: str, world: Pose) -> None:
+        base = self._world(view, step, on)
+        view.move(obj, on, world.relative_to(base))
+
+    # ---- grasping and releasing ----------------------------------------------------------------
+    def _grasp(self, view: StateView, step: StepLike, obj: str, tip: Vec3) -> None:
+        """Descend onto ``obj`` with the controlled point at ``tip`` and close the gripper."""
+        self._move(view, step, tip, exclude={obj})
+        self.commands.append(CloseGripper())
+        self._record_robot(view, step)
+        effector = self.robot.effector or ""
+        contents = view.contents(obj)
+        boxes = [
+            bounding_box(pose, self.shapes[name])
+            for name, pose in view.world_poses(
+                [n for n in (obj, *contents) if n in self.shapes]
+            ).items()
+        ]
+        box = merge(boxes)
+        self._attach(view, step, obj, effector)
+        names = (obj, *contents)
+        if box is None:
+            self.robot.carrying = _Carry(obj, names, 0.0, 0.0)
+            return
+        reach = max(
+            abs(c - t)
+            for c, t in (
+                (box.low[0], tip[0]),
+                (box.high[0], tip[0]),
+                (box.low[1], tip[1]),
+                (box.high[1], tip[1]),
+            )
+        )
+        self.robot.carrying = _Carry(obj, names, max(0.0, tip[2] - box.low[2]), reach * 2**0.5)
+
+    def _release(
+        self, view: StateView, step: StepLike, obj: str, on: str, target: Pose, gap: float
+    ) -> None:
+        """Carry ``obj`` to ``gap`` above ``target`` (world), open the gripper; it rests at
+        ``target``, located relative to ``on``."""
+        effector = self.robot.effector or ""
+        held = self._world(view, step, obj).relative_to(self._world(view, step, effector))
+        frame = target.compose(held.inverse())  # where the end effector must be
+        tip = self._tip(frame, effector)
+        self._move(view, step, (tip[0], tip[1], tip[2] + gap), x_axis=frame.x_axis)
+        self.commands.append(OpenGripper())
+        self._record_robot(view, step)
+        self._put(view, step, obj, on, target)
+        self.robot.carrying = None
+
+    # ---- the actions ---------------------------------------------------------------------------
+    def step(self, step: StepLike) -> None:
+        handler = _HANDLERS.get(step.action)
+        if handler is None:
+            raise InterpretationError(
+                f"unknown plan action {step.action!r} (known: {', '.join(_HANDLERS)})",
+                name=step.action,
+            )
+        args = step.args
+        need = _ARITY[step.action]
+        if len(args) < need:
+            raise InterpretationError(
+                f"{step.action} takes {need} arguments, the plan gives {len(args)}",
+                name=step.action,
+            )
+        self.commands.append(Message(f"{step.action} {' '.join(args)}".strip()))
+        self.store.transact(lambda view: handler(self, view, step))
+
+    def take_kit_tray(self, view: StateView, step: StepLike) -> None:
+        tray = step.args[1]
+        self._take_tray_like(view, step, tray, tray)
+
+    def _take_tray_like(self, view: StateView, step: StepLike, obj: str, tray: str) -> None:
+        self._check_handles(step, tray, self._sku(tray))
+        if self.robot.carrying is not None:
+            raise InterpretationError(
+                f"{step.action}: the robot already holds {self.robot.carrying.name}", name=obj
+            )
+        origin = self._world(view, step, tray).point
+        self._grasp(view, step, obj, origin)
+
+    def place_kit_tray(self, view: StateView, step: StepLike) -> None:
+        tray, table = step.args[1], step.args[2]
+        self._require_holding(step, tray)
+        table_world = self._world(view, step, table)
+        shape = self.shapes.get(table)
+        top = shape.height if shape is not None and shape.height is not None else 0.0
+        point = table_world.apply((0.0, 0.0, top))
+        target = Pose(point, table_world.x_axis, table_world.z_axis)
+        self._release(view, step, tray, table, target, self.settings.release_gap_m * self.per_m)
+
+    def create_kit(self, view: StateView, step: StepLike) -> None:
+        kit, tray = step.args[0], step.args[1]
+        design = self.kit_design.get(kit) or self._design_for_tray(step, kit, tray)
+        self.kit_design[kit] = design
+        self.kit_tray[kit] = tray
+        self._world(view, step, tray)
+        view.create_kit(kit, design=design, tray=tray)
+
+    def _design_for_tray(self, step: StepLike, kit: str, tray: str) -> str:
+        sku = self._sku(tray)
+        designs = [d.name for d in self.ws.kit_designs.values() if d.kit_tray_sku == sku]
+        if len(designs) != 1:
+            raise InterpretationError(
+                f"{step.action}: the goal does not name the design of {kit}, and "
+                f"{len(designs)} kit designs use kit trays of SKU {sku}",
+                name=kit,
+            )
+        return designs[0]
+
+    def look_for_part(self, view: StateView, step: StepLike) -> None:
+        part = step.args[1]
+        self._check_handles(step, part, self._sku(part))
+        self._move(view, step, self._part_top(view, step, part), exclude={part}, stop_above=True)
+        self._record_robot(view, step)
+
+    def _part_top(self, view: StateView, step: StepLike, part: str) -> Vec3:
+        world = self._world(view, step, part)
+        shape = self.shapes.get(part)
+        height = shape.height if shape is not None and shape.height is not None else 0.0
+        return world.apply((0.0, 0.0, height))
+
+    def take_part(self, view: StateView, step: StepLike) -> None:
+        part = step.args[1]
+        self._check_handles(step, part, self._sku(part))
+        if self.robot.carrying is not None:
+            raise InterpretationError(
+                f"{step.action}: the robot already holds {self.robot.carrying.name}", name=part
+            )
+        vessel = view.ref_object(part)
+        self._grasp(view, step, part, self._part_top(view, step, part))
+        if (
+            vessel is not None
+            and self.ws.has_object(vessel)
+            and self.ws.is_a(vessel, "PartsTrayWithParts")
+        ):
+            left = [c for c in view.children(vessel) if self.ws.is_a(c, "Part")]
+            if not left:
+                view.remove_parts_tray(vessel)
+
+    def place_part(self, view: StateView, step: StepLike) -> None:
+        part, kit = step.args[1], step.args[2]
+        self._require_holding(step, part)
+        design_name = self.kit_design.get(kit)
+        tray = self.kit_tray.get(kit)
+        if design_name is None or tray is None:
+            raise InterpretationError(
+                f"{step.action}: kit {kit} was not created by the plan", name=kit
+            )
+        slot = self._slot(step, kit, design_name, part)
+        target = self._world(view, step, tray).compose(slot.pose)
+        gap = self.settings.part_release_gap_m * self.per_m
+        self._release(view, step, part, kit, target, gap)
+
+    def _slot(self, step: StepLike, kit: str, design_name: str, part: str) -> Slot:
+        design = self.ws.kit_design(design_name)
+        filled = self.filled.setdefault(kit, set())
+        wanted = self.part_slot.get((kit, part))
+        sku = self._sku(part)
+        slots = [s for s in design.slots if s.name not in filled and s.sku == sku]
+        chosen = next((s for s in slots if s.name == wanted), None)
+        if chosen is None:
+            # the goal puts another part of the SKU there, or says nothing: first free slot
+            taken = {s for (k, _), s in self.part_slot.items() if k == kit}
+            free = [s for s in slots if s.name not in taken] or slots
+            if not free:
+                raise InterpretationError(
+                    f"{step.action}: kit {kit} has no free slot for {part} (SKU {sku})",
+                    name=part,
+                )
+            chosen = free[0]
+        filled.add(chosen.name)
+        return chosen
+
+    def take_kit(self, view: StateView, step: StepLike) -> None:
+        kit, tray = step.args[1], step.args[2]
+        self._take_tray_like(view, step, kit, tray)
+
+    def place_kit(self, view: StateView, step: StepLike) -> None:
+        kit, box = step.args[1], step.args[2]
+        self._require_holding(step, kit)
+        box_world = self._world(view, step, box)
+        local = self._goal_kit_pose(kit, box)
+        target = box_world.compose(local)
+        self._release(view, step, kit, box, target, self.settings.release_gap_m * self.per_m)
+
+    def _goal_kit_pose(self, kit: str, box: str) -> Pose:
+        if self.goal is not None and self.goal.state.has_object(kit):
+            obj = self.goal.state.object(kit)
+            if obj.pose is not None:
+                if obj.ref_object == box:
+                    return obj.pose
+                box_goal = self.goal.state.world_pose(box)
+                return self.goal.state.world_pose(kit).relative_to(box_goal)
+        return Pose((0.0, 0.0, 0.0))
+
+    def attach_end_effector(self, view: StateView, step: StepLike) -> None:
+        effector = step.args[1]
+        if self.robot.effector is not None:
+            raise InterpretationError(
+                f"{step.action}: the robot already holds end effector {self.robot.effector}",
+                name=effector,
+            )
+        frame = self._world(view, step, effector)
+        self._move(view, step, frame.point, x_axis=frame.x_axis)
+        self.commands.append(CloseToolChanger())
+        self._record_robot(view, step)
+        self._attach(view, step, effector, self.robot.name)
+        self.robot.effector = effector
+        self.robot.tip = self._tip(frame, effector)
+
+    def detach_end_effector(self, view: StateView, step: StepLike) -> None:
+        effector, holder = step.args[1], step.args[2]
+        if self.robot.effector != effector:
+            raise InterpretationError(
+                f"{step.action}: the robot does not hold end effector {effector}", name=effector
+            )
+        if self.robot.carrying is not None:
+            raise InterpretationError(
+                f"{step.action}: the robot still holds {self.robot.carrying.name}", name=effector
+            )
+        holder_world = self._world(view, step, holder)
+        frame = Pose(holder_world.point, self.robot.x_axis, DOWN)
+        self._move(view, step, self._tip(frame, effector))
+        self.commands.append(OpenToolChanger())
+        self._record_robot(view, step)
+        self.robot.effector = None
+        self.robot.tip = holder_world.point
+        self._attach(view, step, effector, holder)
+
+    def _require_holding(self, step: StepLike, obj: str) -> None:
+        held = self.robot.carrying.name if self.robot.carrying else None
+        if held != obj:
+            what = f"holds {held}" if held else "holds nothing"
+            raise InterpretationError(f"{step.action}: the robot {what}, not {obj}", name=obj)
+
+    # ---- the whole program ---------------------------------------------------------------------
+    def preamble(self) -> list[Command]:
+        s = self.settings
+        return [
+            InitCanon(),
+            SetLengthUnits(self.unit),
+            SetRelativeSpeed(s.speed_percent),
+            SetRelativeAcceleration(s.acceleration_percent),
+            SetEndPointTolerance(s.end_point_tolerance_m * self.per_m),
+            SetIntermediatePointTolerance(s.intermediate_point_tolerance_m * self.per_m),
+            # the gripper's state at the start is not known (the Kitting Viewer: closed)
+            *([OpenGripper()] if self.start_effector is not None else []),
+        ]
+
+
+_HANDLERS = {
+    "take-kit-tray": _Interpreter.take_kit_tray,
+    "place-kit-tray": _Interpreter.place_kit_tray,
+    "create-kit": _Interpreter.create_kit,
+    "take-kit": _Interpreter.take_kit,
+    "place-kit": _Interpreter.place_kit,
+    "look-for-part": _Interpreter.look_for_part,
+    "take-part": _Interpreter.take_part,
+    "place-part": _Interpreter.place_part,
+    "attach-end-effector": _Interpreter.attach_end_effector,
+    "detach-end-effector": _Interpreter.detach_end_effector,
+}
+#: arguments each action needs (the SOAP signatures; the interpreter reads them by position)
+_ARITY = {
+    "take-kit-tray": 2,  # robot, kit_tray, box, end_effector, sku
+    "place-kit-tray": 3,  # robot, kit_tray, work_table
+    "create-kit": 2,  # kit, kit_tray, work_table
+    "take-kit": 3,  # robot, kit, kit_tray, work_table, end_effector, sku
+    "place-kit": 3,  # robot, kit, box
+    "look-for-part": 2,  # robot, part, vessel, end_effector, sku
+    "take-part": 2,  # robot, part, vessel
+    "place-part": 3,  # robot, part, kit, work_table, sku
+    "attach-end-effector": 2,  # robot, end_effector, holder
+    "detach-end-effector": 3,  # robot, end_effector, holder
+}
+
+
+def interpret_plan(
+    steps: Sequence[StepLike],
+    poses: StateStore,
+    *,
+    workstation: Workstation,
+    goal: Goal | None = None,
+    settings: MotionSettings | None = None,
+) -> Interpretation:
+    """The CRCL program of a plan, with the warnings met on the way."""
+    state = _Interpreter(workstation, goal, poses, settings or MotionSettings())
+    for step in steps:
+        state.step(step)
+    commands = [*state.preamble(), *state.commands, EndCanon(0)]
+    program = CrclProgram(tuple(commands), source=None, format="text")
+    return Interpretation(program, tuple(state.warnings), len(steps))
+
+
+def interpret(
+    steps: Sequence[StepLike],
+    poses: StateStore,
+    *,
+    workstation: Workstation,
+    goal: Goal | None = None,
+    settings: MotionSettings | None = None,
+) -> CrclProgram:
+    """The CRCL program of a plan: poses read from, and changes recorded in, ``poses``."""
+    return interpret_plan(
+        steps, poses, workstation=workstation, goal=goal, settings=settings
+    ).program

@@ -1,0 +1,34 @@
+"""The interpreter's motion settings: what the program sets at its start, and safety margins."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+METERS_PER_UNIT = {"meter": 1.0, "millimeter": 0.001, "inch": 0.0254}
+
+
+@dataclass(frozen=True, slots=True)
+class MotionSettings:
+    """Speeds, tolerances and margins of the generated program (lengths in meters).
+
+    * ``speed_percent`` / ``acceleration_percent``: SetRelativeSpeed / SetRelativeAcceleration
+      at the start (100 = the robot's maximum);
+    * ``end_point_tolerance_m`` / ``intermediate_point_tolerance_m``: SetEndPointTolerance /
+      SetIntermediatePointTolerance, written in the workstation's length unit;
+    * ``clearance_m``: how far above an obstacle the lowest carried point passes, and the least
+      height of every approach and retreat;
+    * ``side_clearance_m``: added to the carried object's reach when deciding which obstacles
+      a transfer passes over;
+    * ``release_gap_m``: height above its support at which a tray or kit is released
+      (NIST's commands1 uses 0.1 mm); ``part_release_gap_m`` the same for a part above its
+      kit design slot (commands1: none).
+    """
+
+    speed_percent: float = 100.0
+    acceleration_percent: float = 100.0
+    end_point_tolerance_m: float = 0.0001
+    intermediate_point_tolerance_m: float = 0.01
+    clearance_m: float = 0.05
+    side_clearance_m: float = 0.02
+    release_gap_m: float = 0.0001
+    part_release_gap_m: float = 0.0

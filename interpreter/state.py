@@ -1,0 +1,190 @@
+"""Where the interpreter reads poses and records what each action changes.
+
+The interpreter reads the current poses of the objects an action concerns, and records the
+action's changes, through a ``StateStore``: ``store.transact(work)`` runs ``work(view)`` in one
+transaction, ``view`` being a ``StateView`` (reads and the three kinds of change). Two stores
+exist: ``MemoryStore`` over a Workstation (no database), and ``DatabaseStore`` over kitpipe's
+pose database (``kitpipe.interpreter.db_store``), whose ``PoseView`` answers the reads.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Protocol, TypeVar
+
+from kitpipe.errors import InterpretationError
+from kitpipe.ontology.pose import IDENTITY, Pose
+from kitpipe.ontology.workstation import Workstation
+
+T = TypeVar("T")
+
+
+class StateView(Protocol):
+    """One transaction's view of the workstation state."""
+
+    def world_pose(self, name: str) -> Pose:
+        """The object's pose in the workstation frame (an error if it has none)."""
+        ...
+
+    def world_poses(self, names: Sequence[str]) -> dict[str, Pose]:
+        """World poses of many objects at once."""
+        ...
+
+    def ref_object(self, name: str) -> str | None:
+        """The object's reference object."""
+        ...
+
+    def children(self, name: str) -> tuple[str, ...]:
+        """The objects located relative to ``name``."""
+        ...
+
+    def contents(self, name: str) -> tuple[str, ...]:
+        """Every object located relative to ``name``, directly or through others."""
+        ...
+
+    def move(self, name: str, ref_object: str, pose: Pose) -> None:
+        """Locate ``name`` relative to ``ref_object`` at ``pose``."""
+        ...
+
+    def create_kit(self, kit: str, *, design: str, tray: str) -> None:
+        """Make a kit of a kit tray (the kit takes the tray's place)."""
+        ...
+
+    def remove_parts_tray(self, name: str) -> None:
+        """Replace an emptied PartsTrayWithParts by its PartsTray."""
+        ...
+
+
+class StateStore(Protocol):
+    """Runs work on the state, one transaction per call."""
+
+    def transact(self, work: Callable[[StateView], T]) -> T: ...
+
+
+class MemoryStore:
+    """The state of a Workstation kept in memory: each object's reference object and pose.
+
+    ``transact`` applies a unit of work all or nothing (changes are staged, then committed).
+    """
+
+    def __init__(self, ws: Workstation) -> None:
+        self.workstation = ws.name
+        self._ref: dict[str, str] = {}
+        self._pose: dict[str, Pose | None] = {}
+        for obj in ws.objects:
+            self._ref[obj.name] = obj.ref_object or ws.name
+            self._pose[obj.name] = obj.pose
+        self._kids: dict[str, list[str]] | None = None
+
+    # ---- the transaction --------------------------------------------------------------------
+    def transact(self, work: Callable[[StateView], T]) -> T:
+        view = _MemoryView(self)
+        result = work(view)
+        self._ref.update(view.staged_ref)
+        self._pose.update(view.staged_pose)
+        for name in view.removed:
+            self._ref.pop(name, None)
+            self._pose.pop(name, None)
+        if view.staged_ref or view.removed:
+            self._kids = None
+        return result
+
+    def children_map(self) -> dict[str, list[str]]:
+        if self._kids is None:
+            kids: dict[str, list[str]] = {}
+            for name, ref in self._ref.items():
+                kids.setdefault(ref, []).append(name)
+            self._kids = kids
+        return self._kids
+
+    def has(self, name: str) -> bool:
+        return name in self._ref
+
+    def location(self, name: str) -> tuple[str, Pose | None]:
+        return self._ref[name], self._pose[name]
+
+
+class _MemoryView:
+    """Reads see the committed state plus this transaction's staged changes."""
+
+    def __init__(self, store: MemoryStore) -> None:
+        self.store = store
+        self.staged_ref: dict[str, str] = {}
+        self.staged_pose: dict[str, Pose | None] = {}
+        self.removed: set[str] = set()
+
+    def _location(self, name: str) -> tuple[str, Pose | None]:
+        if name in self.removed:
+            raise InterpretationError("no such object in the state", name=name)
+        if name in self.staged_ref:
+            return self.staged_ref[name], self.staged_pose[name]
+        if not self.store.has(name):
+            raise InterpretationError("no such object in the state", name=name)
+        return self.store.location(name)
+
+    def world_pose(self, name: str) -> Pose:
+        if name == self.store.workstation:
+            return IDENTITY
+        chain: list[Pose] = []
+        current = name
+        seen: set[str] = set()
+        while current != self.store.workstation:
+            if current in seen:
+                raise InterpretationError("RefObject chain has a cycle", name=name)
+            seen.add(current)
+            ref, pose = self._location(current)
+            if pose is None:
+                raise InterpretationError("has no pose (a relative location only)", name=current)
+            chain.append(pose)
+            current = ref
+        world = IDENTITY
+        for pose in reversed(chain):
+            world = world.compose(pose)
+        return world
+
+    def world_poses(self, names: Sequence[str]) -> dict[str, Pose]:
+        return {name: self.world_pose(name) for name in names}
+
+    def ref_object(self, name: str) -> str | None:
+        return self._location(name)[0]
+
+    def children(self, name: str) -> tuple[str, ...]:
+        out = [
+            n
+            for n in self.store.children_map().get(name, ())
+            if n not in self.staged_ref and n not in self.removed
+        ]
+        out += [n for n, ref in self.staged_ref.items() if ref == name]
+        return tuple(out)
+
+    def contents(self, name: str) -> tuple[str, ...]:
+        out: list[str] = []
+        stack = list(reversed(self.children(name)))
+        while stack:
+            current = stack.pop()
+            out.append(current)
+            stack.extend(reversed(self.children(current)))
+        return tuple(out)
+
+    def move(self, name: str, ref_object: str, pose: Pose) -> None:
+        self._location(name)
+        self.staged_ref[name] = ref_object
+        self.staged_pose[name] = pose
+
+    def create_kit(self, kit: str, *, design: str, tray: str) -> None:
+        if self.store.has(kit) or kit in self.staged_ref:
+            raise InterpretationError("the kit already exists", name=kit)
+        ref, pose = self._location(tray)
+        self.staged_ref[kit] = ref
+        self.staged_pose[kit] = pose
+        self.staged_ref[tray] = kit
+        self.staged_pose[tray] = IDENTITY
+
+    def remove_parts_tray(self, name: str) -> None:
+        ref, pose = self._location(name)
+        for child in self.children(name):
+            _, child_pose = self._location(child)
+            local = child_pose or IDENTITY
+            self.staged_ref[child] = ref
+            self.staged_pose[child] = (pose or IDENTITY).compose(local)
+        self.removed.add(name)

@@ -1,0 +1,292 @@
+"""The main job: goal → PDDL → plan → pose database → CRCL → evaluation, with its files.
+
+``run_job(...)`` does every stage in order, writes each stage's file into the output folder as
+soon as it exists, reports each stage (name, seconds, a one-line summary) to ``on_stage`` as
+it finishes, and returns a ``RunReport``. A search that finds no plan is an outcome (status
+``no_plan``), not an exception; bad input raises kitpipe's errors.
+
+Files: domain.pddl, problem.pddl, plan.txt, program.crcl (NIST text CRCL), program.xml (CRCL
+XML, validated against CRCLProgramInstance.xsd), goal.xml (the goal state, NIST XML),
+kitpipe.db (the pose database, unless another database is given), report.json, report.md.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from kitpipe.errors import UsageError
+
+DEFAULT_OUT = "kitpipe-out"
+DEFAULT_ORDER = {"kit_design_a2b1c1": 1}  # with the default example: NIST's a2b1c1, one kit
+
+
+@dataclass(frozen=True, slots=True)
+class Stage:
+    """One finished stage: its name, wall time and what it produced."""
+
+    name: str
+    seconds: float
+    summary: str
+
+
+@dataclass(frozen=True)
+class RunReport:
+    """What the job did: its status, stages, files and (with a plan) the evaluation."""
+
+    status: str  # "ok" | "no_plan"
+    stages: tuple[Stage, ...]
+    files: tuple[str, ...]
+    planner: str
+    plan_steps: int
+    evaluation: dict[str, Any] | None = None
+    warnings: tuple[str, ...] = ()
+    message: str = ""
+
+    def to_json(self) -> dict[str, Any]:
+        """The evaluator's JSON plus each stage's time, the planner and the plan length."""
+        data: dict[str, Any] = dict(self.evaluation or {})
+        data["status"] = self.status
+        data["planner"] = self.planner
+        data["plan_steps"] = self.plan_steps
+        data["stage_times_s"] = {s.name: round(s.seconds, 4) for s in self.stages}
+        data["total_time_s"] = round(sum(s.seconds for s in self.stages), 4)
+        data["warnings"] = len(self.warnings)
+        data["files"] = list(self.files)
+        if self.message:
+            data["message"] = self.message
+        return data
+
+
+@dataclass
+class _Clock:
+    on_stage: Callable[[Stage], None] | None
+    stages: list[Stage] = field(default_factory=list)
+    started: float = field(default_factory=time.perf_counter)
+
+    def done(self, name: str, summary: str) -> None:
+        now = time.perf_counter()
+        stage = Stage(name, now - self.started, summary)
+        self.stages.append(stage)
+        self.started = now
+        if self.on_stage is not None:
+            self.on_stage(stage)
+
+
+def _write(path: Path, text: str) -> None:
+    try:
+        path.write_text(text, encoding="utf-8")
+    except OSError as exc:
+        raise UsageError(f"cannot write {path}: {exc.strerror}") from None
+
+
+def run_job(
+    workstation: str | None = None,
+    *,
+    order: Mapping[str, int] | None = None,
+    goal_path: str | None = None,
+    planner: str = "fast-downward",
+    db_url: str | None = None,
+    out_dir: str | Path = DEFAULT_OUT,
+    program_format: str = "text",
+    timeout_s: float = 60.0,
+    on_stage: Callable[[Stage], None] | None = None,
+) -> RunReport:
+    """Run the whole pipeline on a workstation and a goal; write every file into ``out_dir``."""
+    from kitpipe.examples import resolve_workstation
+    from kitpipe.ontology import load_workstation, write_workstation
+    from kitpipe.ontology.goal import load_goal, order_goal
+
+    if order and goal_path:
+        raise UsageError("give either an order or a goal file, not both")
+    if program_format not in ("text", "xml"):
+        raise UsageError(f"unknown program format {program_format!r} (text or xml)")
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"cannot create the output folder {out}: {exc.strerror}") from None
+    files: list[str] = []
+    clock = _Clock(on_stage)
+
+    # 1. workstation and goal
+    ws = load_workstation(resolve_workstation(workstation))
+    if goal_path:
+        goal = load_goal(goal_path, init=ws)
+    else:
+        if not order:
+            order = _default_order(ws, workstation)
+        goal = order_goal(ws, order)
+    write_workstation(goal.state, out / "goal.xml")
+    files.append("goal.xml")
+    clock.done("goal", f"{ws.name}: {len(goal.kits)} kit(s) to build")
+
+    # 2. PDDL
+    from kitpipe.pipeline.solve import (
+        check_planner,
+        kitting_problem_for,
+        solve_pddl,
+        steps_in_ontology_names,
+    )
+
+    spec = check_planner(planner)
+    kitting = kitting_problem_for(spec, ws, goal)
+    _write(out / "domain.pddl", kitting.pddl.domain_text)
+    _write(out / "problem.pddl", kitting.pddl.problem_text)
+    files += ["domain.pddl", "problem.pddl"]
+    clock.done("pddl", f"{kitting.pddl.variant} domain and problem")
+
+    # 3. plan
+    from kitpipe.pipeline.results import render_plan
+
+    result = solve_pddl(kitting.pddl, planner=spec.name, timeout_s=timeout_s)
+    if not result.status.has_plan:
+        clock.done("plan", result.describe())
+        return _finish(out, clock, files, spec.name, 0, None, (), "no_plan", result.describe())
+    _write(out / "plan.txt", render_plan(result.steps))
+    files.append("plan.txt")
+    steps = _plan_steps(steps_in_ontology_names(kitting.task, result))
+    clock.done("plan", f"{result.length} steps ({spec.name}, planner {result.time_s:.2f} s)")
+
+    # 4. pose database
+    from kitpipe.db import PoseDatabase
+
+    if db_url is None:
+        db_file = out / "kitpipe.db"
+        for stale in (db_file, Path(f"{db_file}-wal"), Path(f"{db_file}-shm")):
+            stale.unlink(missing_ok=True)
+        db_url = f"sqlite:///{db_file.resolve()}"
+        files.append("kitpipe.db")
+    db = PoseDatabase(db_url)
+    try:
+        rows = db.load(ws)
+        clock.done("database", f"{rows} rows in {db.url}")
+
+        # 5. interpretation
+        from kitpipe.interpreter import interpret_plan
+        from kitpipe.interpreter.db_store import DatabaseStore
+
+        interpretation = interpret_plan(steps, DatabaseStore(db), workstation=ws, goal=goal)
+    finally:
+        db.close()
+    program = interpretation.program
+    from kitpipe.viewer.crcl import parse_crcl_xml, render_crcl_xml, render_text_crcl
+
+    _write(out / "program.crcl", render_text_crcl(program))
+    xml_text = render_crcl_xml(program)
+    parse_crcl_xml(xml_text, source=str(out / "program.xml"))  # validates against the XSD
+    _write(out / "program.xml", xml_text)
+    files += ["program.crcl", "program.xml"]
+    clock.done(
+        "interpret",
+        f"{len(program)} commands ({len(interpretation.warnings)} warnings), text and XML",
+    )
+
+    # 6. evaluation, of the program as written in the chosen format
+    from kitpipe.viewer.crcl import load_program
+    from kitpipe.viewer.evaluate import evaluate
+
+    written = load_program(out / ("program.crcl" if program_format == "text" else "program.xml"))
+    evaluation = evaluate(written, ws, goal.state)
+    data = evaluation.to_json()
+    clock.done("evaluate", f"score {evaluation.score:.2f}")
+    return _finish(
+        out, clock, files, spec.name, len(steps), data, interpretation.warnings, "ok", ""
+    )
+
+
+def _default_order(ws: Any, workstation: str | None) -> dict[str, int]:
+    """One kit: of the default example's design, or of a workstation's only kit design."""
+    if workstation is None:
+        return dict(DEFAULT_ORDER)
+    designs = list(ws.kit_designs)
+    if len(designs) != 1:
+        raise UsageError(
+            f"{ws.name} has {len(designs)} kit designs: give an order (--order DESIGN=N, "
+            f"designs: {', '.join(designs) or 'none'}) or a goal file (--goal FILE)"
+        )
+    return {designs[0]: 1}
+
+
+def _plan_steps(raw: tuple[tuple[str, ...], ...]) -> tuple[Any, ...]:
+    from kitpipe.pddl import PlanStep
+
+    return tuple(PlanStep(s[0], tuple(s[1:])) for s in raw)
+
+
+def _finish(
+    out: Path,
+    clock: _Clock,
+    files: list[str],
+    planner: str,
+    plan_steps: int,
+    evaluation: dict[str, Any] | None,
+    warnings: tuple[str, ...],
+    status: str,
+    message: str,
+) -> RunReport:
+    files = [*files, "report.json", "report.md"]
+    report = RunReport(
+        status,
+        tuple(clock.stages),
+        tuple(files),
+        planner,
+        plan_steps,
+        evaluation,
+        warnings,
+        message,
+    )
+    _write(out / "report.json", json.dumps(report.to_json(), indent=2) + "\n")
+    _write(out / "report.md", render_report_md(report))
+    return report
+
+
+#: the metrics shown on the terminal and in report.md: (key, label, format)
+METRICS = (
+    ("objects_located_correctly", "objects located correctly", "{}"),
+    ("object_location_errors", "object location errors", "{}"),
+    ("total_errors", "total errors", "{}"),
+    ("useless_commands", "useless commands", "{}"),
+    ("action_commands_executed", "action commands", "{}"),
+    ("other_commands_executed", "other commands", "{}"),
+    ("total_robot_distance_m", "robot distance (m)", "{:.4f}"),
+    ("total_execution_time_s", "execution time (s)", "{:.2f}"),
+    ("goal_object_distance_m", "goal object distance (m)", "{:.4f}"),
+    ("score", "score", "{:.2f}"),
+)
+
+
+def metric_lines(evaluation: Mapping[str, Any]) -> list[str]:
+    """The metrics, factors and score as lines for people."""
+    lines = [f"{label}: {fmt.format(evaluation[key])}" for key, label, fmt in METRICS]
+    factors = evaluation.get("factors", {})
+    if factors:
+        lines.append("factors: " + ", ".join(f"{k} {v:.4f}" for k, v in factors.items()))
+    return lines
+
+
+def render_report_md(report: RunReport) -> str:
+    """report.md: stages with their times, then the metrics and the score."""
+    total = sum(s.seconds for s in report.stages)
+    lines = ["# kitpipe run", "", f"Status: **{report.status}**", ""]
+    if report.message:
+        lines += [report.message, ""]
+    lines += ["| stage | time (s) | share | result |", "|---|---|---|---|"]
+    for s in report.stages:
+        share = s.seconds / total if total else 0.0
+        lines.append(f"| {s.name} | {s.seconds:.3f} | {share:.0%} | {s.summary} |")
+    lines.append(f"| all | {total:.3f} | 100% | |")
+    if report.evaluation is not None:
+        lines += ["", "## Evaluation", ""]
+        lines += [f"- {line}" for line in metric_lines(report.evaluation)]
+    if report.warnings:
+        lines += ["", f"## Warnings ({len(report.warnings)})", ""]
+        lines += [f"- {w}" for w in report.warnings[:50]]
+        if len(report.warnings) > 50:
+            lines.append(f"- ... and {len(report.warnings) - 50} more")
+    lines += ["", "Files: " + ", ".join(report.files), ""]
+    return "\n".join(lines)

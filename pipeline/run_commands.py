@@ -1,0 +1,85 @@
+"""``kitpipe run``: the main job, from a goal to a scored robot program.
+
+    kitpipe run [WORKSTATION] [--order DESIGN=N | --goal FILE] [--planner NAME] [--db URL]
+                [--out DIR] [--format text|xml] [--json]
+
+Without arguments it runs the embedded default: NIST's a2b1c1 workstation, one kit. Files go to
+``--out`` (default ``kitpipe-out/`` in the current folder). Exit code 0 with a scored program,
+1 when the planner finds no plan, 2 on usage errors, 3 on bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "workstation",
+        nargs="?",
+        help="workstation file or embedded example name (default: a2b1c1, one kit)",
+    )
+    parser.add_argument(
+        "--order", action="append", metavar="DESIGN=N", help="N kits of DESIGN (repeatable)"
+    )
+    parser.add_argument("--goal", metavar="FILE", help="goal-state file (instead of --order)")
+    parser.add_argument("--planner", default="fast-downward", help="planner name (see `planners`)")
+    parser.add_argument(
+        "--db", metavar="URL", help="pose database URL (default: kitpipe.db in the output folder)"
+    )
+    parser.add_argument(
+        "--out", metavar="DIR", default="kitpipe-out", help="output folder (default: kitpipe-out)"
+    )
+    parser.add_argument(
+        "--format",
+        choices=("text", "xml"),
+        default="text",
+        help="which written program is evaluated (both are written; default: text)",
+    )
+    parser.add_argument(
+        "--timeout", type=float, default=60.0, metavar="S", help="planner limit (s)"
+    )
+    parser.add_argument("--json", action="store_true", help="print report.json's content")
+
+
+def run(args: argparse.Namespace) -> int:
+    import sys
+
+    from kitpipe.cli import EXIT_FAILED, EXIT_OK, print_json
+    from kitpipe.errors import UsageError
+    from kitpipe.ontology.goal import parse_order
+    from kitpipe.pipeline.run import Stage, metric_lines, run_job
+
+    if args.order and args.goal:
+        raise UsageError("give either --order DESIGN=N or --goal FILE, not both")
+    if args.timeout <= 0:
+        raise UsageError("--timeout must be positive")
+    order = parse_order(args.order) if args.order else None
+    stream = sys.stderr if args.json else sys.stdout
+
+    def show(stage: Stage) -> None:
+        print(f"{stage.name:<10} {stage.seconds:7.3f} s  {stage.summary}", file=stream, flush=True)
+
+    report = run_job(
+        args.workstation,
+        order=order,
+        goal_path=args.goal,
+        planner=args.planner,
+        db_url=args.db,
+        out_dir=args.out,
+        program_format=args.format,
+        timeout_s=args.timeout,
+        on_stage=show,
+    )
+    if args.json:
+        print_json(report.to_json())
+    else:
+        total = sum(s.seconds for s in report.stages)
+        print(f"{'total':<10} {total:7.3f} s  files in {args.out}/")
+        if report.evaluation is not None:
+            for line in metric_lines(report.evaluation):
+                print(line)
+    if report.status != "ok":
+        print(f"kitpipe run: {report.message}", file=sys.stderr)
+        return EXIT_FAILED
+    return EXIT_OK
