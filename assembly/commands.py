@@ -52,7 +52,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--pddl",
         metavar="DIR",
         default=None,
-        help="also write the structure as PDDL into DIR (the windows domain when K > 1)",
+        help="also write DIR/domain.pddl and DIR/<structure>.pddl (windows domain if K > 1)",
     )
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
 

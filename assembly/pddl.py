@@ -88,7 +88,7 @@ def structure_problem(structure: Structure, *, robots: int = 1) -> StructurePddl
     rests_on = Fluent("rests-on", BoolType(), p=piece_t, q=piece_t)
     q = Variable("q", piece_t)
     windows = robots > 1
-    problem = Problem(f"{_safe(structure.name)}-{robots}" if windows else _safe(structure.name))
+    problem = Problem(_safe(structure.name))
     problem.add_fluent(placed, default_initial_value=False)
     problem.add_fluent(rests_on, default_initial_value=False)
     if windows:
@@ -142,22 +142,36 @@ def render_structure_pddl(structure: Structure, *, robots: int = 1) -> tuple[str
     writer = PDDLWriter(structure_problem(structure, robots=robots).problem)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return writer.get_domain(), writer.get_problem()
+        domain, problem = writer.get_domain(), writer.get_problem()
+    # one domain name per variant, so that every structure's problem shares the same domain file
+    name = DOMAIN_WINDOWS if robots > 1 else DOMAIN_SINGLE
+    domain = re.sub(r"\(domain [^)\s]+\)", f"(domain {name})", domain, count=1)
+    problem = re.sub(r"\(:domain [^)\s]+\)", f"(:domain {name})", problem, count=1)
+    return domain, problem
 
 
 def write_structure_pddl(
     structure: Structure, out_dir: str | Path, *, robots: int = 1
 ) -> tuple[Path, Path]:
-    """Write ``domain.pddl`` and ``problem.pddl`` of a structure into a folder."""
+    """Write ``domain.pddl`` and ``<structure>.pddl`` into a folder; return their paths.
+
+    The domain text depends only on the variant, so several structures can share a folder.
+    """
     domain, problem = render_structure_pddl(structure, robots=robots)
     folder = Path(out_dir)
+    domain_path = folder / "domain.pddl"
+    problem_path = folder / f"{_safe(structure.name)}.pddl"
     try:
         folder.mkdir(parents=True, exist_ok=True)
-        (folder / "domain.pddl").write_text(domain, encoding="utf-8")
-        (folder / "problem.pddl").write_text(problem, encoding="utf-8")
+        if domain_path.exists() and domain_path.read_text(encoding="utf-8") != domain:
+            raise PddlError(
+                "holds the domain of another variant (one robot vs. windows)", path=str(domain_path)
+            )
+        domain_path.write_text(domain, encoding="utf-8")
+        problem_path.write_text(problem, encoding="utf-8")
     except OSError as exc:
         raise PddlError(f"cannot write PDDL: {exc.strerror}", path=str(folder)) from None
-    return folder / "domain.pddl", folder / "problem.pddl"
+    return domain_path, problem_path
 
 
 def is_assembly_problem(problem: Any) -> bool:

@@ -23,6 +23,7 @@ from kitpipe.assembly.pddl import (
 from kitpipe.assembly.planners import AstarPlanner, IhsPlanner, OptimalPlanner
 from kitpipe.assembly.solve import sequence
 from kitpipe.cli import main
+from kitpipe.errors import PddlError
 
 get_environment().credits_stream = None
 
@@ -110,4 +111,16 @@ def test_cli_writes_pddl(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> 
     assert respects(square(), json.loads(capsys.readouterr().out)["sequence"])
     domain, _ = render_structure_pddl(square(), robots=2)
     assert (tmp_path / "domain.pddl").read_text() == domain
-    assert "(rests-on piece-2 piece-0)" in (tmp_path / "problem.pddl").read_text()
+    assert "(rests-on piece-2 piece-0)" in (tmp_path / "square.pddl").read_text()
+
+
+def test_structures_share_one_domain_file(tmp_path: Path) -> None:
+    write_structure_pddl(square(), tmp_path, robots=2)
+    domain_path, problem = write_structure_pddl(cube(), tmp_path, robots=2)
+    assert (
+        domain_path.name == "domain.pddl"
+        and problem.name == "cube.pddl"
+        and (tmp_path / "square.pddl").exists()
+    )
+    with pytest.raises(PddlError, match="another variant"):
+        write_structure_pddl(cube(), tmp_path, robots=1)
