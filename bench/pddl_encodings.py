@@ -18,11 +18,13 @@ from __future__ import annotations
 
 import argparse
 import copy
+import re
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 from lxml import etree
@@ -86,16 +88,35 @@ def _fd_driver() -> Path:
     return Path(up_fast_downward.__file__).parent / "downward" / "fast-downward.py"
 
 
-def _run_fd(directory: Path, timeout: float) -> float:
-    """Wall time of the Fast Downward driver on domain.pddl and problem.pddl of a directory."""
+@dataclass(frozen=True)
+class FdRun:
+    wall_s: float  # the driver's wall time
+    cpu_s: float  # translator CPU time + search time, as Fast Downward reports them
+    operators: int  # ground actions after translation
+    expanded: int  # states the search expanded
+
+
+def _run_fd(directory: Path, timeout: float) -> FdRun:
+    """Fast Downward's driver on domain.pddl and problem.pddl of a directory."""
     start = time.perf_counter()
-    subprocess.run(
+    done = subprocess.run(
         [sys.executable, str(_fd_driver()), "--alias", "lama-first", "--plan-file",
          str(directory / "plan.txt"), str(directory / "domain.pddl"),
          str(directory / "problem.pddl")],
-        cwd=directory, capture_output=True, timeout=timeout, check=True,
+        cwd=directory, capture_output=True, text=True, timeout=timeout, check=True,
     )  # fmt: skip
-    return time.perf_counter() - start
+    wall = time.perf_counter() - start
+    log = done.stdout
+
+    def number(pattern: str) -> float:
+        found = re.findall(pattern, log)
+        return float(found[-1]) if found else float("nan")
+
+    translate = number(r"Done! \[([0-9.]+)s CPU")
+    search = number(r"Total time: ([0-9.]+)s")
+    operators = int(number(r"Translator operators: ([0-9]+)"))
+    expanded = int(number(r"Expanded ([0-9]+) state"))
+    return FdRun(wall, translate + search, operators, expanded)
 
 
 def _measure(kits_list: list[int], repeats: int, timeout: float) -> list[dict[str, object]]:
@@ -113,12 +134,14 @@ def _measure(kits_list: list[int], repeats: int, timeout: float) -> list[dict[st
             goal = order_goal(ws, {"kit_design_a2b1c1": kits})
             classical = build_task(ws, goal, variant="classical")
             for variant in ("classical", "counted"):
-                times, fd_times, length, valid = [], [], None, True
+                times: list[float] = []
+                fd_runs: list[FdRun] = []
+                length, valid = None, True
                 for r in range(repeats):
                     task = build_task(ws, goal, variant=variant)
                     files = Path(tmp) / f"{variant}_{kits}_{r}"
                     write_pddl(task, files)
-                    fd_times.append(_run_fd(files, timeout))
+                    fd_runs.append(_run_fd(files, timeout))
                     start = time.perf_counter()
                     plan = solve_here(task.problem, "fast-downward", timeout_s=timeout)
                     times.append(time.perf_counter() - start)
@@ -135,14 +158,20 @@ def _measure(kits_list: list[int], repeats: int, timeout: float) -> list[dict[st
                         "kits": kits,
                         "variant": variant,
                         "median_s": statistics.median(times),
-                        "fd_s": statistics.median(fd_times),
+                        "fd_s": statistics.median(r.wall_s for r in fd_runs),
+                        "fd_cpu_s": statistics.median(r.cpu_s for r in fd_runs),
+                        "operators": fd_runs[0].operators,
+                        "expanded": fd_runs[0].expanded,
                         "length": length,
                         "valid": valid,
                     }
                 )
+                row = rows[-1]
                 print(
-                    f"{kits:>4} kits  {variant:<9}  up {statistics.median(times):6.2f} s  "
-                    f"fd {statistics.median(fd_times):6.2f} s  length {length}  valid {valid}",
+                    f"{kits:>4} kits  {variant:<9}  up {row['median_s']:6.2f} s  "
+                    f"fd {row['fd_s']:6.2f} s (cpu {row['fd_cpu_s']:5.2f} s, "
+                    f"{row['operators']} operators, {row['expanded']} expanded)  "
+                    f"length {length}  valid {valid}",
                     flush=True,
                 )
     return rows
@@ -160,19 +189,21 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     rows = _measure(args.kits, args.repeats, args.timeout)
     print(
-        "\n| kits | classical up s | classical fd s | length | counted up s | counted fd s "
-        "| length | ratio up | ratio fd |"
+        "\n| kits | encoding | up s | fd wall s | fd cpu s | operators | expanded | length "
+        "| valid |"
     )
-    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
-    for kits in args.kits:
-        c = next(r for r in rows if r["kits"] == kits and r["variant"] == "classical")
-        n = next(r for r in rows if r["kits"] == kits and r["variant"] == "counted")
-        up = float(c["median_s"]) / float(n["median_s"])  # type: ignore[arg-type]
-        fd = float(c["fd_s"]) / float(n["fd_s"])  # type: ignore[arg-type]
+    print("|---:|---|---:|---:|---:|---:|---:|---:|---|")
+    for r in rows:
         print(
-            f"| {kits} | {c['median_s']:.2f} | {c['fd_s']:.2f} | {c['length']} "
-            f"| {n['median_s']:.2f} | {n['fd_s']:.2f} | {n['length']} | {up:.1f}× | {fd:.1f}× |"
+            f"| {r['kits']} | {r['variant']} | {r['median_s']:.2f} | {r['fd_s']:.2f} "
+            f"| {r['fd_cpu_s']:.2f} | {r['operators']} | {r['expanded']} | {r['length']} "
+            f"| {r['valid']} |"
         )
+    print("\nratio classical / counted (fd cpu s):")
+    for kits in args.kits:
+        c, n = (next(r for r in rows if r["kits"] == kits and r["variant"] == v)
+                for v in ("classical", "counted"))  # fmt: skip
+        print(f"  {kits} kits: {float(c['fd_cpu_s']) / float(n['fd_cpu_s']):.1f}×")  # type: ignore[arg-type]
     return 0
 
 

@@ -12,7 +12,6 @@ the plan can be checked against the classical task of the same workstation and g
 from __future__ import annotations
 
 from kitpipe.errors import PddlError
-from kitpipe.ontology.soap import load_soap
 from kitpipe.pddl.problem import CountedParts
 from kitpipe.pddl.steps import PlanStep
 
@@ -28,8 +27,10 @@ def _next_slot(steps: tuple[PlanStep, ...], start: int, robot: str) -> tuple[str
 
 def name_parts(steps: tuple[PlanStep, ...], counted: CountedParts) -> tuple[PlanStep, ...]:
     """The steps with named parts, in the classical signatures of the part actions."""
-    classical = load_soap().domain("classical")
-    signature = {a: tuple(p.name for p in classical.action(a).parameters) for a in _PART_ACTIONS}
+    signature = dict(counted.signatures)
+    missing = [a for a in _PART_ACTIONS if a not in signature]
+    if missing:
+        raise PddlError(f"the classical domain has no action {missing[0]!r} to map the plan to")
     remaining = {(v, s): list(parts) for v, s, parts in counted.stock}
     wanted = {(k, slot): part for k, slot, part in counted.wanted}
     goal_parts = set(wanted.values())

@@ -51,6 +51,8 @@ class CountedParts:
 
     stock: tuple[tuple[str, str, tuple[str, ...]], ...]
     wanted: tuple[tuple[str, str, str], ...]
+    # (action, parameter names) of the classical part actions the steps are mapped to
+    signatures: tuple[tuple[str, tuple[str, ...]], ...] = ()
 
 
 @dataclass(frozen=True)

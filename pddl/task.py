@@ -9,7 +9,7 @@ names (for the counted encoding: to named parts, in the classical actions' signa
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -61,8 +61,14 @@ def build_task(
     """The planning task of reaching ``goal`` from ``ws``, in one of the SOAP domain variants."""
     if variant not in VARIANTS:
         raise PddlError(f"unknown variant {variant!r}; expected one of {', '.join(VARIANTS)}")
-    domain = load_soap(soap_path).domain(variant)
+    soap = load_soap(soap_path)
+    domain = soap.domain(variant)
     facts = problem_facts(ws, goal, domain)
+    counted = facts.counted
+    if counted is not None:
+        classical = soap.domain("classical")
+        signatures = tuple((a.name, tuple(p.name for p in a.parameters)) for a in classical.actions)
+        counted = replace(counted, signatures=signatures)
     taken = [t.name for t in domain.types] + [p.name for p in domain.predicates]
     taken += [f.name for f in domain.functions] + [a.name for a in domain.actions]
     names = NameMap.build((name for name, _ in facts.objects), taken=taken)
@@ -71,7 +77,7 @@ def build_task(
         problem=problem,
         names=names,
         variant=variant,
-        counted=facts.counted,
+        counted=counted,
         notes=diagnose(ws, goal),
     )
 
