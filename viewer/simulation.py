@@ -775,11 +775,12 @@ class Simulator:
         found: Thing | None = None
         offsets: Vec3 = (0.0, 0.0, 0.0)
         for test, box, height in w.surface_candidates():
-            if test is solid:
-                continue
             pose = test.world
             p = pose.point
-            if abs(p[2] + height - z) > tol or not is_up(pose.z_axis):
+            if abs(p[2] + height - z) > tol or test is solid:
+                continue
+            up = pose.z_axis
+            if abs(up[0]) > TINYVAL or abs(up[1]) > TINYVAL or abs(up[2] - 1.0) > TINYVAL:
                 continue
             kind = test.kind
             vi, vj = x - p[0], y - p[1]

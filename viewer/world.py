@@ -69,8 +69,28 @@ class Frame(NamedTuple):
 IDENTITY = Frame((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 0.0, 1.0))
 
 
+_X: Vec3 = (1.0, 0.0, 0.0)
+_Z: Vec3 = (0.0, 0.0, 1.0)
+_DOWN: Vec3 = (0.0, 0.0, -1.0)
+
+
 def compose(parent: Frame, child: Frame) -> Frame:
     """``child`` (expressed in ``parent``'s frame) in ``parent``'s reference frame."""
+    px_axis, pz_axis = parent.x_axis, parent.z_axis
+    if px_axis == _X:
+        # exact shortcuts for the two usual orientations: upright, and pointing down
+        p, c = parent.point, child.point
+        if pz_axis == _Z:
+            return Frame((p[0] + c[0], p[1] + c[1], p[2] + c[2]), child.x_axis, child.z_axis)
+        if pz_axis == _DOWN:
+            x, z = child.x_axis, child.z_axis
+            return Frame(
+                (p[0] + c[0], p[1] - c[1], p[2] - c[2]), (x[0], -x[1], -x[2]), (z[0], -z[1], -z[2])
+            )
+    return _compose(parent, child)
+
+
+def _compose(parent: Frame, child: Frame) -> Frame:
     x1i, x1j, x1k = parent.x_axis
     z1i, z1j, z1k = parent.z_axis
     y1i = z1j * x1k - x1j * z1k

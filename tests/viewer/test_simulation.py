@@ -324,3 +324,35 @@ def test_basic_goal_object_missing_from_initial_state(init, tmp_path: Path) -> N
     with pytest.raises(EvaluationError) as err:
         run(init, load_workstation(path), commands1())
     assert err.value.name == "part_c_9"
+
+
+def test_pose_composition_shortcuts_agree_with_the_general_product() -> None:
+    import random
+
+    from kitpipe.viewer.world import Frame, _compose, compose
+
+    rng = random.Random(7)
+
+    def unit() -> tuple[float, float, float]:
+        v = [rng.uniform(-1, 1) for _ in range(3)]
+        n = math.sqrt(sum(c * c for c in v))
+        return (v[0] / n, v[1] / n, v[2] / n)
+
+    def frame(x=None, z=None) -> Frame:
+        z = z or unit()
+        if x is None:
+            a = unit()
+            d = sum(p * q for p, q in zip(a, z, strict=True))
+            x = tuple(p - d * q for p, q in zip(a, z, strict=True))
+            n = math.sqrt(sum(c * c for c in x))
+            x = tuple(c / n for c in x)
+        return Frame(tuple(rng.uniform(-5, 5) for _ in range(3)), x, z)
+
+    for parent_axes in (((1.0, 0.0, 0.0), (0.0, 0.0, 1.0)), ((1.0, 0.0, 0.0), (0.0, 0.0, -1.0))):
+        for _ in range(50):
+            parent, child = frame(*parent_axes), frame()
+            fast, slow = compose(parent, child), _compose(parent, child)
+            for a, b in zip(fast, slow, strict=True):
+                assert a == pytest.approx(b, abs=1e-12)
+    general, child = frame(), frame()
+    assert compose(general, child) == _compose(general, child)  # no shortcut: the same code
