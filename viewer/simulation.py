@@ -160,7 +160,7 @@ class Simulator:
         self.rel_speed = 10.0
         self.speed = ROBOT_MAX_SPEED * self.rel_speed / 100.0
         self.rel_accel = 10.0
-        self.accel = 0.0 if compat else ROBOT_MAX_ACCEL * self.rel_accel / 100.0
+        self.accel = ROBOT_MAX_ACCEL * self.rel_accel / 100.0
         self.end_point_tol = 0.0
         self.end_angle_tol = 0.0
         self.int_point_tol = 0.0
