@@ -669,12 +669,10 @@ class Simulator:
             (0.0, 0.0, gripper.length + height), (x[0], -x[1], x[2]), (0.0, 0.0, -1.0)
         )
         w.reparent(solid.name, gripper.name)
-        if (
-            solid.kind == "Part"
-            and old_ref.kind == "PartsTrayWithParts"
-            and len(old_ref.children) == 1
-        ):
-            self._dissolve_supply(old_ref)
+        if solid.kind == "Part":
+            supply = self._emptied_supply(old_ref)
+            if supply is not None:
+                self._dissolve_supply(supply)
         w.update_subtree(solid.name, gripper.world)
 
     def _find_gripped(self) -> Thing | None:
@@ -696,6 +694,30 @@ class Simulator:
                 composite = "PartsTrayWithParts" if kind == "PartsTray" else "Kit"
                 return parent if parent.kind == composite else thing
         return None
+
+    def _emptied_supply(self, old_ref: Thing) -> Thing | None:
+        """The parts tray with parts a part just left, if that was its last part."""
+        if self.compat:
+            # the 2013 program: the part was located relative to the parts tray with parts,
+            # and only the parts tray is located relative to it now
+            if old_ref.kind == "PartsTrayWithParts" and len(old_ref.children) == 1:
+                return old_ref
+            return None
+        # documented: the last part has been removed from it (wherever its parts were located
+        # within it: relative to it or to its parts tray)
+        supply = old_ref
+        if supply.kind == "PartsTray":
+            supply = self.world.things[supply.ref]
+        if supply.kind != "PartsTrayWithParts":
+            return None
+        things = self.world.things
+        stack = list(supply.children)
+        while stack:
+            thing = things[stack.pop()]
+            if thing.kind == "Part":
+                return None
+            stack.extend(thing.children)
+        return supply
 
     def _dissolve_supply(self, supply: Thing) -> None:
         """The last part left a parts tray with parts: only its parts tray remains."""

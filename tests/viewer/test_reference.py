@@ -82,3 +82,18 @@ def test_scoring_file_equal_to_the_default_gives_the_same_score(states) -> None:
         scoring=load_scoring(NIST / "scorePositionOnly.xml"),
     )
     assert position.score == pytest.approx(100.0)  # every goal object in place
+
+
+def test_nist_owl_instance_files() -> None:
+    # NIST's OWL instance files locate the parts relative to their parts tray, not to the parts
+    # tray with parts; the documented rule (the last part leaves it) still empties the supplies,
+    # the 2013 program's rule (only the tray is located relative to it) does not
+    kitting = Path("/work/shared/reference/nist/kitting")
+    init = load_workstation(kitting / "kittingInstancesInit1.owl")
+    goal = load_workstation(kitting / "kittingInstancesGoal1.owl")
+    doc = evaluate(load_program(NIST / "commands1"), init, goal)
+    assert doc.metrics.objects_located_correctly == 13
+    assert f"{doc.score:f}" == "76.386926"
+    old = evaluate(load_program(NIST / "commands1"), init, goal, compat=True)
+    wrong = {c.name for c in old.checks if not c.located}
+    assert wrong == {"part_a_tray", "part_b_tray", "part_c_tray"}
