@@ -213,9 +213,11 @@ def _source(inputs: ViewInputs) -> str:
     return f" from {html.escape(inputs.source)}" if inputs.source else ""
 
 
-def write_report(playback: Playback, path: str | Path, *, title: str | None = None) -> None:
+def write_report(
+    playback: Playback, path: str | Path, *, title: str | None = None, images: bool = True
+) -> None:
     """Write ``report.html`` (or any given path)."""
-    text = render_report(playback, title=title or "Kitting program evaluation")
+    text = render_report(playback, title=title or "Kitting program evaluation", images=images)
     try:
         Path(path).write_text(text, encoding="utf-8")
     except OSError as exc:
