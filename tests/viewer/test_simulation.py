@@ -356,3 +356,30 @@ def test_pose_composition_shortcuts_agree_with_the_general_product() -> None:
                 assert a == pytest.approx(b, abs=1e-12)
     general, child = frame(), frame()
     assert compose(general, child) == _compose(general, child)  # no shortcut: the same code
+
+
+def test_length_units_convert_positions_speeds_and_ranges(init, goal) -> None:
+    # 0.25 m = 9.842519685 inch, 0.9 m = 35.43307087 inch; 1 m/s = 39.37007874 inch/s
+    text = (
+        'SetLengthUnits("inch")\nSetAbsoluteSpeed(39.37007874)\n'
+        + move(9.842519685, 0, 35.43307087)
+        + "SetAbsoluteSpeed(40)\n"  # above the maximum of 39.37 inch/s
+    )
+    m = body(init, goal, text).metrics
+    assert m.total_robot_distance_m == pytest.approx(1.0, abs=1e-9)
+    assert m.total_execution_time_s == pytest.approx(1.0, abs=1e-6)
+    assert (m.range_errors, m.other_commands_executed) == (1, 6)
+    mm = body(
+        init, goal, 'SetLengthUnits("millimeter")\nSetAbsoluteSpeed(500)\n' + move(250, 0, 900)
+    )
+    assert mm.metrics.total_execution_time_s == pytest.approx(2.0)
+
+
+def test_documented_commands_the_2013_program_cannot_read(init, goal) -> None:
+    m = body(init, goal, 'StopMotion(0)\nSetCoordinateFrame("Workstation")\n').metrics
+    # both are other commands; the frame was already the workstation's
+    assert (m.other_commands_executed, m.useless_commands, m.parse_errors) == (6, 1, 0)
+    old = body(init, goal, 'StopMotion(0)\nSetCoordinateFrame("Workstation")\n', compat=True)
+    assert old.metrics.parse_errors == 2
+    with pytest.raises(EvaluationError, match="only the Workstation frame"):
+        body(init, goal, 'SetCoordinateFrame("ToolTip")\n')
