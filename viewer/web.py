@@ -304,7 +304,7 @@ class KittingViewer:
         cx, cy, cz = st.center
         span = st.size
         cam = self.server.initial_camera
-        cam.position = (cx - 0.25 * span, cy - 0.8 * span, cz + 0.55 * span)
+        cam.position = (cx - 0.2 * span, cy - 0.62 * span, cz + 0.42 * span)
         cam.look_at = (cx, cy, cz * 0.6)
         cam.up = (0.0, 0.0, 1.0)
 
