@@ -157,7 +157,7 @@ def tidy(text: str, path: str) -> Tidied:
                 f"{path}:{line}: dropped requirement {low}, which unified-planning's reader "
                 "does not know (reading fails later if the file relies on it)"
             )
-    if len(kept) == len(declared):
+    if declared and len(kept) == len(declared):
         return Tidied(text, ())
     replacement = f"(:requirements {' '.join(kept)})" if kept else ""
     if not kept:

@@ -92,3 +92,10 @@ def test_a_problem_given_as_the_domain() -> None:
 def test_missing_file() -> None:
     with pytest.raises(PddlError, match="no such file"):
         read_pddl(DATA / "nothing.pddl")
+
+
+def test_an_empty_requirement_list_is_dropped() -> None:
+    text = DOMAIN.replace("(:requirements :strips)", "(:requirements)")
+    task = parse_pddl(text, None, domain_path="d.pddl")
+    assert task.notes == ("d.pddl:2: dropped the empty requirement list",)
+    assert [a.name for a in task.problem.actions] == ["a"]
