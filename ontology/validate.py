@@ -6,6 +6,7 @@ from functools import cache
 
 from kitpipe.errors import OntologyError
 from kitpipe.ontology.node import Node
+from kitpipe.ontology.pose import Pose
 from kitpipe.ontology.schema import KittingSchema
 from kitpipe.ontology.workstation import Workstation, pose_of
 
@@ -18,6 +19,12 @@ def check_workstation(ws: Workstation) -> Workstation:
     schema = ws.schema
     references, posed = _class_facts(schema)
     is_a = schema.is_a
+    # the poses of solid objects are read once, by the model; other poses are read here
+    located: dict[int, Pose | None] = {}
+    for obj in ws.objects:
+        location = ws.node(obj.name).child("PrimaryLocation")
+        if location is not None:
+            located[id(location)] = obj.pose
     for node in ws.root.walk():
         refs = references[node.cls]
         if refs:
@@ -41,7 +48,8 @@ def check_workstation(ws: Workstation) -> Workstation:
                         name=node.name,
                     )
         if node.cls in posed:
-            pose = pose_of(node, node.name or "")
+            key = id(node)
+            pose = located[key] if key in located else pose_of(node, node.name or "")
             if pose is not None and not pose.is_orthogonal(ORTHOGONAL_TOLERANCE):
                 owner = _owner_of(ws, node)
                 raise OntologyError(

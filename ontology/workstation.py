@@ -144,7 +144,7 @@ class Workstation:
             return cached
         nodes: dict[str, Node] = {}
         parent: dict[str, str | None] = {}
-        is_solid = self.schema.is_a
+        solid = frozenset(self.schema.subclasses("SolidObject"))
         stack: list[tuple[Node, str | None]] = [(self.root, None)]
         while stack:
             node, enclosing = stack.pop()
@@ -156,10 +156,10 @@ class Workstation:
                     )
                 nodes[name] = node
             here = enclosing
-            if name is not None and is_solid(node.cls, "SolidObject"):
+            if name is not None and node.cls in solid:
                 parent[name] = enclosing
                 here = name
-            nested = [(value, here) for _, value in node.children()]
+            nested = [(value, here) for _, value in node.fields if isinstance(value, Node)]
             stack.extend(reversed(nested))
         result = (nodes, parent)
         self.__dict__["_index_cache"] = result
