@@ -275,7 +275,10 @@ def _iter_strict(source: Iterable[str]) -> Iterator[Command]:
 
 
 # ------------------------------------------------------------------------------------ compat
-def _compat_line(raw: str, number: int, lines: _Lines) -> Command:
+_PoseCache = dict[tuple[str, int], tuple[Pose, int] | None]
+
+
+def _compat_line(raw: str, number: int, lines: _Lines, poses: _PoseCache) -> Command:
     """One command exactly as the 2013 CommandParser reads it."""
     body = raw.lstrip(" \t")
     word = _WORD.match(body).group(0)  # type: ignore[union-attr]
@@ -300,7 +303,7 @@ def _compat_line(raw: str, number: int, lines: _Lines) -> Command:
         return MoveStraightTo(_pose(m.groups()), line=number)
     start = _C_THROUGH_START.match(raw)
     if start is not None:
-        return _compat_through(raw, start.end(), number, lines)
+        return _compat_through(raw, start.end(), number, lines, poses)
     if prefix_of("MoveTo") and (m := _C_POSE.match(rest)):
         return MoveTo(_pose(m.groups()), line=number)
     for name in ("OpenGripper", "OpenToolChanger"):
@@ -328,18 +331,31 @@ def _compat_line(raw: str, number: int, lines: _Lines) -> Command:
     return Unreadable(raw.rstrip("\r\n"), "unreadable command", line=number)
 
 
-def _compat_through(first: str, at: int, number: int, lines: _Lines) -> Command:
+def _pose_at(line: str, at: int, cache: _PoseCache) -> tuple[Pose, int] | None:
+    """The pose starting at ``at`` (after white space) and where it ends (remembered)."""
+    key = (line, at)
+    if key in cache:
+        return cache[key]
+    m = _C_POSE_AT.match(line, at)
+    found = (_pose(m.groups()), m.end()) if m is not None else None
+    if len(cache) >= _CACHE_LIMIT:
+        cache.clear()
+    cache[key] = found
+    return found
+
+
+def _compat_through(first: str, at: int, number: int, lines: _Lines, cache: _PoseCache) -> Command:
     """``readMoveThroughTo``: one pose per line, each line but the last ending in a comma."""
     consumed = [first.rstrip("\r\n")]
 
     def bad(reason: str) -> Unreadable:
         return Unreadable("\n".join(consumed), reason, line=number)
 
-    m = _C_POSE_AT.match(first, at)
-    if m is None:
+    found = _pose_at(first, at, cache)
+    if found is None:
         return bad("MoveThroughTo: first pose unreadable")
-    poses = [_pose(m.groups())]
-    line, here = first, m.end()
+    poses = [found[0]]
+    line, here = first, found[1]
     while here < len(line) and line[here] == ",":
         if line[here + 1 : here + 2] not in ("\n", "\r"):
             return bad("a newline must follow the comma after each pose")
@@ -347,11 +363,11 @@ def _compat_through(first: str, at: int, number: int, lines: _Lines) -> Command:
         if nxt is None:
             return bad("premature end of file in MoveThroughTo")
         consumed.append(nxt.rstrip("\r\n"))
-        m = _C_POSE_AT.match(nxt)
-        if m is None:
+        found = _pose_at(nxt, 0, cache)
+        if found is None:
             return bad("MoveThroughTo: pose unreadable")
-        poses.append(_pose(m.groups()))
-        line, here = nxt, m.end()
+        poses.append(found[0])
+        line, here = nxt, found[1]
     end = _C_THROUGH_END.match(line, here)
     if end is None:
         return bad("bad end of MoveThroughTo command")
@@ -362,6 +378,7 @@ def _compat_through(first: str, at: int, number: int, lines: _Lines) -> Command:
 
 def _iter_compat(lines: _Lines) -> Iterator[Command]:
     cache: dict[str, tuple[Callable[..., Command], tuple[object, ...]]] = {}
+    poses: _PoseCache = {}
     while True:
         raw = lines.next()
         if raw is None:
@@ -374,7 +391,7 @@ def _iter_compat(lines: _Lines) -> Iterator[Command]:
             yield hit[0](*hit[1], line=lines.number)
             continue
         number = lines.number
-        cmd = _compat_line(raw if raw.endswith("\n") else raw + "\n", number, lines)
+        cmd = _compat_line(raw if raw.endswith("\n") else raw + "\n", number, lines, poses)
         if lines.number == number:  # a single line: the same text always reads the same
             if len(cache) >= _CACHE_LIMIT:
                 cache.clear()
