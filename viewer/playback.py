@@ -20,7 +20,7 @@ from typing import cast
 
 from kitpipe.errors import EvaluationError
 from kitpipe.ontology import Workstation, load_workstation
-from kitpipe.viewer.crcl import load_program
+from kitpipe.viewer.crcl import load_program, render_command
 from kitpipe.viewer.crcl.model import Command, MoveStraightTo, MoveThroughTo, MoveTo
 from kitpipe.viewer.evaluate import Evaluation, Factors, GoalCheck, Metrics, evaluate
 from kitpipe.viewer.scoring import DEFAULT_SCORING, Scoring, load_scoring
@@ -392,3 +392,20 @@ class Playback:
             ("same SKU interchangeable", "true" if self.inputs.interchangeable else "false"),
             ("location tolerance", f"{self.inputs.tolerance_mm:g} mm"),
         )
+
+
+def windows_text(step: Step, checks: tuple[Check, ...]) -> str:
+    """Both windows as plain text (the original's t key)."""
+    lines = ["Metrics & Settings"]
+    values = checks[-1].metric_values() if checks else step.metric_values()
+    for key, label in METRIC_LABELS:
+        if key in values:
+            lines.append(f"  {label}: {format_metric(key, values[key])}")
+    lines += [f"  {label}: {value}" for label, value in step.settings]
+    lines.append("Command & Messages")
+    if step.command is not None:
+        lines.append("  " + render_command(step.command).replace("\n", "\n  "))
+    if step.message:
+        lines.append("  " + step.message)
+    lines += [f"  {c.check.name}: {c.check.message}" for c in checks]
+    return "\n".join(lines) + "\n"

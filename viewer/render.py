@@ -53,7 +53,7 @@ def default_camera(scene: Scene) -> Camera:
     stage = scene.stage
     cx, cy, cz = stage.center
     span = math.hypot(stage.x_max - stage.x_min, stage.y_max - stage.y_min)
-    distance = 0.72 * span + stage.height
+    distance = 0.8 * span + stage.height
     direction = np.array([-0.30, -1.0, 0.72])
     direction = direction / np.linalg.norm(direction)
     eye = (cx + distance * direction[0], cy + distance * direction[1], cz + distance * direction[2])
@@ -208,6 +208,44 @@ def _draw_triangles(
         closer = inside & (depth > region * (1 + 1e-7))
         region[closer] = depth[closer]
         color[top : bottom + 1, left : right_px + 1][closer] = shaded[i]
+
+
+PANEL_WIDTH = 440  # pixels of the text windows beside the scene
+
+
+def render_windows(scene_image: Image, text: str) -> Image:
+    """The scene beside the text of the Metrics & Settings and Command & Messages windows.
+
+    This is the combined picture of the three windows the original saves with its d key.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    h, w, _ = scene_image.shape
+    dpi = 100
+    fig = Figure(figsize=((w + PANEL_WIDTH) / dpi, h / dpi), dpi=dpi, facecolor="white")
+    canvas = FigureCanvasAgg(fig)
+    ax = fig.add_axes((0.0, 0.0, w / (w + PANEL_WIDTH), 1.0))
+    ax.imshow(scene_image, interpolation="nearest")
+    ax.set_axis_off()
+    line_px = 11
+    lines = text.splitlines()
+    room = max(1, (h - 8) // line_px)
+    if len(lines) > room:
+        lines = [*lines[: room - 1], f"... ({len(lines) - room + 1} more lines)"]
+    fig.text(
+        (w + 8) / (w + PANEL_WIDTH),
+        1 - 4 / h,
+        "\n".join(line[:70] for line in lines),
+        family="monospace",
+        fontsize=line_px * 0.62,
+        linespacing=1.25,
+        va="top",
+        ha="left",
+    )
+    canvas.draw()
+    rgba = np.asarray(canvas.buffer_rgba())
+    return np.ascontiguousarray(rgba[..., :3])
 
 
 # -------------------------------------------------------------------- files

@@ -22,6 +22,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--width", type=int, default=960, help="image width in pixels")
     parser.add_argument("--height", type=int, default=600, help="image height in pixels")
+    parser.add_argument(
+        "--windows",
+        action="store_true",
+        help="put the text of the Metrics & Settings and Command & Messages windows beside the "
+        "scene, as the original's d key saves all three windows",
+    )
     parser.add_argument("--json", action="store_true", help="print what was written as JSON")
 
 
@@ -29,7 +35,8 @@ def run(args: argparse.Namespace) -> int:
     """Render the scene after command N into the file."""
     from kitpipe.cli import print_json
     from kitpipe.errors import UsageError, ViewerError
-    from kitpipe.viewer.render import image_format, render_image, write_image
+    from kitpipe.viewer.playback import windows_text
+    from kitpipe.viewer.render import image_format, render_image, render_windows, write_image
     from kitpipe.viewer.scene import build_scene, stage_of
     from kitpipe.viewer.view_command import load_playback
 
@@ -49,6 +56,8 @@ def run(args: argparse.Namespace) -> int:
     stage = stage_of(playback.step)
     step = playback.jump(at)
     image = render_image(build_scene(step, stage), width=args.width, height=args.height)
+    if args.windows:
+        image = render_windows(image, windows_text(step, ()))
     write_image(image, args.out)
     if args.json:
         print_json(
@@ -56,8 +65,8 @@ def run(args: argparse.Namespace) -> int:
                 "out": args.out,
                 "at": at,
                 "command": step.command.name if step.command else None,
-                "width": args.width,
-                "height": args.height,
+                "width": int(image.shape[1]),
+                "height": int(image.shape[0]),
             }
         )
     else:

@@ -97,27 +97,30 @@ def load_playback(args: argparse.Namespace) -> Playback:
 def run(args: argparse.Namespace) -> int:
     """Serve the viewer until interrupted (Ctrl-C)."""
     import sys
-    import threading
 
     from kitpipe.cli import print_json
     from kitpipe.errors import UsageError
-    from kitpipe.viewer.web import KittingViewer
+    from kitpipe.viewer.web import KittingViewer, serve
 
     if not 0 <= args.port <= 65535:
         raise UsageError(f"--port must be between 0 and 65535 (got {args.port})")
     if args.speed <= 0:
         raise UsageError(f"--speed must be positive (got {args.speed})")
     playback = load_playback(args)
-    viewer = KittingViewer(
-        playback, host=args.host, port=args.port, speed=args.speed, dump_dir=args.dump_dir
-    )
-    try:
+
+    def announce(viewer: KittingViewer) -> None:
         if args.json:
             print_json({"url": viewer.url, "commands": playback.count})
         else:
             print(f"Kitting Viewer: {viewer.url}  (g: next command, Ctrl-C: stop)")
         sys.stdout.flush()
-        threading.Event().wait()
-    finally:
-        viewer.close()
+
+    serve(
+        playback,
+        host=args.host,
+        port=args.port,
+        speed=args.speed,
+        dump_dir=args.dump_dir,
+        on_ready=announce,
+    )
     return 0

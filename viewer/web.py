@@ -41,6 +41,7 @@ from kitpipe.viewer.playback import (
     Playback,
     Step,
     format_metric,
+    windows_text,
 )
 from kitpipe.viewer.scene import (
     Scene,
@@ -180,23 +181,6 @@ def command_html(step: Step, checks: tuple[Check, ...], executing: bool) -> str:
     return "".join(parts)
 
 
-def panel_text(step: Step, checks: tuple[Check, ...]) -> str:
-    """Both windows as plain text (the original's t key)."""
-    lines = ["Metrics & Settings"]
-    values = checks[-1].metric_values() if checks else step.metric_values()
-    for key, label in METRIC_LABELS:
-        if key in values:
-            lines.append(f"  {label}: {format_metric(key, values[key])}")
-    lines += [f"  {label}: {value}" for label, value in step.settings]
-    lines.append("Command & Messages")
-    if step.command is not None:
-        lines.append("  " + render_command(step.command).replace("\n", "\n  "))
-    if step.message:
-        lines.append("  " + step.message)
-    lines += [f"  {c.check.name}: {c.check.message}" for c in checks]
-    return "\n".join(lines) + "\n"
-
-
 # ==================================================================== the server
 def check_port_free(host: str, port: int) -> None:
     """Raise a ViewerError if ``host:port`` cannot be listened on."""
@@ -214,6 +198,25 @@ def check_port_free(host: str, port: int) -> None:
         raise ViewerError(f"cannot listen on {host}:{port}: {exc.strerror}") from None
     finally:
         probe.close()
+
+
+def serve(
+    playback: Playback,
+    *,
+    host: str = "127.0.0.1",
+    port: int = 8080,
+    speed: float = 1.0,
+    dump_dir: str | Path = ".",
+    on_ready: Callable[[KittingViewer], None] | None = None,
+) -> None:
+    """Serve the viewer until interrupted (KeyboardInterrupt goes on to the caller)."""
+    viewer = KittingViewer(playback, host=host, port=port, speed=speed, dump_dir=dump_dir)
+    try:
+        if on_ready is not None:
+            on_ready(viewer)
+        threading.Event().wait()
+    finally:
+        viewer.close()
 
 
 def _node(name: str) -> str:
@@ -418,20 +421,21 @@ class KittingViewer:
                 self._speed_handle.value = self._speed  # type: ignore[misc]
 
     def dump_image(self) -> Path:
-        """Save the current scene as kittingViewer_NNNN.ppm (the original's d key)."""
-        from kitpipe.viewer.render import render_image, write_image
+        """Save the scene and both text windows as kittingViewer_NNNN.ppm (the original's d)."""
+        from kitpipe.viewer.render import render_image, render_windows, write_image
 
         with self._lock:
             scene = build_scene(self.pb.step, self.stage)
+            text = windows_text(self.pb.step, self._checks)
             path = self.dump_dir / f"kittingViewer_{self._dumps:04d}.ppm"
             self._dumps += 1
-        write_image(render_image(scene), path)
+        write_image(render_windows(render_image(scene), text), path)
         return path
 
     def dump_text(self) -> Path:
         """Save the text of both windows as kittingViewer_NNNN.txt (the original's t key)."""
         with self._lock:
-            text = panel_text(self.pb.step, self._checks)
+            text = windows_text(self.pb.step, self._checks)
             path = self.dump_dir / f"kittingViewer_{self._dumps:04d}.txt"
             self._dumps += 1
         try:

@@ -205,3 +205,18 @@ def test_render_gives_the_evaluators_error_on_bad_input(tmp_path: Path, capsys) 
     assert main(["render", *common, "--at", "0", "--out", str(tmp_path / "x.png")]) == 3
     assert capsys.readouterr().err.split("error: ", 1)[1] == expected
     assert not (tmp_path / "x.png").exists()
+
+
+def test_render_with_the_text_windows_beside_the_scene(tmp_path: Path) -> None:
+    out = tmp_path / "windows.png"
+    args = _args("--at", "12", "--out", str(out), "--width", "320", "--height", "400", "--windows")
+    assert main(args) == 0
+    image = np.asarray(PilImage.open(out).convert("RGB")).astype(int)
+    assert image.shape == (400, 320 + 440, 3)
+    text = image[:, 330:]
+    dark = (text.sum(axis=2) < 200).sum()  # the black letters of the two windows
+    assert dark > 500
+    plain = tmp_path / "plain.png"
+    assert main(_args("--at", "12", "--out", str(plain), "--width", "320", "--height", "400")) == 0
+    scene = np.asarray(PilImage.open(plain).convert("RGB")).astype(int)
+    assert np.abs(image[:, :320] - scene).mean() < 2.0  # the scene itself, unchanged
