@@ -150,3 +150,35 @@ def test_counted_plan_maps_back_to_the_goals_parts(five_kit_ws: Workstation) -> 
     placed = {(s.arg("part"), s.arg("kit")) for s in steps if s.action == "place-part"}
     wanted = {(part, k.kit) for k in goal.kits for _, part in k.parts}
     assert placed == wanted
+
+
+def test_three_designs_with_vacuum_and_finger_grippers() -> None:
+    """Three kit designs, two kinds of end effector, a robot that starts with none."""
+    import dataclasses
+
+    from kitpipe.examples.generate import build_workstation, three_designs_spec
+
+    spec = three_designs_spec()
+    spare = tuple(dataclasses.replace(e, on_robot=False) for e in spec.effectors)
+    ws = build_workstation(dataclasses.replace(spec, effectors=spare))
+    goal = order_goal(ws, {design: 1 for design in ws.kit_designs})
+    counted = build_task(ws, goal, variant="counted")
+    classical = build_task(ws, goal, variant="classical")
+    assert counted.notes == ()
+    plan = solve_here(counted.problem, "fast-downward")
+    assert plan is not None
+    assert validate_plan(counted, plan) == (True, "")
+    steps = plan_to_steps(counted, plan)
+    assert validate_plan(classical, steps_to_plan(classical, steps)) == (True, "")
+    # every part is taken with an end effector its SKU names
+    holding = ""
+    for step in steps:
+        if step.action == "attach-end-effector":
+            holding = step.arg("end_effector")
+        elif step.action == "take-part":
+            sku = ws.object(step.arg("part")).sku
+            assert sku is not None
+            assert holding in ws.skus[sku].end_effectors
+    assert "finger_gripper" in {
+        s.arg("end_effector") for s in steps if s.action.endswith("effector")
+    }
