@@ -1,0 +1,99 @@
+"""``kitpipe run``: goal → PDDL → plan → pose database → CRCL → evaluation, with its files."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from pipeline_run_variants import with_nist_robot_frame, with_spare_holder
+
+from kitpipe.cli import main
+from kitpipe.examples import example_path
+from kitpipe.ontology import load_workstation, write_workstation
+from kitpipe.viewer.crcl import load_crcl_xml, load_text_crcl
+
+COMMANDS1_SCORE = 76.386926  # NIST's hand-written commands1, default scoring
+FILES = {
+    "domain.pddl",
+    "problem.pddl",
+    "plan.txt",
+    "program.crcl",
+    "program.xml",
+    "goal.xml",
+    "kitpipe.db",
+    "report.json",
+    "report.md",
+}
+
+
+def test_the_default_run_builds_nists_kit_and_beats_commands1(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "out"
+    assert main(["run", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out.splitlines()
+    stages = [line.split()[0] for line in printed[:6]]
+    assert stages == ["goal", "pddl", "plan", "database", "interpret", "evaluate"]
+    assert {p.name for p in out.iterdir()} >= FILES
+    report = json.loads((out / "report.json").read_text())
+    assert report["status"] == "ok"
+    assert report["objects_located_correctly"] == 13  # NIST's goal: every movable goal object
+    assert report["object_location_errors"] == 0 and report["total_errors"] == 0
+    assert report["useless_commands"] == 0
+    assert report["score"] > COMMANDS1_SCORE
+    assert set(report["stage_times_s"]) == set(stages)
+    assert printed[-1].startswith("factors: right_stuff 1.0000")
+    # both programs are the same, and the XML one is valid CRCL (load validates it)
+    assert (
+        load_crcl_xml(out / "program.xml").commands == load_text_crcl(out / "program.crcl").commands
+    )
+    assert "| plan |" in (out / "report.md").read_text()
+
+
+def test_xml_program_and_another_database_as_json(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out, db = tmp_path / "out", tmp_path / "poses.db"
+    argv = ["run", "a2b1c1", "--order", "kit_design_a2b1c1=1", "--format", "xml"]
+    code = main([*argv, "--db", f"sqlite:///{db}", "--out", str(out), "--json"])
+    captured = capsys.readouterr()
+    assert code == 0
+    data = json.loads(captured.out)
+    assert data["objects_located_correctly"] == 13 and data["total_errors"] == 0
+    assert "evaluate" in captured.err  # stages go to standard error with --json
+    assert db.exists() and not (out / "kitpipe.db").exists()
+
+
+def test_three_designs_two_kits_every_goal_object_placed(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    ws = with_nist_robot_frame(with_spare_holder(load_workstation(example_path("three_designs"))))
+    path = tmp_path / "three_designs.owl"
+    write_workstation(ws, path)
+    out = tmp_path / "out"
+    argv = ["run", str(path), "--order", "kit_design_a2b1=2", "--out", str(out), "--json"]
+    assert main(argv) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["object_location_errors"] == 0 and data["total_errors"] == 0
+    assert data["useless_commands"] == 0
+    # 2 kits of 3 parts: each kit, its tray and its parts, and the other goal objects
+    assert data["objects_located_correctly"] >= 2 * (1 + 1 + 3)
+
+
+def test_order_and_goal_together_is_a_usage_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    goal = tmp_path / "goal.xml"
+    goal.write_text("<x/>")
+    code = main(["run", "--order", "kit_design_a2b1c1=1", "--goal", str(goal)])
+    assert code == 2
+    assert "not both" in capsys.readouterr().err
+
+
+def test_an_order_the_supplies_cannot_meet_is_an_input_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    code = main(["run", "a2b1c1", "--order", "kit_design_a2b1c1=2", "--out", str(tmp_path)])
+    assert code == 3
+    assert "cannot meet the order" in capsys.readouterr().err
