@@ -15,11 +15,21 @@ from dataclasses import dataclass, field
 from kitpipe.errors import PddlError
 
 _INVALID = re.compile(r"[^a-z0-9_-]")
-# Words a PDDL reader may take for syntax when they stand as object names.
+# Words of PDDL's syntax (and those unified-planning's writer renames): never object names.
 _RESERVED = frozenset(
-    {"and", "or", "not", "imply", "exists", "forall", "when", "either", "object", "number",
-     "define", "domain", "problem", "at", "over", "start", "end", "all", "increase", "decrease",
-     "assign", "scale-up", "scale-down", "total-time"}
+    (
+        "define", "domain", "requirements", "types", "constants", "predicates", "functions",
+        "problem", "objects", "init", "goal", "action", "parameters", "precondition", "effect",
+        "durative-action", "duration", "condition", "derived", "and", "or", "not", "imply",
+        "exists", "forall", "when", "either", "object", "number", "at", "over", "start", "end",
+        "all",
+        "increase", "decrease", "assign", "scale-up", "scale-down", "metric", "minimize",
+        "maximize", "total-time", "time", "strips", "typing", "negative-preconditions",
+        "disjunctive-preconditions", "equality", "existential-preconditions",
+        "universal-preconditions", "quantified-preconditions", "conditional-effects", "fluents",
+        "adl", "durative-actions", "derived-predicates", "timed-initial-literals",
+        "timed-initial-effects", "contingent", "continuous-effects",
+    )
 )  # fmt: skip
 
 

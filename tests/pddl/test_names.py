@@ -15,6 +15,7 @@ from kitpipe.pddl.names import NameMap, pddl_symbol
         ("Part A.1", "part_a_1"),  # case folded, invalid characters replaced
         ("1st_tray", "o_1st_tray"),  # a symbol starts with a letter
         ("object", "object_"),  # a PDDL keyword
+        ("goal", "goal_"),  # a section name, which unified-planning's writer would rename
     ],
 )
 def test_symbols(name: str, symbol: str) -> None:
