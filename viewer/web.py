@@ -261,6 +261,7 @@ class KittingViewer:
         self._running = False
         self._speed = max(MIN_SPEED, min(MAX_SPEED, speed))
         self._handles: dict[str, Any] = {}  # scene node handles by node name
+        self._placed: dict[str, object] = {}  # the pose last sent for each node
         self._stop = threading.Event()
         self._setup_scene()
         self._setup_gui()
@@ -475,8 +476,10 @@ class KittingViewer:
                             receive_shadow=False,
                         )
                         self._handles[node] = frame
-                    frame.scale = (1.0, 1.0, size[2])
-                    frame.position = body.position
+                    if self._placed.get(node) != (body.position, size):
+                        frame.scale = (1.0, 1.0, size[2])
+                        frame.position = body.position
+                        self._placed[node] = (body.position, size)
                     continue
                 if frame is None:
                     frame = self.server.scene.add_frame(node, show_axes=False)
@@ -490,11 +493,14 @@ class KittingViewer:
                             receive_shadow=False,
                         )
                     self._handles[node] = frame
-                frame.position = body.position
-                frame.wxyz = quaternion_wxyz(body.rotation)
+                if self._placed.get(node) != (body.position, body.rotation):
+                    frame.position = body.position
+                    frame.wxyz = quaternion_wxyz(body.rotation)
+                    self._placed[node] = (body.position, body.rotation)
             for node in list(self._handles):
                 if node not in seen:
                     self._handles.pop(node).remove()
+                    self._placed.pop(node, None)
 
     def _loop(self) -> None:
         last = time.monotonic()
