@@ -33,7 +33,7 @@ from kitpipe.assembly.paper import (
     paper_structures,
 )
 from kitpipe.assembly.solve import SequenceResult, sequence
-from kitpipe.assembly.windows import optimal_windows
+from kitpipe.assembly.windows import level_lower_bound, optimal_windows
 
 SALBP = Path("/work/shared/reference/assembly/salbp")
 
@@ -129,17 +129,20 @@ def aims(repeats: int) -> None:
     for n, aim in ((1000, 1.0), (10000, 10.0)):
         times = []
         proven = 0
+        bound_met = 0
         for seed in range(5):
             s = random_graph(n, seed)
             start = time.perf_counter()
             r = sequence(s, algorithm="optimal", robots=2)
             times.append(time.perf_counter() - start)
             proven += r.optimal
+            bound_met += r.num_windows == level_lower_bound(s.graph, 2)
         med = statistics.median(times)
         verdict = "PASS" if med <= aim and proven == 5 else "FAIL"
         print(
             f"{n} pieces (5 random graphs), 2 robots, Coffman–Graham: median {fmt_s(med)}, "
-            f"max {fmt_s(max(times))}, optimal {proven}/5 (aim <= {aim:g} s) {verdict}"
+            f"max {fmt_s(max(times))}, optimal {proven}/5, level bound met {bound_met}/5 "
+            f"(aim <= {aim:g} s) {verdict}"
         )
     salbp = [load_structure(p) for p in sorted(SALBP.iterdir())]
     for label, graphs in (
