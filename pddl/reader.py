@@ -166,6 +166,15 @@ def tidy(text: str, path: str) -> Tidied:
     return Tidied(new_text, tuple(notes))
 
 
+def _domain_names(domain_text: str, problem_text: str) -> tuple[str, str] | None:
+    """(the domain's name, the name the problem gives) if both are found."""
+    domain = re.search(r"\(\s*domain\s+([^\s()]+)\s*\)", strip_comments(domain_text), re.I)
+    problem = re.search(r"\(\s*:domain\s+([^\s()]+)\s*\)", strip_comments(problem_text), re.I)
+    if domain is None or problem is None:
+        return None
+    return domain.group(1).lower(), problem.group(1).lower()
+
+
 def _read(path: str | Path) -> str:
     try:
         return Path(path).read_text(encoding="utf-8-sig")
@@ -191,6 +200,12 @@ def parse_pddl(
         check_structure(problem_text, problem_path, "problem")
         problem = tidy(problem_text, problem_path)
         notes += problem.notes
+        names = _domain_names(domain_text, problem_text)
+        if names is not None and names[0] != names[1]:
+            notes.append(
+                f"{problem_path}: the problem is for domain {names[1]!r}, the domain file "
+                f"defines {names[0]!r} (read anyway, as planners do)"
+            )
         up_problem = up_adapter.parse(domain.text, problem.text, path=problem_path)
     else:
         up_problem = up_adapter.parse(domain.text, None, path=domain_path)

@@ -99,3 +99,12 @@ def test_an_empty_requirement_list_is_dropped() -> None:
     task = parse_pddl(text, None, domain_path="d.pddl")
     assert task.notes == ("d.pddl:2: dropped the empty requirement list",)
     assert [a.name for a in task.problem.actions] == ["a"]
+
+
+def test_a_problem_for_another_domain_name_is_read_with_a_note() -> None:
+    problem = "(define (problem p) (:domain other) (:objects o) (:init (p o)) (:goal (not (p o))))"
+    task = parse_pddl(DOMAIN, problem, domain_path="d.pddl", problem_path="p.pddl")
+    assert task.notes == (
+        "p.pddl: the problem is for domain 'other', the domain file defines 'd' "
+        "(read anyway, as planners do)",
+    )
