@@ -192,7 +192,7 @@ def parse_in2(text: str, *, path: str | None = None) -> Structure:
     lines = text.splitlines()  # handles CRLF
     cursor = 0
 
-    def next_line() -> tuple[int, str]:
+    def next_line(expected: str) -> tuple[int, str]:
         nonlocal cursor
         while cursor < len(lines):
             cursor += 1
@@ -200,10 +200,10 @@ def parse_in2(text: str, *, path: str | None = None) -> Structure:
             if content:
                 return cursor, content
         raise SequencingError(
-            "unexpected end of file (expected '-1,-1' to end the pairs)", path=path, line=cursor
+            f"unexpected end of file, expected {expected}", path=path, line=cursor
         )
 
-    lineno, first = next_line()
+    lineno, first = next_line("the number of tasks")
     if not re.fullmatch(r"\d+", first):
         raise SequencingError(
             f"expected the number of tasks, found {first!r}", path=path, line=lineno
@@ -211,14 +211,14 @@ def parse_in2(text: str, *, path: str | None = None) -> Structure:
     n = int(first)
     pieces = []
     for i in range(1, n + 1):
-        lineno, content = next_line()
+        lineno, content = next_line(f"the time of task {i}")
         pieces.append(
             Piece(i, _number(content, path=path, line=lineno, what=f"the time of task {i}"))
         )
     precedences: list[tuple[PieceId, PieceId]] = []
     line_of: dict[PieceId, int] = {}
     while True:
-        lineno, content = next_line()
+        lineno, content = next_line("a pair 'i,j' or '-1,-1' to end the pairs")
         match = re.fullmatch(r"(-?\d+)\s*,\s*(-?\d+)", content)
         if not match:
             raise SequencingError(

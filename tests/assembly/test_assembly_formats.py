@@ -116,3 +116,21 @@ def test_struct_errors(text: str, expected: str) -> None:
 def test_missing_file_is_a_clear_error() -> None:
     with pytest.raises(SequencingError, match="cannot read file"):
         load_structure(DATA / "does-not-exist.struct")
+
+
+def test_in2_missing_task_times_says_which() -> None:
+    with pytest.raises(
+        SequencingError, match=r"x.IN2:3: unexpected end of file, expected the time of task 3"
+    ):
+        parse_in2("3\n5\n6\n", path="x.IN2")
+
+
+def test_alb_without_precedences_is_an_error() -> None:
+    with pytest.raises(SequencingError, match=r"missing section <precedence relations>"):
+        load_structure_text("<number of tasks>\n2\n<task times>\n1 3\n2 4\n<end>\n", "x.alb")
+
+
+def load_structure_text(text: str, name: str):  # type: ignore[no-untyped-def]
+    from kitpipe.assembly.formats import parse_any
+
+    return parse_any(text, path=name)
