@@ -205,13 +205,14 @@ def _read_plain_rdfxml(data: bytes, source: str | Path) -> _PlainStore | None:
     ):
         return None
     store = _PlainStore()
+    predicates: dict[str, str] = {}  # Clark-notation tag -> IRI
     for element in root:
         if element.tag in _SKIPPED:
             continue
         about = element.get(_ABOUT)
         if element.tag != _INDIVIDUAL or about is None or len(element.attrib) != 1:
             return None  # typed node elements, rdf:Description, blank nodes, ...
-        subject = _resolve(about, base)
+        subject = base + about if about[:1] == "#" else _resolve(about, base)
         if subject is None:
             return None
         statements = store.statements.setdefault(subject, {})
@@ -223,7 +224,7 @@ def _read_plain_rdfxml(data: bytes, source: str | Path) -> _PlainStore | None:
             resource = attrib.get(_RESOURCE)
             term: Term
             if resource is not None:
-                iri = _resolve(resource, base)
+                iri = base + resource if resource[:1] == "#" else _resolve(resource, base)
                 if iri is None or len(attrib) != 1:
                     return None
                 term = (True, iri)
@@ -231,7 +232,9 @@ def _read_plain_rdfxml(data: bytes, source: str | Path) -> _PlainStore | None:
                 term = (False, prop.text or "")
             else:
                 return None  # xml:lang, rdf:parseType, rdf:nodeID, ...
-            predicate = prop.tag[1:].replace("}", "", 1)
+            predicate = predicates.get(prop.tag) or predicates.setdefault(
+                prop.tag, prop.tag[1:].replace("}", "", 1)
+            )
             values = statements.setdefault(predicate, [])
             if term not in values:
                 values.append(term)
@@ -256,6 +259,8 @@ class _Builder:
         self.source = source
         self.kit = str(KIT)
         self.sequence = f"{self.kit}sequence"
+        # class -> ({property: IRI}, the IRIs)
+        self._known: dict[str, tuple[dict[str, str], frozenset[str]]] = {}
 
     def error(self, message: str, subject: str) -> OntologyError:
         return OntologyError(
@@ -297,9 +302,13 @@ class _Builder:
             raise self.error("individual contains itself", subject)
         cls = self.class_of(subject)
         cdef = self.schema.cls(cls)
-        known = {f"{self.kit}{f.prop}" for f in cdef.fields}
+        cached = self._known.get(cls)
+        if cached is None:
+            iris = {f.prop: f"{self.kit}{f.prop}" for f in cdef.fields}
+            cached = self._known[cls] = (iris, frozenset(iris.values()))
+        known, allowed = cached
         for pred in self.store.predicates(subject):
-            if pred.startswith(self.kit) and pred not in known and pred != self.sequence:
+            if pred.startswith(self.kit) and pred not in allowed and pred != self.sequence:
                 raise self.error(
                     f"property {local(pred)!r} is not a property of {cls} in the kitting ontology",
                     subject,
@@ -309,7 +318,7 @@ class _Builder:
             if fdef.element == "Name":
                 values.append(("Name", name))
                 continue
-            objects = self.store.objects(subject, f"{self.kit}{fdef.prop}")
+            objects = self.store.objects(subject, known[fdef.prop])
             if fdef.kind == "object":
                 children = [text for is_iri, text in objects if is_iri]
                 children.sort(key=lambda o: (self._sequence(o), local(o)))
