@@ -6,6 +6,9 @@ functional-syntax instance files, and (written only) NIST XML and kitpipe OWL.
 
 from __future__ import annotations
 
+import gc
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 from kitpipe.errors import OntologyError
@@ -58,8 +61,25 @@ def read_tree(path: str | Path, *, schema: KittingSchema | None = None) -> Node:
 def load_workstation(path: str | Path, *, schema: KittingSchema | None = None) -> Workstation:
     """Load and check a workstation from a NIST XML, kitpipe OWL or NIST OWL file."""
     schema = schema or load_schema()
-    root = read_tree(path, schema=schema)
-    return check_workstation(Workstation(root, schema=schema, source=str(path)))
+    with collector_paused():
+        root = read_tree(path, schema=schema)
+        return check_workstation(Workstation(root, schema=schema, source=str(path)))
+
+
+@contextmanager
+def collector_paused() -> Iterator[None]:
+    """Pause Python's cyclic garbage collector while a large node tree is built.
+
+    Trees hold no reference cycles (refcounting frees them), but their many small tuples make
+    the collector scan the growing heap again and again: about a third of a large load.
+    """
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
 
 
 def write_workstation(ws: Workstation, path: str | Path) -> None:
