@@ -11,6 +11,7 @@ alone (translate + search, lama-first as up-fast-downward calls it) on the writt
 Figures: medians over the repeats, and the ratio classical / counted of the same run.
 
     python bench/pddl_encodings.py [--kits 1 2 5 10 20] [--repeats 3] [--timeout 120]
+                                   [--enhsp-kits 1 2 5]
     python bench/pddl_encodings.py --write-fixture tests/data/pddl/a2b1c1_x20.xml --kits 20
 """
 
@@ -177,12 +178,41 @@ def _measure(kits_list: list[int], repeats: int, timeout: float) -> list[dict[st
     return rows
 
 
+def _measure_numeric(kits_list: list[int], repeats: int, timeout: float) -> None:
+    """The numeric variant (NIST 2014's fluents) with ENHSP, through unified-planning."""
+    from kitpipe.ontology import load_workstation
+    from kitpipe.ontology.goal import order_goal
+    from kitpipe.pddl import build_task, validate_plan
+    from kitpipe.pddl.up_adapter import solve_here
+
+    print("\n| kits | numeric + enhsp: up s | length | valid |\n|---:|---:|---:|---|")
+    with tempfile.TemporaryDirectory() as tmp:
+        for kits in kits_list:
+            path = Path(tmp) / f"a2b1c1_x{kits}.xml"
+            path.write_bytes(scaled_nist(kits))
+            ws = load_workstation(path)
+            task = build_task(ws, order_goal(ws, {"kit_design_a2b1c1": kits}), variant="numeric")
+            times, length, valid = [], None, False
+            for _ in range(repeats):
+                start = time.perf_counter()
+                plan = solve_here(task.problem, "enhsp", timeout_s=timeout)
+                times.append(time.perf_counter() - start)
+                if plan is None:
+                    break
+                length, valid = len(plan.actions), validate_plan(task, plan)[0]
+            shown = f"{statistics.median(times):.2f}" if plan is not None else "no plan"
+            print(f"| {kits} | {shown} | {length} | {valid} |", flush=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--kits", type=int, nargs="+", default=[1, 2, 5, 10, 20])
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--timeout", type=float, default=120.0)
     parser.add_argument("--write-fixture", metavar="FILE", help="write the scaled XML and stop")
+    parser.add_argument(
+        "--enhsp-kits", type=int, nargs="*", default=[], help="also the numeric variant with ENHSP"
+    )
     args = parser.parse_args(argv)
     if args.write_fixture:
         Path(args.write_fixture).write_bytes(scaled_nist(max(args.kits)))
@@ -204,6 +234,8 @@ def main(argv: list[str] | None = None) -> int:
         c, n = (next(r for r in rows if r["kits"] == kits and r["variant"] == v)
                 for v in ("classical", "counted"))  # fmt: skip
         print(f"  {kits} kits: {float(c['fd_cpu_s']) / float(n['fd_cpu_s']):.1f}×")  # type: ignore[arg-type]
+    if args.enhsp_kits:
+        _measure_numeric(args.enhsp_kits, args.repeats, args.timeout)
     return 0
 
 
