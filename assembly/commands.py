@@ -49,6 +49,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="FILE is a workstation (NIST XML or OWL): sequence the slots of this kit design",
     )
     parser.add_argument(
+        "--kit-tray",
+        metavar="NAME",
+        default=None,
+        help="with --design: the kit tray, for workstation positions and parts-tray storage",
+    )
+    parser.add_argument(
         "--pddl",
         metavar="DIR",
         default=None,
@@ -69,11 +75,13 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--time-limit must not be negative, not {args.time_limit}")
     if args.bound is not None and args.bound < 1:
         raise UsageError(f"--bound must be at least 1, not {args.bound}")
+    if args.kit_tray is not None and args.design is None:
+        raise UsageError("--kit-tray goes with --design")
     if args.design is not None:
         from kitpipe.assembly.kits import kit_structure
         from kitpipe.ontology import load_workstation
 
-        structure = kit_structure(load_workstation(args.file), args.design)
+        structure = kit_structure(load_workstation(args.file), args.design, kit_tray=args.kit_tray)
     else:
         structure = load_structure(args.file)
     if args.pddl is not None:
@@ -96,12 +104,12 @@ def run(args: argparse.Namespace) -> int:
         if result.status == "no-sequence":
             print(f"no sequence found within {args.time_limit:g} s")
             return EXIT_FAILED
-        print(
-            f"{result.num_windows} windows ({proof}); {result.time_s:.3f} s"
-            + (" (time limit reached)" if result.status == "timeout" else "")
-        )
-        if result.cost is not None:
-            print(f"travel cost {result.cost:g}")
+        late = " (time limit reached)" if result.status == "timeout" else ""
+        if result.cost is not None:  # distance: the bound and the proof are about the travel
+            print(f"travel cost {result.cost:g} ({proof}); {result.time_s:.3f} s{late}")
+            print(f"{result.num_windows} windows")
+        else:
+            print(f"{result.num_windows} windows ({proof}); {result.time_s:.3f} s{late}")
         for t, window in enumerate(result.windows, start=1):
             print(f"  {t:>4}: {' '.join(str(p) for p in window)}")
     return EXIT_FAILED if result.status == "no-sequence" else EXIT_OK

@@ -19,12 +19,17 @@ def kit_structure(
     """The slots of a kit design as pieces, with the precedences their geometry implies.
 
     Positions are in the kit tray's frame, or in the workstation's when ``kit_tray`` names a
-    tray; lengths in the workstation file's unit.
+    tray; lengths in the workstation file's unit. With a kit tray, each slot also gets a
+    storage position: the workstation pose of a part of its SKU in a parts tray (parts taken
+    in document order), so that the distance criterion applies.
     """
     kit = ws.kit_design(design)
+    if kit_tray is not None and not ws.has_object(kit_tray):
+        raise SequencingError(f"no object {kit_tray!r} in the workstation", name=kit_tray)
     placed = (
         ws.slot_world_poses(design, kit_tray) if kit_tray else tuple((s, s.pose) for s in kit.slots)
     )
+    supply = _supply(ws) if kit_tray else {}
     boxes = []
     pieces = []
     for slot, pose in placed:
@@ -37,9 +42,27 @@ def kit_structure(
                 name=slot.name,
             )
         boxes.append(Box(slot.name, pose.point, pose.x_axis, pose.z_axis, length, width, height))
-        pieces.append(Piece(slot.name, 1.0, slot.sku, None, pose.point))
+        storage = None
+        if kit_tray:
+            stock = supply.get(slot.sku, [])
+            if not stock:
+                raise SequencingError(
+                    f"no part of SKU {slot.sku!r} left in a parts tray for slot {slot.name!r}",
+                    name=slot.name,
+                )
+            storage = ws.world_pose(stock.pop(0)).point
+        pieces.append(Piece(slot.name, 1.0, slot.sku, storage, pose.point))
     precedences = tuple(resting_pairs(boxes, tolerance=tolerance))
     return Structure(design, tuple(pieces), precedences, description=f"kit design {design}")
+
+
+def _supply(ws: Workstation) -> dict[str, list[str]]:
+    """Parts lying in parts trays, by SKU, in document order."""
+    out: dict[str, list[str]] = {}
+    for part in ws.of_class("Part"):
+        if part.sku and part.ref_object and "PartsTray" in ws.object(part.ref_object).cls:
+            out.setdefault(part.sku, []).append(part.name)
+    return out
 
 
 def kit_placement_order(

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+import math
 from pathlib import Path
 
 import pytest
@@ -9,6 +11,7 @@ from assembly_checks import respects, stacked
 
 from kitpipe.assembly.geometry import Box, resting_pairs
 from kitpipe.assembly.kits import kit_placement_order, kit_structure
+from kitpipe.assembly.solve import sequence
 from kitpipe.ontology import load_workstation
 
 NIST_INIT = Path("/work/shared/reference/nist/examples/kittingInstancesInit1.xml")
@@ -65,3 +68,25 @@ def test_boxes(upper: Box, rests: bool) -> None:
     ]
     pairs = set(resting_pairs([*posts, upper]))
     assert pairs == ({("p", "beam"), ("q", "beam")} if rests else set())
+
+
+def test_distance_on_nist_design_with_parts_tray_storage() -> None:
+    ws = load_workstation(NIST_INIT)
+    s = kit_structure(ws, DESIGN, kit_tray="kit_tray_1")
+    # storage: the parts of each SKU in NIST's parts trays, in file order (part_a_1 for a_1, ...)
+    assert s.pieces[0].storage == ws.world_pose("part_a_1").point
+    assert s.pieces[1].storage == ws.world_pose("part_a_2").point
+    out = sequence(s, algorithm="distance", robots=1)
+    # brute force over the 24 orders: travel from each part's slot to the next part's tray spot
+    # and on to its slot
+    store = {p.id: p.storage for p in s.pieces}
+    place = {p.id: p.position for p in s.pieces}
+
+    def travel(order: tuple[str, ...]) -> float:
+        total = math.dist(store[order[0]], place[order[0]])
+        for a, b in itertools.pairwise(order):
+            total += math.dist(place[a], store[b]) + math.dist(store[b], place[b])
+        return total
+
+    best = min(travel(o) for o in itertools.permutations(s.ids))
+    assert out.optimal and out.cost is not None and math.isclose(out.cost, best)
