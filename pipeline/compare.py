@@ -198,10 +198,10 @@ def compare(
 class ProgressBar:
     """A one-line progress bar on a stream (standard error), redrawn in place on a terminal."""
 
-    def __init__(self, stream: IO[str] = sys.stderr, width: int = 30) -> None:
-        self.stream = stream
+    def __init__(self, stream: IO[str] | None = None, width: int = 30) -> None:
+        self.stream = stream if stream is not None else sys.stderr
         self.width = width
-        self.tty = bool(getattr(stream, "isatty", lambda: False)())
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
 
     def __call__(self, done: int, total: int, row: Row) -> None:
         filled = self.width * done // max(total, 1)

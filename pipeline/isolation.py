@@ -3,17 +3,16 @@
 The child (:mod:`kitpipe.pipeline.child`) runs in its own session, so that on a timeout the
 whole process group (the Python child and the planner programs it started) is killed at
 once. Planners that ignore their time limit (pyperplan, tamer) are stopped the same way.
-Children are forked from a fork server that has imported unified-planning once (a fresh
-interpreter per run costs seconds of imports); where multiprocessing children are not
-allowed, each is a fresh interpreter. The parent only starts, watches and reads files, so
-several runs can be watched from threads at once.
+Children are forked by a fork server (:mod:`kitpipe.pipeline.fork_server`) that has
+imported unified-planning once: a fresh interpreter per run costs seconds of imports.
+The parent only starts, watches and reads files, so several runs can be watched from
+threads at once.
 """
 
 from __future__ import annotations
 
 import contextlib
 import json
-import multiprocessing
 import os
 import shutil
 import signal
@@ -126,47 +125,74 @@ class _SpawnedChild:
 
 
 class _ForkedChild:
-    """A child forked from the fork server, which has the planner libraries imported."""
+    """A child forked by the fork server; the server records its exit code in ``exit``."""
 
-    def __init__(self, workdir: Path, log_path: Path) -> None:
-        self._proc = _fork_context().Process(
-            target=child.forked_main, args=(str(workdir), str(log_path)), daemon=False
-        )
-        self._proc.start()
-        self.pid = int(self._proc.pid or 0)
+    def __init__(self, pid: int, workdir: Path) -> None:
+        self.pid = pid
+        self._exit = workdir / "exit"
 
     def poll(self) -> int | None:
-        return self._proc.exitcode
+        try:
+            return int(self._exit.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            return None
 
     def wait(self) -> int:
-        self._proc.join()
-        return int(self._proc.exitcode or 0)
+        deadline = time.monotonic() + 30
+        while (code := self.poll()) is None:
+            if time.monotonic() > deadline:  # the server is gone without reaping it
+                return -int(signal.SIGKILL)
+            time.sleep(POLL_S)
+        return code
 
 
-_fork_lock = threading.Lock()
-_fork_ctx: Any = None
+class _ForkServer:
+    """The client of one fork server process (started on first use, restarted if it died)."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._proc: subprocess.Popen[bytes] | None = None
+
+    def _start(self) -> subprocess.Popen[bytes]:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "kitpipe.pipeline.fork_server"],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
+            env=_child_env(),
+        )
+        assert proc.stdout is not None
+        if proc.stdout.readline().strip() != b"ready":
+            proc.kill()
+            proc.wait()
+            raise OSError("the planner fork server did not start")
+        return proc
+
+    def fork(self, workdir: Path, log_path: Path) -> _ForkedChild:
+        with self._lock:
+            if self._proc is None or self._proc.poll() is not None:
+                self._proc = self._start()
+            assert self._proc.stdin is not None and self._proc.stdout is not None
+            self._proc.stdin.write(f"{workdir}\t{log_path}\n".encode())
+            self._proc.stdin.flush()
+            reply = self._proc.stdout.readline().strip()
+        if not reply.isdigit():
+            raise OSError("the planner fork server stopped")
+        return _ForkedChild(int(reply), workdir)
 
 
-def _fork_context() -> Any:
-    global _fork_ctx
-    with _fork_lock:
-        if _fork_ctx is None:
-            ctx = multiprocessing.get_context("forkserver")
-            ctx.set_forkserver_preload(["kitpipe.pipeline.warm"])
-            _fork_ctx = ctx
-    return _fork_ctx
+_server = _ForkServer()
 
 
 def _launch(workdir: Path, log_path: Path) -> _Child:
-    """Fork from the fork server where that is possible, else start a fresh interpreter.
-
-    A daemonic process (a worker of some process pools) may not have multiprocessing
-    children; ``KITPIPE_PLANNER_START=spawn`` asks for fresh interpreters as well.
-    """
-    spawn = os.environ.get("KITPIPE_PLANNER_START") == "spawn"
-    if spawn or multiprocessing.current_process().daemon:
-        return _SpawnedChild(workdir, log_path)
-    return _ForkedChild(workdir, log_path)
+    """Fork from the fork server, or start a fresh interpreter if that fails (or is asked
+    for with ``KITPIPE_PLANNER_START=spawn``)."""
+    if os.environ.get("KITPIPE_PLANNER_START") != "spawn":
+        try:
+            return _server.fork(workdir, log_path)
+        except OSError:
+            pass
+    return _SpawnedChild(workdir, log_path)
 
 
 def _child_env() -> dict[str, str]:

@@ -80,3 +80,42 @@ def test_planners_lists_availability_and_support(capsys: pytest.CaptureFixture[s
     assert main(["planners"]) == 0
     text = capsys.readouterr().out
     assert any(line.startswith("lpg ") and "available" in line for line in text.splitlines())
+
+
+def test_plan_a_kitting_order_in_ontology_names(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from kitpipe.examples import example_path
+    from kitpipe.ontology import load_workstation, order_goal
+
+    code = main(
+        ["plan", "a2b1c1", "--order", "kit_design_a2b1c1=1", "--out", str(tmp_path), "--json"]
+    )
+    data = json.loads(capsys.readouterr().out)
+    assert code == 0 and data["status"] == "solved" and data["valid"] is True
+    ws = load_workstation(example_path("a2b1c1"))
+    goal = order_goal(ws, {"kit_design_a2b1c1": 1}).state
+    for step in data["steps"]:  # every argument names an object (the kit: of the goal) or a SKU
+        assert all(ws.has_object(a) or goal.has_object(a) or a in ws.skus for a in step[1:]), step
+    placed = [s[2] for s in data["steps"] if s[0] == "place-part"]  # (robot, part, kit, ...)
+    # Design a2b1c1 takes two parts of SKU a, one of b and one of c; the example's supplies
+    # hold exactly those four.
+    assert sorted(placed) == ["part_a_1", "part_a_2", "part_b_1", "part_c_1"]
+    assert data["steps"][-1][0] == "place-kit"
+    assert {p.name for p in tmp_path.iterdir()} == {"domain.pddl", "problem.pddl", "plan.txt"}
+    lines = (tmp_path / "plan.txt").read_text().splitlines()
+    assert len(lines) == data["length"] + 1
+
+
+def test_a_numeric_planner_gets_the_numeric_variant() -> None:
+    from kitpipe.examples import example_path
+    from kitpipe.ontology import load_workstation, order_goal
+    from kitpipe.pipeline.registry import get_planner
+    from kitpipe.pipeline.solve import kitting_problem_for
+
+    ws = load_workstation(example_path("a2b1c1"))
+    goal = order_goal(ws, {"kit_design_a2b1c1": 1})
+    numeric = kitting_problem_for(get_planner("enhsp"), ws, goal)
+    classical = kitting_problem_for(get_planner("pyperplan"), ws, goal)
+    assert numeric.pddl.variant == "numeric" and "REAL_FLUENTS" in numeric.pddl.features
+    assert classical.pddl.variant == "classical" and "REAL_FLUENTS" not in classical.pddl.features

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import tempfile
 import time
 from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
@@ -40,13 +41,13 @@ def simulate_gripper(steps: tuple[Step, ...]) -> dict[str, str]:
     return balls
 
 
-def child_processes() -> set[int]:
-    """Processes working in a planner run's directory (the child and the planners it ran)."""
+def child_processes(root: Path) -> set[int]:
+    """Processes working in a run directory under ``root`` (a child and what it started)."""
     pids = set()
     for entry in Path("/proc").iterdir():
         if entry.name.isdigit():
             try:
-                if "kitpipe-plan-" in os.readlink(entry / "cwd"):
+                if os.readlink(entry / "cwd").startswith(str(root)):
                     pids.add(int(entry.name))
             except OSError:
                 continue
@@ -122,16 +123,18 @@ def test_an_unknown_or_unavailable_planner_is_an_error() -> None:
         solve_pddl(gripper("gripper-1ball"), planner="lama")
 
 
-def test_a_planner_ignoring_its_time_limit_is_killed_with_its_children() -> None:
+def test_a_planner_ignoring_its_time_limit_is_killed_with_its_children(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     # pyperplan ignores time limits; grounding 20^6 actions keeps it busy far beyond 1 s.
-    before = child_processes()
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # the run's directory goes here
     explode = load_pddl_problem(DATA / "explode-domain.pddl", DATA / "explode-20.pddl")
     start = time.monotonic()
     with ThreadPoolExecutor(1) as pool:
         running = pool.submit(solve_pddl, explode, planner="pyperplan", timeout_s=1.0)
         seen: set[int] = set()
         while not running.done():  # the run is visible while it lasts ...
-            seen |= child_processes() - before
+            seen |= child_processes(tmp_path)
             time.sleep(0.05)
         result = running.result()
     assert seen
@@ -139,7 +142,7 @@ def test_a_planner_ignoring_its_time_limit_is_killed_with_its_children() -> None
     assert result.status is Status.TIMEOUT and result.steps == ()
     assert 1.0 <= result.time_s < 1.0 + 10
     assert elapsed < 40
-    assert not (child_processes() & seen)  # ... and gone, with everything it started
+    assert not child_processes(tmp_path)  # ... and gone, with everything it started
 
 
 def test_a_plan_the_validator_refuses_is_reported_not_accepted(test_planners: None) -> None:
