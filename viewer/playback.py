@@ -13,7 +13,8 @@ them.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import dataclasses
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import cast
@@ -204,7 +205,12 @@ class Playback:
 
     def __init__(self, inputs: ViewInputs) -> None:
         self.inputs = inputs
-        records: list[dict[str, object]] = []
+        records: list[dict[str, object]] = []  # phase 2 only: phase 1 is replayed on demand
+
+        def keep(record: dict[str, object]) -> None:
+            if record.get("phase") == 2:
+                records.append(record)
+
         try:
             self.evaluation: Evaluation = evaluate(
                 inputs.commands,
@@ -215,13 +221,13 @@ class Playback:
                 tolerance_mm=inputs.tolerance_mm,
                 compat=inputs.compat,
                 timing=inputs.timing,
-                trace=records.append,
+                trace=keep,
             )
         except EvaluationError as exc:  # name the program file, as kitpipe evaluate does
             if exc.line is None or exc.path is not None or inputs.source is None:
                 raise
             raise EvaluationError(exc.message, path=inputs.source, line=exc.line) from exc
-        phase_two = [r for r in records if r.get("phase") == 2]
+        phase_two = records
         self.checks: tuple[Check, ...] = tuple(
             Check(n, check, _metrics_of(r), _factors_of(r), cast(float, r["score"]))
             for n, (check, r) in enumerate(zip(self.evaluation.checks, phase_two, strict=True), 1)
@@ -263,16 +269,27 @@ class Playback:
     def done(self) -> bool:
         return self._step.index >= self.count
 
-    def restart(self) -> Step:
-        """Back to the initial state (phase 1, no command executed)."""
+    def _simulator(self) -> Simulator:
         i = self.inputs
-        self._sim = Simulator(
+        return Simulator(
             World(i.init),
             World(i.goal),
             compat=i.compat,
             tolerance_mm=i.tolerance_mm,
             timing=i.timing,
         )
+
+    def metric_series(self) -> Iterator[tuple[Command, PhaseOneMetrics, str]]:
+        """Each command with the metrics and message after it (no snapshots: fast, lean)."""
+        sim = self._simulator()
+        last = self.count - 1
+        for n, cmd in enumerate(self.inputs.commands):
+            sim.execute(cmd, last=n == last)
+            yield cmd, sim.metrics(), sim.message
+
+    def restart(self) -> Step:
+        """Back to the initial state (phase 1, no command executed)."""
+        self._sim = self._simulator()
         start = self._sim.now
         self._step = self._snapshot(0, None, (start,), 0.0)
         return self._step
@@ -304,7 +321,13 @@ class Playback:
         index = max(0, min(index, self.count))
         if index < self._step.index:
             self.restart()
-        while self._step.index < index:
+        if index > self._step.index:
+            # run the commands in between without recording them, then record the last one
+            sim = self._sim
+            done = self._step.index
+            for n in range(done, index - 1):
+                sim.execute(self.inputs.commands[n], last=n + 1 == self.count)
+            self._step = dataclasses.replace(self._step, index=index - 1)
             self.advance()
         return self._step
 

@@ -22,6 +22,9 @@ from kitpipe.viewer.render import encode_png, render_image
 from kitpipe.viewer.scene import build_scene, stage_of
 from kitpipe.viewer.scoring import Factor, Scoring
 
+MAX_PLOT_POINTS = 5000
+MAX_MESSAGES = 1000
+
 FACTOR_LABELS = (
     ("right_stuff", "right stuff"),
     ("command_execution", "command execution"),
@@ -119,7 +122,7 @@ def render_report(
     title: str = "Kitting program evaluation",
     images: bool = True,
 ) -> str:
-    """The report page of an evaluated program (the playback is left at its last command)."""
+    """The report page of an evaluated program (the playback's position is not kept)."""
     evaluation = playback.evaluation
     inputs = playback.inputs
     data = evaluation.to_json()
@@ -127,14 +130,18 @@ def render_report(
     before = playback.step
     xs, distance, time_s = [0], [0.0], [0.0]
     messages: list[tuple[str, ...]] = []
-    while (step := playback.advance()) is not None:
-        xs.append(step.index)
-        distance.append(step.metrics.total_robot_distance_m)
-        time_s.append(step.metrics.total_execution_time_s)
-        if step.message and step.command is not None:
-            text = render_command(step.command).split("\n")[0]
-            messages.append((str(step.index), str(step.command.line), text, step.message))
-    after = playback.step
+    message_count = 0
+    every = max(1, playback.count // MAX_PLOT_POINTS)  # long programs: plot every k-th command
+    for n, (cmd, metrics, message) in enumerate(playback.metric_series(), start=1):
+        if n % every == 0 or n == playback.count:
+            xs.append(n)
+            distance.append(metrics.total_robot_distance_m)
+            time_s.append(metrics.total_execution_time_s)
+        message_count += bool(message)
+        if message and len(messages) < MAX_MESSAGES:
+            text = render_command(cmd).split("\n")[0]
+            messages.append((str(n), str(cmd.line), text, message))
+    after = playback.jump(playback.count) if images else playback.step
 
     parts = [
         "<!DOCTYPE html>",
@@ -201,6 +208,9 @@ def render_report(
             "checks",
         ),
         "<h2>Messages</h2>",
+        f"<p>The first {MAX_MESSAGES} of {message_count} messages.</p>"
+        if message_count > MAX_MESSAGES
+        else "",
         _table(("command", "line", "text", "message"), messages, "messages")
         if messages
         else "<p>No command drew an error or warning.</p>",

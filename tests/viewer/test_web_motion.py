@@ -130,3 +130,13 @@ def test_d_and_t_save_the_windows(playback: Playback, tmp_path) -> None:
     content = text.read_text()
     assert "other commands executed: 2" in content  # InitCanon, SetLengthUnits
     assert 'SetLengthUnits("meter")' in content and "length units: meter" in content
+
+
+def test_jump_gives_the_state_stepping_gives(playback: Playback) -> None:
+    steps = [playback.restart()]
+    while (step := playback.advance()) is not None:
+        steps.append(step)
+    assert len(steps) == 42 and steps[-1].metrics.action_commands_executed == 34
+    for start, target in ((0, 10), (3, 10), (20, 9), (41, 41), (5, 99), (7, -3)):
+        playback.jump(start)
+        assert playback.jump(target) == steps[max(0, min(target, 41))]
