@@ -57,10 +57,16 @@ def pose_json(
 def run(args: argparse.Namespace) -> int:
     from kitpipe.cli import EXIT_OK, print_json
     from kitpipe.db import DEFAULT_URL, LENGTH_TO_METERS, PoseDatabase
+    from kitpipe.db.engine import sqlite_path
     from kitpipe.errors import DatabaseError
 
     url = args.db or DEFAULT_URL
     with PoseDatabase(url) as db:
+        path = sqlite_path(db.backend)
+        if args.db_command != "load" and path is not None and not path.exists():
+            raise DatabaseError(
+                f"no database file {path} (run: kitpipe db load WORKSTATION --db {db.url})"
+            )
         if args.db_command == "load":
             from kitpipe.ontology import load_workstation
 

@@ -115,8 +115,6 @@ class PoseDatabase:
             self.mapping, ws.root, first_id=1, parent_id=None, parent_field=None, position=0
         )
         objects = self._object_rows(ws, rows)
-        total = len(rows.nodes) + sum(map(len, rows.classes.values()))
-        total += sum(map(len, rows.lists.values())) + len(objects) + 7
         mapping = self.mapping
         meta_rows = [
             {"key": "format_version", "value": str(FORMAT_VERSION)},
@@ -132,6 +130,7 @@ class PoseDatabase:
             in_transaction(self.backend, self._prepare_tables, write=False)
 
         rows.extra = [(mapping.obj, objects), (mapping.meta, meta_rows)]
+        total = rows.count()
 
         def work(conn: Connection) -> int:
             mysql = self.backend.dialect == "mysql"
@@ -153,6 +152,24 @@ class PoseDatabase:
         count = in_transaction(self.backend, work, bulk=True)
         self._state = None
         return count
+
+    def clear(self) -> None:
+        """Remove the workstation, keeping the tables (the next load then makes no DDL)."""
+
+        def work(conn: Connection) -> None:
+            meta = self._read_meta(conn)
+            current = meta is not None and meta.get("ontology_digest") == self.mapping.digest
+            if not current or meta is None or meta.get("format_version") != str(FORMAT_VERSION):
+                raise DatabaseError(
+                    f"{self.url} does not hold tables of this kitting ontology; nothing cleared"
+                )
+            for table in reversed(self.mapping.metadata.sorted_tables):
+                conn.execute(table.delete())
+            kept = ("format_version", "ontology_digest", "tables")
+            conn.execute(self.mapping.meta.insert(), [{"key": k, "value": meta[k]} for k in kept])
+
+        in_transaction(self.backend, work)
+        self._state = None
 
     def _prepare_tables(self, conn: Connection) -> None:
         """Create the tables; drop those of another ontology or format version first."""

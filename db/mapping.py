@@ -67,7 +67,7 @@ class ClassTable:
     lists: dict[str, sa.Table]  # element -> link table (multi-valued data/reference fields)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # one per schema (mapping_for caches): compared by identity
 class Mapping:
     """The SQL schema of one kitting schema."""
 

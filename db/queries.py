@@ -104,6 +104,7 @@ class PoseView:
             f"SELECT {columns} FROM {preparer.format_table(mapping.obj)} "
             f"WHERE {preparer.quote('name')} = {mark}"
         )
+        self._cursor: Any = None
 
     # ---- poses ---------------------------------------------------------------------------
     def object_pose(self, name: str) -> ObjectPose:
@@ -120,7 +121,14 @@ class PoseView:
 
     def world_pose(self, name: str) -> Pose:
         """The object's pose in the workstation frame."""
-        row = self.conn.exec_driver_sql(self._world_sql, (name,)).first()
+        # the hot path goes to the driver's cursor as is (still a parameterised statement)
+        if self._cursor is None:
+            self._cursor = self.conn.connection.driver_connection.cursor()  # type: ignore[union-attr]
+        try:
+            self._cursor.execute(self._world_sql, (name,))
+            row = self._cursor.fetchone()
+        except self.conn.dialect.loaded_dbapi.Error as error:
+            raise DatabaseError(f"database error: {error}", name=name) from None
         if row is None:
             if name == self.workstation:
                 return IDENTITY

@@ -20,47 +20,82 @@ from sqlalchemy.engine import Connection
 from kitpipe.db.mapping import Mapping
 from kitpipe.errors import DatabaseError
 from kitpipe.ontology.node import Node, Value
-from kitpipe.ontology.schema import KittingSchema
 
 CHUNK = 500  # values per IN (...) list
 
 
+Row = tuple[Any, ...]
+
+
 @dataclass
 class Rows:
-    """The rows of some node trees, grouped by table."""
+    """The rows of some node trees, grouped by table, each a tuple in the table's column order."""
 
-    nodes: list[dict[str, Any]] = field(default_factory=list)
-    classes: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
-    lists: dict[tuple[str, str], list[dict[str, Any]]] = field(default_factory=dict)
+    nodes: list[Row] = field(default_factory=list)
+    classes: dict[str, list[list[Any]]] = field(default_factory=dict)
+    lists: dict[tuple[str, str], list[Row]] = field(default_factory=dict)
     ids: dict[str, int] = field(default_factory=dict)  # name -> node id
     extra: list[tuple[sa.Table, list[dict[str, Any]]]] = field(default_factory=list)
+
+    def count(self) -> int:
+        return (
+            len(self.nodes)
+            + sum(map(len, self.classes.values()))
+            + sum(map(len, self.lists.values()))
+            + sum(len(rows) for _, rows in self.extra)
+        )
 
     def insert(self, conn: Connection, mapping: Mapping, *, batch: int = 20000) -> Iterator[int]:
         """Insert every row (node rows first); yields the running row count after each batch."""
         done = 0
-        tables: list[tuple[sa.Table, list[dict[str, Any]]]] = [(mapping.node, self.nodes)]
+        tables: list[tuple[sa.Table, Sequence[Sequence[Any]]]] = [(mapping.node, self.nodes)]
         tables += [(mapping.classes[c].table, rows) for c, rows in self.classes.items()]
         tables += [(mapping.classes[c].lists[e], rows) for (c, e), rows in self.lists.items()]
-        tables += self.extra
+        for table, dicts in self.extra:
+            keys = [c.name for c in table.columns]
+            tables.append((table, [tuple(d[k] for k in keys) for d in dicts]))
         for table, rows in tables:
             if not rows:
                 continue
-            sql, keys = insert_sql(conn, table)
+            sql = insert_sql(conn, table)
             for start in range(0, len(rows), batch):
-                chunk = [tuple(row[k] for k in keys) for row in rows[start : start + batch]]
+                chunk = [tuple(row) for row in rows[start : start + batch]]
                 conn.exec_driver_sql(sql, chunk)
                 done += len(chunk)
                 yield done
 
 
-def insert_sql(conn: Connection, table: sa.Table) -> tuple[str, list[str]]:
+def insert_sql(conn: Connection, table: sa.Table) -> str:
     """A parameterised INSERT of every column of a table, for the driver's executemany."""
     preparer = conn.dialect.identifier_preparer
-    keys = [c.name for c in table.columns]
     mark = "?" if conn.dialect.paramstyle == "qmark" else "%s"
-    columns = ", ".join(preparer.quote(k) for k in keys)
-    marks = ", ".join(mark for _ in keys)
-    return f"INSERT INTO {preparer.format_table(table)} ({columns}) VALUES ({marks})", keys
+    columns = ", ".join(preparer.quote(c.name) for c in table.columns)
+    marks = ", ".join(mark for _ in table.columns)
+    return f"INSERT INTO {preparer.format_table(table)} ({columns}) VALUES ({marks})"
+
+
+@dataclass(frozen=True)
+class _ClassPlan:
+    """How the fields of one class are stored, for fast row building."""
+
+    width: int  # columns of the class table
+    slots: dict[str, int]  # element -> column index (single-valued data/reference)
+    lists: frozenset[str]  # multi-valued data/reference elements
+    objects: frozenset[str]  # object (nested) elements
+    rank: dict[str, int]  # element -> place in schema order
+
+
+@cache
+def _plan(mapping: Mapping, cls: str) -> _ClassPlan:
+    cdef = mapping.schema.classes.get(cls)
+    if cdef is None:
+        raise DatabaseError(f"class {cls!r} is not in the kitting ontology", name=cls)
+    ct = mapping.classes[cls]
+    names = [c.name for c in ct.table.columns]
+    slots = {e: names.index(c.name) for e, c in ct.columns.items()}
+    objects = frozenset(f.element for f in cdef.fields if f.kind == "object")
+    rank = {f.element: i for i, f in enumerate(cdef.fields)}
+    return _ClassPlan(len(names), slots, frozenset(ct.lists), objects, rank)
 
 
 def tree_rows(
@@ -71,70 +106,61 @@ def tree_rows(
     parent_id: int | None,
     parent_field: str | None,
     position: int,
-    rows: Rows | None = None,
 ) -> Rows:
     """The rows of a node tree, with ids from ``first_id`` in document order."""
-    rows = rows if rows is not None else Rows()
-    schema = mapping.schema
+    rows = Rows()
     next_id = first_id
-    blank: dict[str, dict[str, Any]] = {}
     stack: list[tuple[Node, int | None, str | None, int]] = [
         (root, parent_id, parent_field, position)
     ]
+    nodes_append = rows.nodes.append
     while stack:
         node, parent, in_field, pos = stack.pop()
         node_id = next_id
         next_id += 1
-        cdef = schema.classes.get(node.cls)
-        if cdef is None:
-            raise DatabaseError(
-                f"class {node.cls!r} is not in the kitting ontology", name=node.name
-            )
-        ct = mapping.classes[node.cls]
-        template = blank.get(node.cls)
-        if template is None:
-            template = {"node_id": None, **{c.name: None for c in ct.columns.values()}}
-            blank[node.cls] = template
-        row = dict(template)
-        row["node_id"] = node_id
+        cls = node.cls
+        plan = _plan(mapping, cls)
+        row: list[Any] = [None] * plan.width
+        row[0] = node_id
         counts: dict[str, int] = {}
         children: list[tuple[Node, int | None, str | None, int]] = []
+        name = None
+        last_rank = -1
+        out_of_order = False
         for element, value in node.fields:
             index = counts.get(element, 0)
             counts[element] = index + 1
+            here = plan.rank.get(element, -1)
+            if here < last_rank:
+                out_of_order = True
+            last_rank = here
             if isinstance(value, Node):
-                fdef = cdef.field(element)
-                if fdef is None or fdef.kind != "object":
+                if element not in plan.objects:
                     raise _misfit(node, element, "a nested thing")
                 children.append((value, node_id, element, index))
-            elif element in ct.columns:
-                column = ct.columns[element].name
-                if row[column] is not None:
+                continue
+            slot = plan.slots.get(element)
+            if slot is not None:
+                if row[slot] is not None:
                     raise _misfit(node, element, "a second value of a single-valued field")
-                row[column] = value
-            elif element in ct.lists:
-                key = (node.cls, element)
-                rows.lists.setdefault(key, []).append(
-                    {"node_id": node_id, "position": index, "value": value}
-                )
+                row[slot] = value
+                if element == "Name":
+                    name = value
+            elif element in plan.lists:
+                rows.lists.setdefault((cls, element), []).append((node_id, index, value))
             else:
                 raise _misfit(node, element, "a text value")
-        rows.nodes.append(
-            {
-                "id": node_id,
-                "cls": node.cls,
-                "parent_id": parent,
-                "field": in_field,
-                "position": pos,
-                "name": node.name,
-                "field_order": _field_order(mapping, node),
-            }
-        )
-        rows.classes.setdefault(node.cls, []).append(row)
-        if node.name is not None:
-            if node.name in rows.ids:
-                raise DatabaseError("the name is used twice", name=node.name)
-            rows.ids[node.name] = node_id
+        order = json.dumps([e for e, _ in node.fields]) if out_of_order else None
+        nodes_append((node_id, cls, parent, in_field, pos, name, order))
+        found = rows.classes.get(cls)
+        if found is None:
+            rows.classes[cls] = [row]
+        else:
+            found.append(row)
+        if name is not None:
+            if name in rows.ids:
+                raise DatabaseError("the name is used twice", name=name)
+            rows.ids[name] = node_id
         stack.extend(reversed(children))
     return rows
 
@@ -144,28 +170,6 @@ def _misfit(node: Node, element: str, what: str) -> DatabaseError:
         f"{node.cls} cannot store {what} in field {element!r} (not so in the kitting ontology)",
         name=node.name,
     )
-
-
-def _field_order(mapping: Mapping, node: Node) -> str | None:
-    """The node's element sequence as JSON if it differs from schema order, else None."""
-    rank = mapping_rank(mapping, node.cls)
-    last = -1
-    for element, _ in node.fields:
-        here = rank.get(element, len(rank))
-        if here < last:
-            return json.dumps([e for e, _ in node.fields])
-        last = here
-    return None
-
-
-def mapping_rank(mapping: Mapping, cls: str) -> dict[str, int]:
-    """Each element of a class by its place in schema order."""
-    return _rank(mapping.schema, cls)
-
-
-@cache
-def _rank(schema: KittingSchema, cls: str) -> dict[str, int]:
-    return {f.element: i for i, f in enumerate(schema.cls(cls).fields)}
 
 
 # ---- reading ---------------------------------------------------------------------------------

@@ -10,6 +10,7 @@ from __future__ import annotations
 import itertools
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -38,17 +39,39 @@ def mariadb_server() -> Iterator[object]:
         context.__exit__(None, None, None)
 
 
+_pool: list[str] = []  # MariaDB databases holding the empty tables of the packaged ontology
+
+
 def make_url(backend: str, request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[str]:
+    """A database with no workstation in it (MariaDB ones are reused: DDL is slow there)."""
     if backend == "sqlite":
         yield f"sqlite:///{tmp_path / 'kitpipe.db'}"
         return
     server = request.getfixturevalue("mariadb_server")
-    name = f"kp_test_{next(_counter)}"
-    url = server.create_database(name)
+    if _pool:
+        name = _pool.pop()
+        url = server.url(name)
+    else:
+        name = f"kp_test_{next(_counter)}"
+        url = server.create_database(name)
     try:
         yield url
     finally:
-        server.drop_database(name)
+        _give_back(server, name, url)
+
+
+def _give_back(server: Any, name: str, url: str) -> None:
+    """Keep the database for the next test if it has our tables (emptied); else drop it."""
+    from kitpipe.db import PoseDatabase
+
+    with PoseDatabase(url) as db:
+        try:
+            db.clear()
+            _pool.append(name)
+            return
+        except DatabaseError:
+            pass
+    server.drop_database(name)
 
 
 @pytest.fixture(params=BACKENDS)

@@ -75,6 +75,18 @@ def test_unknown_object_is_an_input_error(
     assert err.count("\n") == 1 and "nothing_here" in err and "Traceback" not in err
 
 
+def test_a_missing_database_file_is_not_created(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    url = f"sqlite:///{tmp_path / 'none.db'}"
+    assert main(["db", "pose", "part_a_1", "--db", url]) == 3
+    assert main(["db", "dump", "--db", url]) == 3
+    assert "kitpipe db load" in capsys.readouterr().err
+    assert not (tmp_path / "none.db").exists()
+    assert main(["db", "load", str(INIT), "--db", "sqlite:////no/such/folder/k.db"]) == 3
+    assert "cannot open the SQLite file" in capsys.readouterr().err
+
+
 def _one_line_without(password: str, capsys: pytest.CaptureFixture[str]) -> str:
     err = capsys.readouterr().err
     assert err.count("\n") == 1, err
@@ -118,7 +130,7 @@ def test_unreachable_server(capsys: pytest.CaptureFixture[str]) -> None:
         ("postgresql://u:S3cretPass@localhost/db", "unsupported database"),
         ("mysql+mysqldb://u:S3cretPass@localhost/db", "unsupported MySQL driver"),
         ("mysql+pymysql://u:S3cretPass@localhost:notaport/db", "not a database URL"),
-        ("sqlite:////no/such/folder/k.db", "cannot open the SQLite file"),
+        ("sqlite:////no/such/folder/k.db", "no database file /no/such/folder/k.db"),
     ],
 )
 def test_wrong_urls(url: str, message: str, capsys: pytest.CaptureFixture[str]) -> None:

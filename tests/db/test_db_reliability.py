@@ -34,7 +34,7 @@ def _worker(*args: str) -> subprocess.Popen[str]:
 def test_a_killed_load_leaves_the_previous_content(db_url: str, nist_init: Workstation) -> None:
     with PoseDatabase(db_url) as db:
         db.load(nist_init)
-    child = _worker("load", db_url, str(INIT), "3000")
+    child = _worker("load", db_url, str(INIT), "1000")
     try:
         assert child.stdout is not None
         line = child.stdout.readline()

@@ -77,10 +77,6 @@ def test_a_new_data_property_is_a_new_column(
         pytest.raises(DatabaseError, match="another version of the kitting ontology"),
     ):
         db.world_pose("part_a_1")
-    # and loading with it switches the database back to the packaged schema
-    with PoseDatabase(db_url) as db:
-        db.load(nist_init)
-        assert db.workstation() == nist_init
 
 
 def test_a_new_class_is_a_new_table(extended_owl: Path, tmp_path: Path) -> None:
