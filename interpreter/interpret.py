@@ -282,24 +282,30 @@ class _Interpreter:
     def _record_robot(self, view: StateView, step: StepLike) -> None:
         """Move the robot in the state so that its controlled point is where it now is."""
         robot = self.robot.name
-        world = self._world(view, step, robot)
         frame = self._effector_frame(self.robot.tip, self.robot.x_axis)
         if self.robot.effector is not None:
-            old_frame = self._world(view, step, self.robot.effector)
+            both = self._worlds(view, step, (robot, self.robot.effector))
+            world, old_frame = both[robot], both[self.robot.effector]
             # robot = frame ∘ (effector relative to robot)⁻¹
             rel = old_frame.relative_to(world)
             new_world = frame.compose(rel.inverse())
         else:
+            world = self._world(view, step, robot)
             new_world = Pose(frame.point, world.x_axis, world.z_axis)
-        ref = view.ref_object(robot) or self.ws.name
+        ref = self.ws.robot.ref_object or self.ws.name  # a robot stays where it is mounted
         ref_world = self._world(view, step, ref) if ref != self.ws.name else None
         local = new_world.relative_to(ref_world) if ref_world is not None else new_world
         view.move(robot, ref, local)
 
     def _attach(self, view: StateView, step: StepLike, obj: str, to: str) -> None:
-        world = self._world(view, step, obj)
-        base = self._world(view, step, to)
-        view.move(obj, to, world.relative_to(base))
+        both = self._worlds(view, step, (obj, to))
+        view.move(obj, to, both[obj].relative_to(both[to]))
+
+    def _worlds(self, view: StateView, step: StepLike, names: tuple[str, ...]) -> dict[str, Pose]:
+        try:
+            return view.world_poses(names)
+        except KitpipeError:
+            return {name: self._world(view, step, name) for name in names}
 
     def _put(self, view: StateView, step: StepLike, obj: str, on: str, world: Pose) -> None:
         base = self._world(view, step, on)
