@@ -94,6 +94,14 @@ def test_owlready2_opens_soap_owl() -> None:
     assert len(actions) == 13
 
 
+def test_hermit_finds_soap_owl_consistent() -> None:
+    world = owlready2.World()
+    onto = world.get_ontology(SOAP_PATH.as_uri()).load()
+    with onto:
+        owlready2.sync_reasoner(world, debug=0)  # raises if the ontology is inconsistent
+    assert list(world.inconsistent_classes()) == []
+
+
 def _broken(old: str, new: str) -> str:
     text = SOAP_PATH.read_text(encoding="utf-8")
     assert old in text
