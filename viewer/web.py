@@ -55,6 +55,7 @@ from kitpipe.viewer.scene import (
 from kitpipe.viewer.world import Vec3
 
 FRAME_S = 1 / 30
+MAX_COMMANDS_PER_FRAME = 500  # commands that take no time, run to the end in one frame
 MIN_SPEED, MAX_SPEED = 0.125, 1024.0
 
 
@@ -369,21 +370,29 @@ class KittingViewer:
                 return
             self._next_locked()
 
-    def _next_locked(self) -> bool:
+    def _next_locked(self, *, quiet: bool = False) -> bool:
+        """Start the next command or check the next goal object; False if nothing is left.
+
+        ``quiet``: leave the windows to the caller (the animation loop updates them once a
+        frame).
+        """
         if self._phase == 1:
             before = self.pb.step
             after = self.pb.advance()
             if after is not None:
                 self._motion = Motion(before, after, after.duration_s)
                 self._motion_t = 0.0
-                self._refresh_command(executing=True)
+                if not quiet:
+                    self._refresh_command(executing=True)
                 return True
             self._phase = 2
         if len(self._checks) < len(self.pb.checks):
             self._checks = self.pb.checks[: len(self._checks) + 1]
-            self._refresh_panels()
+            if not quiet:
+                self._refresh_panels()
             return True
-        self._refresh_panels()
+        if not quiet:
+            self._refresh_panels()
         return False
 
     def run_to_end(self) -> None:
@@ -446,11 +455,12 @@ class KittingViewer:
         return path
 
     # ---------------------------------------------------------------- drawing
-    def _refresh_panels(self) -> None:
+    def _metrics_html(self, step: Step) -> str:
         check = self._checks[-1] if self._checks else None
-        self._metrics.content = metrics_html(
-            self.pb.step, check, self._phase, self.pb.count, len(self.pb.checks)
-        )
+        return metrics_html(step, check, self._phase, self.pb.count, len(self.pb.checks))
+
+    def _refresh_panels(self) -> None:
+        self._metrics.content = self._metrics_html(self.pb.step)
         self._refresh_command(executing=False)
 
     def _refresh_command(self, *, executing: bool) -> None:
@@ -509,14 +519,35 @@ class KittingViewer:
             now = time.monotonic()
             dt, last = now - last, now
             with self._lock:
-                motion = self._motion
-                if motion is not None:
-                    self._motion_t += dt * self._speed
-                    if self._motion_t >= motion.duration_s:
-                        self._motion = None
-                        self._show(build_scene(motion.after, self.stage))
-                        self._refresh_panels()
-                    else:
-                        self._show(motion.scene_at(self.stage, self._motion_t))
-                elif self._running and not self._next_locked():
+                self._frame(dt * self._speed)
+
+    def _frame(self, budget: float) -> None:
+        """Advance the animation by ``budget`` seconds of robot time (several commands if short)."""
+        finished: Step | None = None  # the last command that ended in this frame
+        checked = False
+        for _ in range(MAX_COMMANDS_PER_FRAME):
+            motion = self._motion
+            if motion is None:
+                if not self._running:
+                    break
+                phase = self._phase
+                if not self._next_locked(quiet=True):
                     self._running = False
+                    break
+                checked = checked or phase == 2 or self._phase == 2
+                continue
+            need = motion.duration_s - self._motion_t
+            if budget < need:
+                self._motion_t += budget
+                self._show(motion.scene_at(self.stage, self._motion_t))
+                if finished is not None:
+                    self._metrics.content = self._metrics_html(finished)
+                    self._refresh_command(executing=True)
+                return
+            budget -= need
+            self._motion = None
+            finished = motion.after
+        if finished is not None:
+            self._show(build_scene(self.pb.step, self.stage))
+        if finished is not None or checked:
+            self._refresh_panels()
