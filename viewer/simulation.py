@@ -45,7 +45,7 @@ from kitpipe.viewer.crcl.model import (
     StopMotion,
     Unreadable,
 )
-from kitpipe.viewer.world import IDENTITY, TINYVAL, Frame, Thing, Vec3, World, is_up
+from kitpipe.viewer.world import IDENTITY, TINYVAL, Frame, Thing, Vec3, World, compose, is_up
 
 #: the viewer's robot maximum speed (mm/s) and acceleration (mm/s²), which commands cannot change
 ROBOT_MAX_SPEED = 1000.0
@@ -608,7 +608,7 @@ class Simulator:
         return w.things.get(w.robot_effector) if w.robot_effector else None
 
     def _close_gripper(self, cmd: Command) -> None:
-        self.fresh()
+        # no fresh(): the gripper is open, so the robot carries nothing that could be gripped
         effector = self._effector()
         if effector is None:
             self.message = "Error: cannot close gripper when robot holds no end effector"
@@ -640,7 +640,12 @@ class Simulator:
             sku = solid.sku
         if not w.can_handle(gripper.name, sku):
             return
-        gx, gz = gripper.world.x_axis, gripper.world.z_axis
+        if self.robot_dirty:  # the gripper's axes in the workstation, without the full update
+            robot = w.things[w.robot].rel
+            axes = compose(Frame(robot.point, robot.x_axis, robot.z_axis), gripper.rel)
+            gx, gz = axes.x_axis, axes.z_axis
+        else:
+            gx, gz = gripper.world.x_axis, gripper.world.z_axis
         # the 2013 program wants these exactly; the manual allows the vector tolerance
         exact = gx == (1.0, 0.0, 0.0) and gz == (0.0, 0.0, -1.0)
         if not exact and (
@@ -673,7 +678,7 @@ class Simulator:
             supply = self._emptied_supply(old_ref)
             if supply is not None:
                 self._dissolve_supply(supply)
-        w.update_subtree(solid.name, gripper.world)
+        self.robot_dirty = True  # the gripped object now moves with the robot
 
     def _find_gripped(self) -> Thing | None:
         """The part, tray, kit or parts tray with parts under the cup (name order)."""
