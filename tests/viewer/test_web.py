@@ -234,6 +234,13 @@ def test_run_to_end_button_and_restart_key(page: Any, viewer: KittingViewer) -> 
     _wait(page, "document.querySelector('#kv-status').dataset.command === '0'")
     assert _status(page)["phase"] == "1"
     assert page.eval_on_selector_all("#kv-checks li", "lis => lis.length") == 0
+    # jump to command 20 with the number field and the Jump button
+    field = page.get_by_label("Jump to command")
+    field.fill("20")
+    field.press("Tab")
+    page.get_by_role("button", name="Jump", exact=True).dispatch_event("click")
+    _wait(page, "document.querySelector('#kv-status').dataset.command === '20'")
+    assert viewer.pb.step.index == 20
 
 
 # ------------------------------------------------------------------ the command line
