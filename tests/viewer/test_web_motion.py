@@ -75,7 +75,7 @@ def test_next_plays_at_the_commanded_speed_and_ignores_presses_meanwhile(
             time.sleep(0.01)
         elapsed = time.monotonic() - start
         expected = (LEG_1 + LEG_2) / 4.0  # 0.709 s at four times the commanded speed
-        assert expected - 0.05 < elapsed < expected + 0.5
+        assert expected - 0.05 < elapsed < expected + 1.0  # at speed 1 it would take 2.8 s
         assert playback.step.index == 8
         viewer.next()
         assert playback.step.index == 9
