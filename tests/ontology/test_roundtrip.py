@@ -84,9 +84,11 @@ def test_write_workstation_by_extension(tmp_path: Path) -> None:
         assert load_workstation(tmp_path / name) == ws
 
 
-@pytest.mark.parametrize(
-    "path", EXAMPLE_FILES, ids=[f"{p.parent.name}/{p.name}" for p in EXAMPLE_FILES]
-)
+# rdflib takes seconds on the large example; the smaller files exercise the same writer output
+SMALL_OWL = [p for p in EXAMPLE_FILES if p.suffix == ".owl" and p.stat().st_size < 1_000_000]
+
+
+@pytest.mark.parametrize("path", SMALL_OWL, ids=[f"{p.parent.name}/{p.name}" for p in SMALL_OWL])
 def test_plain_rdfxml_reader_agrees_with_rdflib(path: Path) -> None:
     """The lxml reader of kitpipe's plain RDF/XML and rdflib's generic reader give one tree."""
     from kitpipe.ontology.owl_instances import _Builder, _GraphStore, _read_plain_rdfxml
