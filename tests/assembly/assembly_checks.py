@@ -95,7 +95,9 @@ def count_linear_extensions(n: int, edges: Iterable[tuple[int, int]]) -> int:
     return count(0)
 
 
-NIST_INIT = Path("/work/shared/reference/nist/examples/kittingInstancesInit1.xml")
+SHARED = Path(__file__).resolve().parents[3] / "shared" / "reference"  # beside the repository
+SALBP = SHARED / "assembly" / "salbp"
+NIST_INIT = SHARED / "nist" / "examples" / "kittingInstancesInit1.xml"
 Vec = tuple[float, float, float]
 
 

@@ -6,6 +6,7 @@ import re
 from pathlib import Path
 
 import pytest
+from assembly_checks import SALBP
 
 from kitpipe.assembly.formats import (
     load_structure,
@@ -15,7 +16,6 @@ from kitpipe.assembly.formats import (
 )
 from kitpipe.errors import SequencingError
 
-SALBP = Path("/work/shared/reference/assembly/salbp")
 DATA = Path(__file__).resolve().parents[1] / "data" / "assembly"
 SALBP_FILES = sorted(SALBP.iterdir())
 

@@ -7,14 +7,13 @@ import math
 from pathlib import Path
 
 import pytest
-from assembly_checks import respects, stacked
+from assembly_checks import NIST_INIT, respects, stacked
 
 from kitpipe.assembly.geometry import Box, resting_pairs
 from kitpipe.assembly.kits import kit_placement_order, kit_structure
 from kitpipe.assembly.solve import sequence
 from kitpipe.ontology import load_workstation
 
-NIST_INIT = Path("/work/shared/reference/nist/examples/kittingInstancesInit1.xml")
 DESIGN = "kit_design_a2b1c1"
 A1, C1, B1 = (f"part_ref_and_pose_kit_a2b1c1_{s}" for s in ("a_1", "c_1", "b_1"))
 

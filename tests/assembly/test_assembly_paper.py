@@ -77,7 +77,7 @@ def test_backtracking_count_explains_the_explosion() -> None:
 @pytest.mark.parametrize("algorithm", ["ihs", "optimal", "astar"])
 def test_ours_reach_full_parallelism(name: str, algorithm: str) -> None:
     s = paper_structures()[name]
-    r = sequence(s, algorithm=algorithm, robots=2, time_limit_s=5)
+    r = sequence(s, algorithm=algorithm, robots=2, time_limit_s=1)
     assert respects(s, r.sequence)
     assert r.num_windows == -(-len(s.pieces) // 2)
     assert r.optimal

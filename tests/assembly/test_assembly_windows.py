@@ -6,7 +6,7 @@ import random
 from pathlib import Path
 
 import pytest
-from assembly_checks import brute_force_windows, respects, windows_ok
+from assembly_checks import SALBP, brute_force_windows, respects, windows_ok
 
 from kitpipe.assembly.cpsat import solve_windows
 from kitpipe.assembly.formats import load_structure
@@ -19,7 +19,7 @@ from kitpipe.assembly.windows import (
     optimal_windows,
 )
 
-SALBP_FILES = sorted(Path("/work/shared/reference/assembly/salbp").iterdir())
+SALBP_FILES = sorted(SALBP.iterdir())
 
 
 def random_structure(rng: random.Random, n: int, density: float) -> Structure:
@@ -38,7 +38,7 @@ def edges_of(s: Structure) -> list[tuple[int, int]]:
 def test_every_algorithm_respects_every_precedence(path: Path, algorithm: str) -> None:
     s = load_structure(path)
     for k in (1, 2, 3, 5):
-        r = sequence(s, algorithm=algorithm, robots=k, time_limit_s=0.2)
+        r = sequence(s, algorithm=algorithm, robots=k, time_limit_s=0.1)
         assert respects(s, r.sequence), (algorithm, k)
         assert windows_ok(s, r.windows, k)
         assert [p for w in r.windows for p in w] == list(r.sequence)
