@@ -16,6 +16,10 @@ DB_HELP = (
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
+    parser.epilog = (
+        "--db default: sqlite:///kitpipe.db (a file kitpipe.db in the current folder). "
+        "Passwords in URLs are never shown."
+    )
     sub = parser.add_subparsers(dest="db_command", metavar="SUBCOMMAND", required=True)
     load = sub.add_parser("load", help="load a workstation file into the database (replacing it)")
     load.add_argument("workstation", help="NIST kitting XML, kitpipe OWL or NIST OWL file")

@@ -12,7 +12,7 @@ import re
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -49,8 +49,8 @@ class Backend:
     engine: Engine
     dialect: str  # "sqlite" | "mysql"
     shown: str  # the URL with the password masked
-    password: str | None
-    memory: bool
+    password: str | None = field(repr=False)
+    memory: bool = False
 
     def scrub(self, text: str) -> str:
         """The text with the password (if any) removed."""

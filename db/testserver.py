@@ -17,7 +17,7 @@ import tempfile
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from kitpipe.errors import DatabaseError
@@ -64,8 +64,8 @@ class Server:
     port: int
     socket: str
     user: str
-    password: str
-    datadir: str
+    password: str = field(repr=False)
+    datadir: str = ""
 
     def url(self, database: str) -> str:
         return f"mysql+pymysql://{self.user}:{self.password}@127.0.0.1:{self.port}/{database}"

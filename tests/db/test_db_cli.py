@@ -111,6 +111,11 @@ def test_wrong_credentials(
         assert "access denied" in err and server.password not in err
         assert main(["db", "load", str(INIT), "--db", wrong]) == 3
         _one_line_without("Wr0ngSecret", capsys)
+        from kitpipe.db import PoseDatabase
+
+        with PoseDatabase(url) as db:  # nothing shown of a database carries its password
+            shown = db.url + repr(db.backend) + repr(db.backend.engine) + str(db.backend.engine.url)
+            assert server.password not in shown
     finally:
         server.drop_database("kp_wrong_password")
 
