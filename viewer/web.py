@@ -235,6 +235,7 @@ class KittingViewer:
         port: int = 8080,
         speed: float = 1.0,
         dump_dir: str | Path = ".",
+        image_size: tuple[int, int] = (960, 600),
     ) -> None:
         import viser
 
@@ -253,6 +254,7 @@ class KittingViewer:
         self.pb = playback
         self.stage = stage_of(playback.step)
         self.dump_dir = Path(dump_dir)
+        self.image_size = image_size  # of the scene in saved images (d key)
         self._dumps = 0
         self._lock = threading.RLock()
         self._phase = 1
@@ -439,7 +441,9 @@ class KittingViewer:
             text = windows_text(self.pb.step, self._checks)
             path = self.dump_dir / f"kittingViewer_{self._dumps:04d}.ppm"
             self._dumps += 1
-        write_image(render_windows(render_image(scene), text), path)
+        width, height = self.image_size
+        image = render_image(scene, width=width, height=height)
+        write_image(render_windows(image, text), path)
         return path
 
     def dump_text(self) -> Path:

@@ -117,7 +117,7 @@ def test_a_port_in_use_is_a_clear_error(playback: Playback) -> None:
 
 
 def test_d_and_t_save_the_windows(playback: Playback, tmp_path) -> None:
-    viewer = KittingViewer(playback, port=0, speed=1000.0, dump_dir=tmp_path)
+    viewer = KittingViewer(playback, port=0, speed=1000.0, dump_dir=tmp_path, image_size=(320, 200))
     try:
         viewer.jump(2)
         image = viewer.dump_image()
@@ -126,7 +126,7 @@ def test_d_and_t_save_the_windows(playback: Playback, tmp_path) -> None:
         viewer.close()
     assert image.name == "kittingViewer_0000.ppm" and text.name == "kittingViewer_0001.txt"
     header = image.read_bytes()[:20]
-    assert header.startswith(b"P6\n1400 600\n255\n")  # the scene (960) and the windows (440)
+    assert header.startswith(b"P6\n760 200\n255\n")  # the scene (320) and the windows (440)
     content = text.read_text()
     assert "other commands executed: 2" in content  # InitCanon, SetLengthUnits
     assert 'SetLengthUnits("meter")' in content and "length units: meter" in content
