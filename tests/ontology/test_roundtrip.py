@@ -112,3 +112,40 @@ def test_other_rdfxml_is_read_through_rdflib() -> None:
     pretty = graph.serialize(format="pretty-xml").encode("utf-8")
     assert _read_plain_rdfxml(pretty, "pretty.owl") is None
     assert parse_owl_instances(pretty) == root
+
+
+def test_inspect_json_is_the_same_for_every_kind(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``kitpipe inspect --json`` on NIST's XML, NIST's OWL, and kitpipe's OWL and XML of it."""
+    import json
+
+    from kitpipe.cli import main
+
+    ws = load_workstation(NIST_FILES[2])
+    write_workstation(ws, tmp_path / "ours.owl")
+    write_workstation(ws, tmp_path / "ours.xml")
+    paths = [NIST_FILES[0], NIST_FILES[2], tmp_path / "ours.owl", tmp_path / "ours.xml"]
+    summaries = []
+    for path in paths:
+        assert main(["inspect", str(path), "--json"]) == 0
+        out, err = capsys.readouterr()
+        assert err == ""
+        summaries.append(json.loads(out))
+    assert all(s == summaries[0] for s in summaries)
+    # NIST's a2b1c1 workstation, counted by hand from kittingInstancesInit1.xml
+    expected_parts = {"stock_keeping_unit_part_a": 2, "stock_keeping_unit_part_b": 1,
+                      "stock_keeping_unit_part_c": 1}  # fmt: skip
+    assert summaries[0]["workstation"] == "kitting_workstation_1"
+    assert (summaries[0]["length_unit"], summaries[0]["angle_unit"]) == ("meter", "degree")
+    assert summaries[0]["weight_unit"] == "kilogram"
+    assert summaries[0]["objects"] == 23
+    assert summaries[0]["counts"]["Part"] == 4
+    assert summaries[0]["counts"]["PartsTrayWithParts"] == 3
+    assert summaries[0]["kit_designs"] == {
+        "kit_design_a2b1c1": {
+            "kit_tray_sku": "stock_keeping_unit_kit_tray",
+            "parts": expected_parts,
+        }
+    }
+    assert len(summaries[0]["skus"]) == 6
