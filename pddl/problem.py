@@ -73,12 +73,19 @@ class _World:
         self.goal = goal
         self.names = [o.name for o in ws.objects]
         self.solid = set(self.names)
+        self._of: dict[str, list[str]] = {}
+        self._container: dict[str, str | None] = {}
 
     def is_a(self, name: str, cls: str) -> bool:
         return name in self.solid and self.ws.is_a(name, cls)
 
     def container(self, name: str) -> str | None:
         """The first object up the RefObject chain that holds ``name`` for planning."""
+        if name not in self._container:
+            self._container[name] = self._find_container(name)
+        return self._container[name]
+
+    def _find_container(self, name: str) -> str | None:
         seen = {name}
         ref = self.ws.object(name).ref_object
         while ref is not None and ref not in seen and ref in self.solid:
@@ -96,7 +103,10 @@ class _World:
         return where if where is not None and self.is_a(where, "Robot") else None
 
     def of(self, cls: str) -> list[str]:
-        return [n for n in self.names if self.ws.is_a(n, cls)]
+        """The objects of a kitting class (and its subclasses), in workstation order."""
+        if cls not in self._of:
+            self._of[cls] = [n for n in self.names if self.ws.is_a(n, cls)]
+        return self._of[cls]
 
     def in_container(self, cls: str, container_cls: str) -> list[tuple[str, str]]:
         out = []

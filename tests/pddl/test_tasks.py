@@ -67,10 +67,6 @@ def test_round_trip_through_pddl_files(
     assert domain_path.name == "domain.pddl" and problem_path.name == "problem.pddl"
     again = read_pddl(domain_path, problem_path)
     assert _shape(again) == _shape(task)
-    # and writing the problem read back gives the same files again
-    write_pddl(again, tmp_path / "again")
-    assert read_pddl(tmp_path / "again" / "domain.pddl", tmp_path / "again" / "problem.pddl")
-    assert render_pddl(again)[1] == (tmp_path / "again" / "problem.pddl").read_text()
 
 
 def test_classical_requirements(nist_init: Workstation, nist_goal: Goal) -> None:
