@@ -73,6 +73,10 @@ def sequence(
     if robots < 1:
         raise SequencingError(f"the number of robots must be at least 1, not {robots}")
     graph = structure.graph
+    if graph.n == 0:  # nothing to place: the empty sequence, trivially optimal
+        return SequenceResult(
+            (), robots, (), 0, True, algorithm, 0.0, cost=0.0 if algorithm == "distance" else None
+        )
     start = time.perf_counter()
     status = "ok"
     cost: float | None = None

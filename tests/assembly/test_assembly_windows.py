@@ -9,7 +9,7 @@ import pytest
 from assembly_checks import SALBP, brute_force_windows, respects, windows_ok
 
 from kitpipe.assembly.cpsat import solve_windows
-from kitpipe.assembly.formats import load_structure
+from kitpipe.assembly.formats import load_structure, parse_in2
 from kitpipe.assembly.model import Piece, Structure
 from kitpipe.assembly.solve import ALGORITHMS, sequence
 from kitpipe.assembly.windows import (
@@ -108,3 +108,17 @@ def test_large_random_graph_two_robots_is_fast_and_valid() -> None:
     r = sequence(s, algorithm="optimal", robots=2)
     assert r.optimal and respects(s, r.sequence) and windows_ok(s, r.windows, 2)
     assert r.time_s < 5
+
+
+@pytest.mark.parametrize("algorithm", ALGORITHMS)
+def test_an_empty_structure(algorithm: str) -> None:
+    r = sequence(parse_in2("0\r\n-1,-1\r\n"), algorithm=algorithm)
+    assert r.sequence == () and r.windows == () and r.optimal
+
+
+@pytest.mark.parametrize("algorithm", [a for a in ALGORITHMS if a != "distance"])
+def test_more_robots_than_pieces_gives_the_levels(algorithm: str) -> None:
+    # with 100 robots every window is a level: the number of windows is the longest chain
+    s = load_structure(SALBP_FILES[0])
+    r = sequence(s, algorithm=algorithm, robots=100, time_limit_s=1)
+    assert r.num_windows == max(s.graph.depth) and respects(s, r.sequence)
