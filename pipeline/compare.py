@@ -309,11 +309,13 @@ def plot(rows: Sequence[Row], path: Path, *, size_label: str = "problem size") -
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     problems, planners = _order(rows)
     cells = summarise(rows)
-    fig, (ax_time, ax_len) = plt.subplots(1, 2, figsize=(11, 4.5))
-    for planner in planners:
+    fig, (ax_time, ax_len) = plt.subplots(1, 2, figsize=(12, 5))
+    markers = "osD^v<>pXh*"
+    for i, planner in enumerate(planners):
         points = [
             (size, cells[(name, planner)])
             for name, size in problems
@@ -321,19 +323,26 @@ def plot(rows: Sequence[Row], path: Path, *, size_label: str = "problem size") -
         ]
         if not points:
             continue
+        style = {"marker": markers[i % len(markers)], "label": planner, "alpha": 0.85}
         sizes = [max(s, 1) for s, _ in points]
-        ax_time.plot(sizes, [max(c.time_s or 0.0, 1e-3) for _, c in points], "o-", label=planner)
-        ax_len.plot(sizes, [c.length for _, c in points], "o-", label=planner)
+        ax_time.plot(sizes, [max(c.time_s or 0.0, 1e-3) for _, c in points], **style)
+        ax_len.plot(sizes, [c.length for _, c in points], **style)
+    ticks = sorted({max(size, 1) for _, size in problems})
     for ax, what in ((ax_time, "solve time (s)"), (ax_len, "plan length (steps)")):
         ax.set_xscale("log")
         ax.set_yscale("log")
+        ax.set_xticks(ticks, [str(t) for t in ticks])
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        ax.yaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
+        ax.yaxis.set_minor_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
         ax.set_xlabel(size_label)
         ax.set_ylabel(what)
+        ax.set_title(f"{what} against {size_label}", fontsize=10)
         ax.grid(True, which="both", alpha=0.3)
     handles, labels = ax_time.get_legend_handles_labels()
     if handles:
         fig.legend(handles, labels, loc="lower center", ncol=min(6, len(labels)), fontsize=8)
-    fig.tight_layout(rect=(0.0, 0.1 if handles else 0.0, 1.0, 1.0))
+    fig.tight_layout(rect=(0.0, 0.12 if handles else 0.0, 1.0, 1.0))
     fig.savefig(path, dpi=110)
     plt.close(fig)
 

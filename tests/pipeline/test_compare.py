@@ -127,3 +127,15 @@ def test_compare_usage_errors(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["compare", "a2b1c1", "--order", "kit_design_a2b1c1=one"]) == 2
     assert main(["compare", "--domain", "d.pddl", "--problem", "p", "--jobs", "0"]) == 2
     assert "error" in capsys.readouterr().err
+
+
+def test_jobs_are_plain_data_a_remote_worker_can_receive() -> None:
+    import pickle
+
+    jobs = make_jobs(
+        ["fast-downward"],
+        [problem_set("gripper-domain", "gripper-1ball")],
+        timeout_s=5,
+        memory_mb=512,
+    )
+    assert pickle.loads(pickle.dumps(jobs)) == jobs
