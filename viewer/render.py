@@ -72,18 +72,22 @@ def _basis(camera: Camera) -> tuple[NDArray[np.float64], ...]:
     return eye, right, up, forward
 
 
-def _triangles(scene: Scene) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Every triangle of the scene (n, 3, 3) and its colour (n, 3)."""
+def _triangles(
+    scene: Scene,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Every triangle of the scene (n, 3, 3), its colour (n, 3) and its box's centre (n, 3)."""
     tris: list[NDArray[np.float64]] = []
+    centres: list[NDArray[np.float64]] = []
     colors: list[tuple[int, int, int]] = []
     for body in scene.bodies:
         for piece in body.pieces:
             corners = np.array(world_box_corners(body, piece))
             tris.append(corners[_BOX_TRIANGLES])
+            centres.append(np.repeat(corners.mean(axis=0)[None, :], len(_BOX_TRIANGLES), axis=0))
             colors.extend([body.color] * len(_BOX_TRIANGLES))
     if not tris:
-        return np.zeros((0, 3, 3)), np.zeros((0, 3))
-    return np.concatenate(tris), np.array(colors, dtype=float)
+        return np.zeros((0, 3, 3)), np.zeros((0, 3)), np.zeros((0, 3))
+    return np.concatenate(tris), np.array(colors, dtype=float), np.concatenate(centres)
 
 
 def render_image(
@@ -161,7 +165,7 @@ def _draw_triangles(
     forward: NDArray[np.float64],
     focal: float,
 ) -> None:
-    tris, rgb = _triangles(scene)
+    tris, rgb, centres = _triangles(scene)
     if len(tris) == 0:
         return
     h, w = inv_depth.shape
@@ -169,13 +173,15 @@ def _draw_triangles(
     cam = np.stack([rel @ right, rel @ up, rel @ forward], axis=-1)  # (n, 3, 3)
     near = 1e-3
     keep = (cam[..., 2] > near).all(axis=1)
-    # flat shading, two-sided
+    # outward normals (every piece is a closed box); faces turned away are hidden: cull them
     normals = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
     lengths = np.linalg.norm(normals, axis=1)
     keep &= lengths > 1e-12
     normals = normals / np.where(lengths > 0, lengths, 1.0)[:, None]
-    facing = np.einsum("ij,ij->i", normals, tris[:, 0] - eye)
-    normals = np.where((facing > 0)[:, None], -normals, normals)
+    middle = tris.mean(axis=1)
+    inward = np.einsum("ij,ij->i", normals, middle - centres) < 0
+    normals = np.where(inward[:, None], -normals, normals)
+    keep &= np.einsum("ij,ij->i", normals, eye - middle) > 0
     shade = AMBIENT + (1 - AMBIENT) * np.clip(normals @ LIGHT, 0.0, 1.0)
     shaded = rgb * shade[:, None]
 
