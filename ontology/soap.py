@@ -330,17 +330,20 @@ def _arguments(
     expected: tuple[Parameter, ...],
     what: str,
 ) -> tuple[str, ...]:
+    refs = {
+        i: reader.ref(node, f"{prop_prefix}{i}", required=False)
+        for i in range(1, MAX_ARGUMENTS + 1)
+    }
+    given = sorted(i for i, ref in refs.items() if ref is not None)
+    if given != list(range(1, len(given) + 1)):
+        gap = next(i for i in range(1, MAX_ARGUMENTS + 1) if i not in given)
+        raise reader.fail(f"argument {gap} is missing ({prop_prefix}{gap})", node)
     args: list[str] = []
-    for i in range(1, MAX_ARGUMENTS + 1):
-        ref = reader.ref(node, f"{prop_prefix}{i}", required=False)
-        if ref is None:
-            break
-        if str(ref) not in param_names:
+    for i in given:
+        ref = str(refs[i])
+        if ref not in param_names:
             raise reader.fail(f"argument {i} is not a parameter of the action", node)
-        args.append(param_names[str(ref)])
-    extra = reader.ref(node, f"{prop_prefix}{len(args) + 2}", required=False) if args else None
-    if extra is not None:
-        raise reader.fail(f"argument {len(args) + 1} is missing", node)
+        args.append(param_names[ref])
     if len(args) != len(expected):
         raise reader.fail(f"{what} takes {len(expected)} arguments, got {len(args)}", node)
     for i, (arg, formal) in enumerate(zip(args, expected, strict=True), 1):

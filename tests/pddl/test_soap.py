@@ -120,6 +120,27 @@ def test_wrong_argument_count_names_the_statement() -> None:
     assert err.value.name is not None and err.value.name.startswith("attach_end_effector__")
 
 
+def test_a_missing_first_argument_is_named() -> None:
+    text = _broken(
+        '<soap:hasLiteral_Argument1 rdf:resource="https://kitpipe.dev/ontology/soap.owl#'
+        'take_kit_tray__kit_tray"/>',
+        "",
+    )
+    with pytest.raises(OntologyError, match=r"argument 1 is missing \(hasLiteral_Argument1\)"):
+        parse_soap_text(text)
+
+
+def test_an_argument_from_another_action_is_refused() -> None:
+    text = _broken(
+        '<soap:hasLiteral_Argument1 rdf:resource="https://kitpipe.dev/ontology/soap.owl#'
+        'take_kit_tray__kit_tray"/>',
+        '<soap:hasLiteral_Argument1 rdf:resource="https://kitpipe.dev/ontology/soap.owl#'
+        'place_kit_tray__kit_tray"/>',
+    )
+    with pytest.raises(OntologyError, match="argument 1 is not a parameter of the action"):
+        parse_soap_text(text)
+
+
 def test_argument_of_the_wrong_type_is_refused() -> None:
     # kit-tray-sku(?kit_tray, ?sku) given ?robot as its first argument
     text = _broken(
