@@ -455,13 +455,13 @@ def _individuals(doc: FunctionalDocument, source: str | Path) -> dict[str, _Indi
         elif head == "ObjectPropertyAssertion":
             prop_arg, subject, target = args
             if isinstance(prop_arg, Expr) and prop_arg.head == "ObjectInverseOf":
-                prop = _has_form(entity(prop_arg.args[0], axiom, "a property"), invert=True)
+                prop = entity(prop_arg.args[0], axiom, "a property")
                 subject, target = target, subject
             else:
                 prop = entity(prop_arg, axiom, "an object property")
-                if prop.startswith("hadBy"):
-                    prop = _has_form(prop, invert=False)
-                    subject, target = target, subject
+            if prop.startswith("hadBy"):
+                prop = _has_form(prop)
+                subject, target = target, subject
             obj = individual(target, axiom)
             individual(subject, axiom).assertions.append((prop, obj.name, axiom.line))
         elif head == "DataPropertyAssertion":
@@ -481,10 +481,8 @@ def _individuals(doc: FunctionalDocument, source: str | Path) -> dict[str, _Indi
     return found
 
 
-def _has_form(prop: str, *, invert: bool) -> str:
+def _has_form(prop: str) -> str:
     """The ``has<Class>_<Element>`` property a ``hadBy<Element>_<Class>`` property inverts."""
-    if invert:
-        return prop  # ObjectInverseOf(hasX_Y): the inversion is done by swapping the arguments
     element, _, cls = prop[len("hadBy") :].partition("_")
     return f"has{cls}_{element}" if cls else prop
 
@@ -505,7 +503,7 @@ class _Mapper:
         self.names: set[str] = set(individuals)
         self.lines: dict[str, int] = {}  # every name in the tree -> line in the OWL file
         self.element_lines: dict[tuple[str, str], int] = {}  # (individual, element) -> line
-        self.order = {name: i for i, name in enumerate(individuals)}
+        self.loose_bin_parts: list[str] = []  # parts of 2014 PartsBins, Objects in kitting.xsd
 
     def error(self, ind: _Individual, message: str, line: int | None = None) -> OntologyError:
         return OntologyError(message, path=self.source, line=line or ind.line, name=ind.name)
@@ -580,7 +578,18 @@ class _Mapper:
             self.fields[name] = self.collect(self.inds[name])
         root = self.root_name = roots[0]
         attach = self.attach_loose(root)
-        return self.build(root, frozenset(), extra=attach)
+        tree = self.build(root, frozenset(), extra=attach)
+        for name in self.cls:
+            if name not in self.lines:  # contained, but not reachable from the workstation
+                chain = [name]
+                while chain[-1] in self.container and self.container[chain[-1]][0] not in chain:
+                    chain.append(self.container[chain[-1]][0])
+                raise self.error(
+                    self.inds[name],
+                    "is not part of the workstation: contained in a cycle "
+                    + " <- ".join([*chain, self.container[chain[-1]][0]]),
+                )
+        return tree
 
     def collect(self, ind: _Individual) -> list[tuple[str, str | Literal, int]]:
         """The individual's (element, value, line), with nesting recorded for object fields."""
@@ -590,6 +599,10 @@ class _Mapper:
             element = self.element_of(ind, prop, line)
             if element is None:
                 continue
+            if element == "Name":  # a kitting.xsd Name property: the IRI already gives it
+                if isinstance(value, Literal) and value.value == ind.name:
+                    continue
+                raise self.error(ind, f"{prop} differs from the individual's name", line)
             fdef = self.fdef(cls, element)
             kind = fdef.kind if fdef is not None else ("data" if element == "PartQuantity" else "")
             if element in ("Part", "PartSkuName") and fdef is None:
@@ -686,8 +699,6 @@ class _Mapper:
         if name == self.root_name:
             node = self.add_bin_parts(node, seen)
         return node
-
-    loose_bin_parts: list[str]
 
     def add_bin_parts(self, root: Node, seen: frozenset[str]) -> Node:
         """Parts a 2014 PartsBin lists become Objects of the workstation (located by RefObject)."""
@@ -813,7 +824,6 @@ def parse_nist_owl(
     schema = schema or load_schema()
     doc = parse_functional_syntax(text, source=source)
     mapper = _Mapper(_individuals(doc, source), schema, source)
-    mapper.loose_bin_parts = []
     root = mapper.root()
     _validate_mapped(root, mapper, schema, source)
     return root

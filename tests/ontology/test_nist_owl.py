@@ -309,3 +309,34 @@ def test_a_bad_value_is_reported_at_its_assertion() -> None:
     assert info.value.name == "part_a_1_point"
     assert "'abc' is not a valid value of the atomic type 'xs:decimal'" in str(info.value)
     assert "/KittingWorkstation/Object[3]/Part[1]/PrimaryLocation/Point/X" in str(info.value)
+
+
+def test_a_containment_cycle_is_refused() -> None:
+    """Two work tables each on the other: neither is reachable from the workstation."""
+    text = nist_owl_text()
+    anchor = "ClassAssertion(:WorkTable :work_table_1)"
+    assert anchor in text
+    bad = text.replace(
+        anchor,
+        anchor + "\nClassAssertion(:WorkTable :work_table_2)\n"
+        "ObjectPropertyAssertion(:hasWorkTable_ObjectOnTable :work_table_2 :work_table_1)\n"
+        "ObjectPropertyAssertion(:hasWorkTable_ObjectOnTable :work_table_1 :work_table_2)",
+    )
+    with pytest.raises(OntologyError) as info:
+        parse_nist_owl(bad, source="bad.owl")
+    assert "contained in a cycle" in str(info.value)
+    assert info.value.name in ("work_table_1", "work_table_2")
+
+
+def test_a_kitting_xsd_name_property_must_agree_with_the_iri() -> None:
+    text = nist_owl_text()
+    anchor = "ClassAssertion(:Robot :robot_1)"
+    same = text.replace(
+        anchor, anchor + '\nDataPropertyAssertion(:hasSolidObject_Name :robot_1 "robot_1")'
+    )
+    assert parse(same) == load_workstation(INIT_OWL)
+    other = text.replace(
+        anchor, anchor + '\nDataPropertyAssertion(:hasSolidObject_Name :robot_1 "robot_9")'
+    )
+    with pytest.raises(OntologyError, match="differs from the individual's name"):
+        parse_nist_owl(other, source="bad.owl")
