@@ -171,6 +171,8 @@ class Simulator:
         self.message = ""  # error or warning of the last command
         self.robot_dirty = False  # the robot moved since its poses were last computed
         self._targets: dict[int, tuple[Pose, float, tuple[Vec3, Vec3, Vec3]]] = {}
+        # the axes the gripper's relative pose was last computed from (to skip recomputing it)
+        self._rel_axes: tuple[Vec3 | None, Vec3 | None] = (None, None)
         # the controlled pose
         w = self.world
         robot = w.things[w.robot]
@@ -535,9 +537,10 @@ class Simulator:
         else:
             self.time += max(self._trapezoid(quill_path, speed), rot_time)
         self.now, self.now_x, self.now_z = a, ax, az
-        if effector is not None:
+        if effector is not None and (ax is not self._rel_axes[0] or az is not self._rel_axes[1]):
             # the gripper's pose relative to the quill (whose Z axis is 0,0,-1)
             effector.rel = Frame((0.0, 0.0, 0.0), (ax[0], -ax[1], -ax[2]), (az[0], -az[1], -az[2]))
+            self._rel_axes = (ax, az)
         self.robot_dirty = True  # the quill's pose follows in _refresh_robot
         if errors:
             self.motion_errors += 1
@@ -801,16 +804,21 @@ class Simulator:
         tol = self.tolerance
         found: Thing | None = None
         offsets: Vec3 = (0.0, 0.0, 0.0)
-        for test, box, height in w.surface_candidates():
+        for test, box, height, reach in w.surface_candidates():
             pose = test.world
             p = pose.point
+            vi = x - p[0]
+            if vi > reach or vi < -reach:
+                continue
+            vj = y - p[1]
+            if vj > reach or vj < -reach:
+                continue
             if abs(p[2] + height - z) > tol or test is solid:
                 continue
             up = pose.z_axis
             if abs(up[0]) > TINYVAL or abs(up[1]) > TINYVAL or abs(up[2] - 1.0) > TINYVAL:
                 continue
             kind = test.kind
-            vi, vj = x - p[0], y - p[1]
             xi, xj = pose.x_axis[0], pose.x_axis[1]
             x_off = vi * xi + vj * xj
             y_off = xi * vj - vi * xj
@@ -893,6 +901,7 @@ class Simulator:
             effector.rel = Frame((0.0, 0.0, 0.0), effector.rel.x_axis, (z[0], z[1], -1.0))
             w.reparent(effector.name, holder.name)
             holder.holds = effector.name
+            self._rel_axes = (None, None)
             if not self.compat:
                 w.update_subtree(effector.name, holder.world)
             self.changer_open = True
@@ -923,6 +932,7 @@ class Simulator:
                 and effector.rel.z_axis == (0.0, 0.0, -1.0)
             ):
                 holder.holds = None
+                self._rel_axes = (None, None)
                 w.robot_effector = effector.name
                 w.reparent(effector.name, w.robot)
                 self.now = (self.now[0], self.now[1], self.now[2] - effector.length)

@@ -69,6 +69,7 @@ class Frame(NamedTuple):
 IDENTITY = Frame((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 0.0, 1.0))
 
 
+_new = tuple.__new__  # makes a Frame without the named tuple's Python-level constructor
 _X: Vec3 = (1.0, 0.0, 0.0)
 _Z: Vec3 = (0.0, 0.0, 1.0)
 _DOWN: Vec3 = (0.0, 0.0, -1.0)
@@ -81,11 +82,18 @@ def compose(parent: Frame, child: Frame) -> Frame:
         # exact shortcuts for the two usual orientations: upright, and pointing down
         p, c = parent.point, child.point
         if pz_axis == _Z:
-            return Frame((p[0] + c[0], p[1] + c[1], p[2] + c[2]), child.x_axis, child.z_axis)
+            return _new(
+                Frame, ((p[0] + c[0], p[1] + c[1], p[2] + c[2]), child.x_axis, child.z_axis)
+            )
         if pz_axis == _DOWN:
             x, z = child.x_axis, child.z_axis
-            return Frame(
-                (p[0] + c[0], p[1] - c[1], p[2] - c[2]), (x[0], -x[1], -x[2]), (z[0], -z[1], -z[2])
+            return _new(
+                Frame,
+                (
+                    (p[0] + c[0], p[1] - c[1], p[2] - c[2]),
+                    (x[0], -x[1], -x[2]),
+                    (z[0], -z[1], -z[2]),
+                ),
             )
     return _compose(parent, child)
 
@@ -233,7 +241,7 @@ class World:
         self.robot_effector = ws.robot_end_effector
         self._sorted: list[Thing] | None = None
         self._grip: list[tuple[Thing, Box]] | None = None
-        self._surfaces: list[tuple[Thing, Box, float]] | None = None
+        self._surfaces: list[tuple[Thing, Box, float, float]] | None = None
 
     # ------------------------------------------------------------------ poses
     def chain_pose(self, name: str) -> Frame:
@@ -276,8 +284,12 @@ class World:
                     self._grip.append((t, box))
         return self._grip
 
-    def surface_candidates(self) -> list[tuple[Thing, Box, float]]:
-        """What a released object may rest on, with the height of its upward surface."""
+    def surface_candidates(self) -> list[tuple[Thing, Box, float, float]]:
+        """What a released object may rest on: shape, height of its upward surface, and reach.
+
+        The reach (half the diagonal of the rectangle) bounds how far from the object's origin,
+        in X or in Y, a point on the surface can be.
+        """
         if self._surfaces is None:
             self._surfaces = []
             for t in self.sorted_things():
@@ -289,11 +301,12 @@ class World:
                     continue
                 if box is None:
                     continue
+                reach = math.hypot(box.length / 2.0, box.width / 2.0)
                 if t.kind in ("Part", "WorkTable"):
                     if box.has_top:
-                        self._surfaces.append((t, box, box.height))
+                        self._surfaces.append((t, box, box.height, reach))
                 elif not box.has_top:
-                    self._surfaces.append((t, box, 0.0))
+                    self._surfaces.append((t, box, 0.0, reach))
         return self._surfaces
 
     def add(self, thing: Thing) -> None:
