@@ -118,6 +118,16 @@ def tables(bt_limit: float, repeats: int) -> None:
         "sequences = complete sequences Backtracking+ enumerated (all valid ones when it finished);"
         " win = 2-robot windows; c = largest IHS bound used"
     )
+    s25 = paper_structures()["structure25"]
+    fixed_t, fixed = median_time(
+        partial(sequence, s25, algorithm="ihs", robots=2, bound=5), repeats
+    )
+    stats = dict(fixed.stats)
+    print(
+        f"IHS at the paper's bound 5 on 25 pieces: {fmt_s(fixed_t)}, "
+        f"{int(stats['iterations']) - 1} one-piece commits + 1 final search "
+        f"(paper: 20 iterations, 7.73 s), {fixed.num_windows} windows"
+    )
 
 
 def aims(repeats: int) -> None:
