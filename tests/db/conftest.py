@@ -13,13 +13,11 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from db_files import NIST_EXAMPLES
 
-from kitpipe.errors import DatabaseError, OntologyError
+from kitpipe.errors import DatabaseError
 from kitpipe.ontology import Workstation, load_workstation
 
-ROOT = Path(__file__).resolve().parents[2]
-NIST_EXAMPLES = ROOT.parent / "shared" / "reference" / "nist" / "examples"
-EXAMPLES = ROOT / "examples"
 BACKENDS = ("sqlite", "mariadb")
 _counter = itertools.count()
 
@@ -83,26 +81,6 @@ def db_url(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[str]:
 @pytest.fixture(params=BACKENDS)
 def backend(request: pytest.FixtureRequest) -> str:
     return str(request.param)
-
-
-def workstation_files() -> list[Path]:
-    """NIST's XML examples and every file in examples/ that load_workstation accepts."""
-    files = sorted(NIST_EXAMPLES.glob("kittingInstances*.xml"))
-    files += sorted(p for p in EXAMPLES.rglob("*") if p.suffix in (".xml", ".owl") and p.is_file())
-    return files
-
-
-_loaded: dict[Path, Workstation | None] = {}
-
-
-def loaded(path: Path) -> Workstation | None:
-    """The workstation of a file (cached), None if load_workstation does not accept it."""
-    if path not in _loaded:
-        try:
-            _loaded[path] = load_workstation(path)
-        except OntologyError:
-            _loaded[path] = None
-    return _loaded[path]
 
 
 @pytest.fixture(scope="session")

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from conftest import loaded, workstation_files
+from db_files import loaded, workstation_files
 
 from kitpipe.db import PoseDatabase
 from kitpipe.errors import OntologyError
