@@ -132,24 +132,25 @@ def _draw_floor(
 ) -> None:
     """The floor (z = 0) over the stage, with grid lines, traced per pixel."""
     h, w = inv_depth.shape
-    xs = ((np.arange(w) + 0.5 - w / 2) / focal).astype(np.float32)[None, :]
-    ys = ((h / 2 - (np.arange(h) + 0.5)) / focal).astype(np.float32)[:, None]
+    f32 = np.float32
+    e, r, u, f = (v.astype(f32) for v in (eye, right, up, forward))
+    xs = ((np.arange(w) + 0.5 - w / 2) / focal).astype(f32)[None, :]
+    ys = ((h / 2 - (np.arange(h) + 0.5)) / focal).astype(f32)[:, None]
     # ray directions, one component at a time (forward component 1 along the view axis)
-    rx = forward[0] + xs * right[0] + ys * up[0]
-    ry = forward[1] + xs * right[1] + ys * up[1]
-    rz = forward[2] + xs * right[2] + ys * up[2]
+    rz = f[2] + xs * r[2] + ys * u[2]
+    down = rz < f32(-1e-9)
     with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.where(rz < -1e-9, -eye[2] / rz, np.inf)
-    px = eye[0] + t * rx
-    py = eye[1] + t * ry
+        t = np.where(down, -e[2] / rz, f32(0.0))
+    px = e[0] + t * (f[0] + xs * r[0] + ys * u[0])
+    py = e[1] + t * (f[1] + xs * r[1] + ys * u[1])
     st = scene.stage
-    on = np.isfinite(t) & (px >= st.x_min) & (px <= st.x_max) & (py >= st.y_min) & (py <= st.y_max)
-    # line half-width: about one output pixel at the hit distance
-    half = np.where(on, t * np.sqrt(rx * rx + ry * ry + rz * rz) * (0.6 * ss / focal), 0.0)
-    step = st.grid_step
-    fx = np.abs(px / step - np.rint(px / step)) * step
-    fy = np.abs(py / step - np.rint(py / step)) * step
-    line = on & ((fx < half) | (fy < half))
+    on = down & (px >= st.x_min) & (px <= st.x_max) & (py >= st.y_min) & (py <= st.y_max)
+    # grid line half-width: about one output pixel at the hit distance (rays are ~unit length)
+    half = t * f32(0.6 * ss / focal)
+    inv_step = f32(1.0 / st.grid_step)
+    fx = np.abs(px * inv_step - np.rint(px * inv_step))
+    fy = np.abs(py * inv_step - np.rint(py * inv_step))
+    line = on & ((fx < half * inv_step) | (fy < half * inv_step))
     color[on] = FLOOR_COLOR
     color[line] = GRID_COLOR
     inv_depth[on] = 1.0 / t[on]  # depth along the forward axis: rays have forward component 1
