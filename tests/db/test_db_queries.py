@@ -214,3 +214,21 @@ def test_a_plan_reaches_nists_goal(db: PoseDatabase, nist_goal: Workstation) -> 
     from kitpipe.ontology.nist_xml import parse_kitting_xml, render_kitting_xml
 
     parse_kitting_xml(render_kitting_xml(ws.root).encode())
+
+
+def test_a_kit_made_where_no_kit_fits_goes_to_the_workstation(db: PoseDatabase) -> None:
+    """kit_tray_1 sits in a box of empty kit trays, whose fields take no Kit."""
+    from kitpipe.ontology.nist_xml import parse_kitting_xml, render_kitting_xml
+    from kitpipe.ontology.validate import check_workstation
+
+    before = db.world_pose("kit_tray_1")
+    kit = db.create_kit("kit_9", design="kit_design_a2b1c1", tray="kit_tray_1")
+    assert (kit.ref_object, kit.parent) == ("empty_kit_tray_box", "kitting_workstation_1")
+    assert kit.world == before == db.world_pose("kit_tray_1")
+    ws = check_workstation(db.workstation())
+    assert "kit_9" in [n.name for n in ws.root.all("Object")]
+    assert ws.node("kit_9").child("Tray") == ws.node("kit_tray_1")
+    assert ws.node("kit_9").text("Finished") == "false"
+    parse_kitting_xml(render_kitting_xml(ws.root).encode())  # valid against kitting.xsd
+    with pytest.raises(DatabaseError, match="already used"):
+        db.create_kit("kit_9", design="kit_design_a2b1c1", tray="kit_tray_1")
