@@ -266,10 +266,14 @@ class KittingViewer:
         self._handles: dict[str, Any] = {}  # scene node handles by node name
         self._placed: dict[str, object] = {}  # the pose last sent for each node
         self._stop = threading.Event()
-        self._setup_scene()
-        self._setup_gui()
-        self._show(build_scene(playback.step, self.stage))
-        self._refresh_panels()
+        try:
+            self._setup_scene()
+            self._setup_gui()
+            self._show(build_scene(playback.step, self.stage))
+            self._refresh_panels()
+        except BaseException:
+            self._stop_server()  # never leave a half-built server listening
+            raise
         self._thread = threading.Thread(target=self._loop, name="kitting-viewer", daemon=True)
         self._thread.start()
 
