@@ -105,6 +105,15 @@ def page(browser: Any, viewer: KittingViewer) -> Iterator[Any]:
     try:
         page.goto(viewer.url)
         page.wait_for_selector("#kv-status", state="attached", timeout=60_000)
+        # the keys are live once f (faster) reaches the viewer: 1000 doubles to the top, 1024
+        for _ in range(30):
+            page.keyboard.press("f")
+            deadline = time.monotonic() + 1.0
+            while viewer._speed != 1024.0 and time.monotonic() < deadline:
+                time.sleep(0.05)
+            if viewer._speed == 1024.0:
+                break
+        assert viewer._speed == 1024.0, "the f key never reached the viewer"
         yield page
     finally:
         page.close()
