@@ -201,12 +201,16 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
             )
         )
 
-    # changing station: a holder for every effector not on the robot
+    # changing station: a holder for every effector; the one of the effector on the robot is
+    # empty (so that the robot can put its effector down and take another)
     holders: list[tuple[str, Value]] = []
-    spare = [e for e in spec.effectors if not e.on_robot]
+    spare = list(spec.effectors)
     for i, e in enumerate(spare):
         hname = f"{e.name}_holder"
         x = (i - (len(spare) - 1) / 2) * 0.25
+        held: tuple[tuple[str, Value], ...] = (
+            () if e.on_robot else (("EndEffector", _effector(e, hname)),)
+        )
         holders.append(
             (
                 "EndEffectorHolders",
@@ -221,7 +225,7 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
                                 f"shape_{hname}", f"Shape of {hname}", 0.08, 0.08, 0.001, True
                             ),
                         ),
-                        ("EndEffector", _effector(e, hname)),
+                        *held,
                     ),
                 ),
             )
