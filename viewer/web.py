@@ -265,6 +265,7 @@ class KittingViewer:
         self._speed = max(MIN_SPEED, min(MAX_SPEED, speed))
         self._handles: dict[str, Any] = {}  # scene node handles by node name
         self._placed: dict[str, object] = {}  # the pose last sent for each node
+        self._label: Any = None  # the label of the goal object checked last
         self._stop = threading.Event()
         try:
             self._setup_scene()
@@ -394,6 +395,7 @@ class KittingViewer:
             self._phase = 2
         if len(self._checks) < len(self.pb.checks):
             self._checks = self.pb.checks[: len(self._checks) + 1]
+            self._label_check(self._checks[-1])
             if not quiet:
                 self._refresh_panels()
             return True
@@ -415,6 +417,7 @@ class KittingViewer:
             self._motion = None
             self._phase = 1
             self._checks = ()
+            self._label_check(None)
             self.pb.restart()
             self._show(build_scene(self.pb.step, self.stage))
             self._refresh_panels()
@@ -426,6 +429,7 @@ class KittingViewer:
             self._motion = None
             self._phase = 1
             self._checks = ()
+            self._label_check(None)
             step = self.pb.jump(index)
             self._show(build_scene(step, self.stage))
             self._refresh_panels()
@@ -463,6 +467,23 @@ class KittingViewer:
         return path
 
     # ---------------------------------------------------------------- drawing
+    def _label_check(self, check: Check | None) -> None:
+        """Mark the goal object just checked in the 3D view with its result."""
+        if self._label is not None:
+            self._label.remove()
+            self._label = None
+        body = self.pb.step.body(check.check.name) if check is not None else None
+        if check is None or body is None:
+            return
+        height = body.box.height if body.box is not None else 100.0
+        x, y, z = body.point
+        mark = "located correctly" if check.check.located else "NOT located correctly"
+        self._label = self.server.scene.add_label(
+            "/kv_check",
+            f"{check.index}. {check.check.name}: {mark}",
+            position=(x / 1000, y / 1000, (z + height) / 1000 + 0.05),
+        )
+
     def _metrics_html(self, step: Step) -> str:
         check = self._checks[-1] if self._checks else None
         return metrics_html(step, check, self._phase, self.pb.count, len(self.pb.checks))

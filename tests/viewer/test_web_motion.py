@@ -90,8 +90,14 @@ def test_phase_two_follows_the_last_command(playback: Playback) -> None:
         viewer.next()  # no command left: the first goal object is checked
         html = viewer._metrics.content
         assert 'data-phase="2"' in html and 'data-checked="1"' in html
+        # the object just checked is marked in the 3D view: empty_kit_tray_box comes first
+        label = viewer._label
+        assert label is not None and label.text == "1. empty_kit_tray_box: located correctly"
+        # it stands above the box: at (1.5, 1, 0.8 + 0.05) in kittingInstancesGoal1.xml
+        assert tuple(label.position) == pytest.approx((1.5, 1.0, 0.85))
         viewer.restart()
         assert playback.step.index == 0 and 'data-phase="1"' in viewer._metrics.content
+        assert viewer._label is None
     finally:
         viewer.close()
 
