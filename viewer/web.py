@@ -169,6 +169,11 @@ def command_html(step: Step, checks: tuple[Check, ...], executing: bool) -> str:
     if step.message:
         parts.append(f'<div id="kv-message">{html.escape(step.message)}</div>')
     if checks:
+        last = checks[-1]
+        parts.append(
+            f'<div id="kv-last-check"><b>goal object {last.index}</b>: '
+            f"{html.escape(last.check.message)}</div>"
+        )
         items = "".join(
             f'<li data-object="{html.escape(c.check.name)}" '
             f'data-located="{"true" if c.check.located else "false"}">'
