@@ -167,9 +167,11 @@ def main() -> None:
             Graph().parse(str(owl_path), format="xml")
 
         def model_and_checks() -> None:
+            from kitpipe.ontology.io import collector_paused
             from kitpipe.ontology.validate import check_workstation
 
-            check_workstation(Workstation(root, source="generated"))
+            with collector_paused():  # as load_workstation does
+                check_workstation(Workstation(root, source="generated"))
 
         baseline_runs = max(1, args.runs // 3)
         results = {
