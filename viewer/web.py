@@ -27,6 +27,7 @@ import socket
 import sys
 import threading
 import time
+import zlib
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -226,7 +227,11 @@ def serve(
 
 
 def _node(name: str) -> str:
-    return "/kv/" + re.sub(r"[^A-Za-z0-9_-]", "_", name)
+    """The scene node of an object: its name, made safe (and kept distinct) for viser's tree."""
+    safe = re.sub(r"[^A-Za-z0-9_-]", "_", name)
+    if safe != name and not name.startswith("robot/"):
+        safe += f"_{zlib.crc32(name.encode('utf-8')):08x}"
+    return "/kv/" + safe
 
 
 class KittingViewer:

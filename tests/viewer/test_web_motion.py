@@ -146,3 +146,12 @@ def test_jump_gives_the_state_stepping_gives(playback: Playback) -> None:
     for start, target in ((0, 10), (3, 10), (20, 9), (41, 41), (5, 99), (7, -3)):
         playback.jump(start)
         assert playback.jump(target) == steps[max(0, min(target, 41))]
+
+
+def test_scene_nodes_of_different_objects_stay_distinct() -> None:
+    from kitpipe.viewer.web import _node
+
+    names = ("part.a", "part_a", "part a", "part/a", "robot/quill")
+    nodes = [_node(n) for n in names]
+    assert len(set(nodes)) == len(names)
+    assert all(n.startswith("/kv/") and "/" not in n[4:] for n in nodes)
