@@ -77,6 +77,19 @@ class SceneBody:
     pieces: tuple[Piece, ...]
     color: Rgb
 
+    def turned(self, pivot: Vec3, delta: Matrix, to: Vec3) -> SceneBody:
+        """The body moved rigidly: turned by ``delta`` about ``pivot``, then ``pivot`` to ``to``."""
+        p = self.position
+        v = apply(delta, (p[0] - pivot[0], p[1] - pivot[1], p[2] - pivot[2]))
+        return SceneBody(
+            self.name,
+            self.kind,
+            (to[0] + v[0], to[1] + v[1], to[2] + v[2]),
+            matmul(delta, self.rotation),
+            self.pieces,
+            self.color,
+        )
+
     def moved(self, offset: Vec3) -> SceneBody:
         """The same body translated by ``offset`` (m)."""
         p = self.position
@@ -156,6 +169,44 @@ def quaternion_wxyz(rotation: Matrix) -> tuple[float, float, float, float]:
         q = ((m10 - m01) / s, (m02 + m20) / s, (m12 + m21) / s, 0.25 * s)
     n = math.sqrt(sum(c * c for c in q)) or 1.0
     return (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
+
+
+def matmul(a: Matrix, b: Matrix) -> Matrix:
+    """The product of two rotation matrices."""
+    cols = tuple(zip(*b, strict=True))
+    return tuple(
+        tuple(sum(x * y for x, y in zip(row, col, strict=True)) for col in cols) for row in a
+    )  # type: ignore[return-value]
+
+
+def transpose(a: Matrix) -> Matrix:
+    return tuple(tuple(row[i] for row in a) for i in range(3))  # type: ignore[return-value]
+
+
+def matrix_of(q: tuple[float, float, float, float]) -> Matrix:
+    """The rotation matrix of a unit quaternion (w, x, y, z)."""
+    w, x, y, z = q
+    return (
+        (1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)),
+        (2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)),
+        (2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)),
+    )
+
+
+def slerp(a: Matrix, b: Matrix, s: float) -> Matrix:
+    """The rotation a fraction ``s`` of the way from ``a`` to ``b`` (shortest arc)."""
+    qa, qb = quaternion_wxyz(a), quaternion_wxyz(b)
+    dot = sum(x * y for x, y in zip(qa, qb, strict=True))
+    if dot < 0:
+        qb, dot = (-qb[0], -qb[1], -qb[2], -qb[3]), -dot
+    if dot > 0.9995:
+        q = tuple(x + s * (y - x) for x, y in zip(qa, qb, strict=True))
+    else:
+        theta = math.acos(min(1.0, dot))
+        wa, wb = math.sin((1 - s) * theta), math.sin(s * theta)
+        q = tuple((wa * x + wb * y) / math.sin(theta) for x, y in zip(qa, qb, strict=True))
+    n = math.sqrt(sum(c * c for c in q))
+    return matrix_of((q[0] / n, q[1] / n, q[2] / n, q[3] / n))
 
 
 def box_pieces(box: Box) -> tuple[Piece, ...]:

@@ -45,13 +45,19 @@ from kitpipe.viewer.playback import (
     windows_text,
 )
 from kitpipe.viewer.scene import (
+    Matrix,
     Scene,
     SceneBody,
     Stage,
+    apply,
     build_scene,
+    matmul,
     quaternion_wxyz,
     robot_bodies,
+    rotation_of,
+    slerp,
     stage_of,
+    transpose,
 )
 from kitpipe.viewer.world import Vec3
 
@@ -92,24 +98,47 @@ class Motion:
             covered -= leg
         return path[-1]
 
+    def rotation_at(self, t: float) -> Matrix:
+        """The controlled frame's rotation ``t`` seconds into the command."""
+        a, b = self.before.robot, self.after.robot
+        end = rotation_of(b.x_axis, b.z_axis)
+        if (a.x_axis, a.z_axis) == (b.x_axis, b.z_axis) or self.duration_s <= 0:
+            return end
+        s = max(0.0, min(1.0, t / self.duration_s))
+        return slerp(rotation_of(a.x_axis, a.z_axis), end, s)
+
     def scene_at(self, stage: Stage, t: float) -> Scene:
-        """The scene ``t`` seconds into the command: the robot and what it carries have moved."""
+        """The scene ``t`` seconds into the command: the robot and what it carries have moved.
+
+        What the gripper carries moves rigidly with the controlled frame: along the path, and
+        turning from the start orientation to the commanded one.
+        """
         end = build_scene(self.after, stage)
         robot = self.after.robot
         point = self.controlled_at(t)
-        offset = tuple((point[i] - robot.controlled[i]) / 1000 for i in range(3))
-        if not any(offset):
+        rotation = self.rotation_at(t)
+        end_rotation = rotation_of(robot.x_axis, robot.z_axis)
+        if point == robot.controlled and rotation == end_rotation:
             return end
+        delta = matmul(rotation, transpose(end_rotation))
+        pivot = _m(robot.controlled)
+        to = _m(point)
         carried = set(robot.held)
         if robot.effector:
             carried.add(robot.effector)
-        quill = tuple(robot.quill[i] + offset[i] * 1000 for i in range(3))
-        bodies: list[SceneBody] = list(robot_bodies(stage, quill))
+        c = robot.controlled
+        quill = apply(delta, (robot.quill[0] - c[0], robot.quill[1] - c[1], robot.quill[2] - c[2]))
+        quill_mm = (point[0] + quill[0], point[1] + quill[1], point[2] + quill[2])
+        bodies: list[SceneBody] = list(robot_bodies(stage, quill_mm))
         for body in end.bodies:
             if body.kind == "Robot":
                 continue
-            bodies.append(body.moved(offset) if body.name in carried else body)
+            bodies.append(body.turned(pivot, delta, to) if body.name in carried else body)
         return Scene(stage, tuple(bodies))
+
+
+def _m(v: Vec3) -> Vec3:
+    return (v[0] / 1000, v[1] / 1000, v[2] / 1000)
 
 
 # ==================================================================== panel texts

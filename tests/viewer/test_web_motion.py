@@ -155,3 +155,52 @@ def test_scene_nodes_of_different_objects_stay_distinct() -> None:
     nodes = [_node(n) for n in names]
     assert len(set(nodes)) == len(names)
     assert all(n.startswith("/kv/") and "/" not in n[4:] for n in nodes)
+
+
+def _turning_program(tmp_path) -> Playback:
+    # commands1's first nine commands pick kit_tray_1 up; then lift it 1 m while the gripper
+    # turns a quarter turn about the vertical (X axis from 1,0,0 to 0,1,0)
+    head = COMMANDS.read_text().splitlines()[:11]
+    program = tmp_path / "turn.txt"
+    program.write_text(
+        "\n".join([*head, "MoveTo({{1.5,1,1}, {0,0,-1}, {0,1,0}})", "EndCanon(0)"]) + "\n"
+    )
+    return Playback(load_inputs(program, INIT, GOAL))
+
+
+def _axes(body) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    r = body.rotation
+    return (r[0][0], r[1][0], r[2][0]), (r[0][2], r[1][2], r[2][2])  # X and Z columns
+
+
+def test_carried_objects_turn_with_the_gripper(tmp_path) -> None:
+    playback = _turning_program(tmp_path)
+    before = playback.jump(9)
+    after = playback.advance()
+    assert after is not None and after.robot.x_axis == pytest.approx((0.0, 1.0, 0.0))
+    assert after.robot.held == ("kit_tray_1",)
+    motion = Motion(before, after, after.duration_s)
+    stage = stage_of(before)
+    half = motion.scene_at(stage, after.duration_s / 2)
+    gripper, tray = half.body("tray_gripper"), half.body("kit_tray_1")
+    assert gripper is not None and tray is not None
+    # halfway: X axis turned 45° about the vertical, the point halfway up
+    x, z = _axes(gripper)
+    assert x == pytest.approx((math.sqrt(0.5), math.sqrt(0.5), 0.0), abs=1e-9)
+    assert abs(z[2]) == pytest.approx(1.0)
+    assert tray.position == pytest.approx((1.5, 1.0, 0.50005), abs=1e-9)
+
+    # the tray keeps its place in the gripper's frame all along
+    def in_gripper(scene) -> list[float]:
+        g, t = scene.body("tray_gripper"), scene.body("kit_tray_1")
+        return [
+            sum(g.rotation[k][i] * t.rotation[k][j] for k in range(3))
+            for i in range(3)
+            for j in range(3)
+        ]
+
+    end = motion.scene_at(stage, after.duration_s)
+    assert in_gripper(half) == pytest.approx(in_gripper(end), abs=1e-9)
+    # the quill stays above the cup while it turns about the vertical
+    quill = half.body("robot/quill")
+    assert quill is not None and quill.position[:2] == pytest.approx((1.5, 1.0))
