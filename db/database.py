@@ -136,8 +136,8 @@ class PoseDatabase:
             mysql = self.backend.dialect == "mysql"
             if not mysql:
                 self._prepare_tables(conn)
-            else:  # every row is replaced by a consistent set: no per-row foreign key checks
-                conn.exec_driver_sql("SET SESSION foreign_key_checks = 0")
+            else:  # every row is replaced by a checked, consistent set: no per-row checks
+                conn.exec_driver_sql("SET SESSION foreign_key_checks = 0, unique_checks = 0")
             try:
                 for table in reversed(mapping.metadata.sorted_tables):
                     conn.execute(table.delete())
@@ -146,7 +146,7 @@ class PoseDatabase:
                         progress(done, total)
             finally:
                 if mysql:
-                    conn.exec_driver_sql("SET SESSION foreign_key_checks = 1")
+                    conn.exec_driver_sql("SET SESSION foreign_key_checks = 1, unique_checks = 1")
             return total
 
         count = in_transaction(self.backend, work, bulk=True)
