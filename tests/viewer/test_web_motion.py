@@ -8,6 +8,7 @@ import time
 
 import pytest
 
+from kitpipe.cli import main
 from kitpipe.errors import ViewerError
 from kitpipe.viewer.playback import Playback, load_inputs
 from kitpipe.viewer.scene import stage_of
@@ -120,6 +121,8 @@ def test_a_port_in_use_is_a_clear_error(playback: Playback) -> None:
             check_port_free("127.0.0.1", port)
         with pytest.raises(ViewerError, match="already in use"):
             KittingViewer(playback, port=port)
+        inputs = ["--commands", str(COMMANDS), "--init", str(INIT), "--goal", str(GOAL)]
+        assert main(["view", *inputs, "--port", str(port)]) == 3
 
 
 def test_d_and_t_save_the_windows(playback: Playback, tmp_path) -> None:
