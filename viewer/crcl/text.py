@@ -288,6 +288,11 @@ def _compat_line(raw: str, number: int, lines: _Lines, poses: _PoseCache) -> Com
     def prefix_of(name: str) -> bool:
         return name[:n] == word
 
+    if word == "MoveThroughTo":  # no command name before it in the search starts so
+        start = _C_THROUGH_START.match(raw)
+        if start is not None:
+            return _compat_through(raw, start.end(), number, lines, poses)
+
     for name in ("CloseGripper", "CloseToolChanger"):
         if prefix_of(name) and _C_NOARG.match(rest):
             return _NOARG[name](line=number)
