@@ -87,8 +87,9 @@ _C_POSE_AT = re.compile(rf"\s*{_POSE}\s*")
 _C_THROUGH_END = re.compile(rf"\}}\s*,\s*({_INT})")
 
 
-def _pose(groups: tuple[str | None, ...], start: int = 0) -> Pose:
-    v = [float(g) for g in groups[start : start + 9] if g is not None]
+def _pose(groups: tuple[str | None, ...]) -> Pose:
+    """The pose of the nine numbers a pose pattern matched (point, Z axis, X axis)."""
+    v = list(map(float, groups[:9]))  # type: ignore[arg-type]
     return Pose((v[0], v[1], v[2]), (v[3], v[4], v[5]), (v[6], v[7], v[8]))
 
 
