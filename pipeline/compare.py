@@ -2,10 +2,10 @@
 
 The unit of work is a :class:`Job`, plain data, and :func:`run_job` is a top-level function,
 so a backend can run jobs anywhere that can import kitpipe: :class:`LocalBackend` runs them
-from a pool of threads, each watching its own planner child process; a cluster backend
-submits the same ``run_job`` to remote workers. A job whose run fails in the backend
-(a worker that dies) becomes a row with status ``planner_error`` and the reason; the rest of
-the table still completes.
+from a pool of threads, each watching its own planner child process; :class:`DaskBackend`
+submits the same ``run_job`` to the workers of a Dask distributed cluster. A job whose run
+fails in the backend (a worker that dies) becomes a row with status ``planner_error`` and
+the reason; the rest of the table still completes.
 """
 
 from __future__ import annotations
@@ -14,12 +14,14 @@ import csv
 import io
 import statistics
 import sys
+import uuid
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Protocol
 
+from kitpipe.errors import PlannerError
 from kitpipe.pipeline import registry
 from kitpipe.pipeline.results import PlanResult, Status
 from kitpipe.pipeline.solve import PddlProblem, run_spec, unsupported_result
@@ -40,10 +42,15 @@ class ProblemSet:
 
 @dataclass(frozen=True)
 class Job:
-    """One planner run: which planner, which problem (as text), which repeat, which limits."""
+    """One planner run: which planner, which problem (as text), which repeat, which limits.
+
+    The planner's spec travels with the job, so that a worker runs exactly the planner the
+    caller chose without looking it up (and without importing every engine to do so).
+    """
 
     index: int
     planner: str
+    spec: registry.PlannerSpec
     problem_name: str
     size: int
     repeat: int
@@ -114,7 +121,9 @@ def choose_variant(spec: registry.PlannerSpec, variants: Mapping[str, PddlProble
 
 def run_job(job: Job) -> PlanResult:
     """Run one job (in whatever process a backend chose): refused, or run isolated."""
-    spec = registry.get_planner(job.planner)
+    spec = job.spec
+    if not spec.available:
+        raise PlannerError(f"planner {spec.name} is not available: {spec.reason}", name=spec.name)
     refused = unsupported_result(spec, job.problem)
     if refused is not None:
         return refused
@@ -144,6 +153,45 @@ class LocalBackend:
                 yield futures[future], (error if error is not None else future.result())
 
 
+class DaskBackend:
+    """Runs jobs on an existing Dask distributed cluster (``tcp://HOST:PORT``).
+
+    Each job is one task (``run_job``), which starts its planner child process on the worker
+    that runs it. A task whose workers keep dying fails with Dask's ``KilledWorker``: that job
+    becomes a ``planner_error`` row, the others complete.
+    """
+
+    def __init__(self, address: str, *, connect_timeout_s: float = 20.0) -> None:
+        self.address = address
+        self.connect_timeout_s = connect_timeout_s
+
+    def run(self, jobs: Sequence[Job]) -> Iterator[tuple[Job, PlanResult | BaseException]]:
+        try:
+            from distributed import Client, as_completed
+        except ImportError as exc:
+            raise PlannerError(
+                "a cluster needs Dask distributed: pip install 'kitpipe[cluster]'"
+            ) from exc
+        try:
+            client = Client(self.address, timeout=self.connect_timeout_s)
+        except (OSError, TimeoutError) as exc:
+            raise PlannerError(f"cannot reach the Dask cluster at {self.address}: {exc}") from exc
+        try:
+            batch = uuid.uuid4().hex[:8]
+            futures = {
+                client.submit(run_job, job, pure=False, key=f"kitpipe-{batch}-{job.index}"): job
+                for job in jobs
+            }
+            for future in as_completed(futures):
+                job = futures[future]
+                try:
+                    yield job, future.result()
+                except Exception as exc:  # a dead worker, a lost task: a row, not the end
+                    yield job, exc
+        finally:
+            client.close()
+
+
 # --- the comparison -------------------------------------------------------------------------
 
 
@@ -166,6 +214,7 @@ def make_jobs(
                     Job(
                         index=len(jobs),
                         planner=spec.name,
+                        spec=spec,
                         problem_name=problem_set.name,
                         size=problem_set.size,
                         repeat=repeat,

@@ -2,6 +2,7 @@
 
     kitpipe compare WORKSTATION --order DESIGN=1,2,5,10 [--planners a,b] [--jobs N] [--out DIR]
     kitpipe compare --domain FILE --problem FILE [FILE ...] [--planners a,b] ...
+    kitpipe compare ... --cluster tcp://HOST:PORT      # on a Dask distributed cluster
 
 Kitting problems are generated for each number of kits, in every PDDL variant a chosen
 planner takes; PDDL files are given to every planner as they are. Writes ``compare.csv``,
@@ -37,6 +38,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--timeout", type=float, default=60.0, metavar="S", help="limit per run")
     parser.add_argument("--memory", type=int, default=4096, metavar="MB", help="memory per run")
     parser.add_argument("--jobs", type=int, default=1, metavar="N", help="runs in parallel")
+    parser.add_argument(
+        "--cluster",
+        metavar="tcp://HOST:PORT",
+        help="run on this Dask distributed cluster instead of here (--jobs is then ignored)",
+    )
     parser.add_argument("--out", default="compare", metavar="DIR", help="where to write results")
     parser.add_argument("--json", action="store_true", help="print the rows as JSON")
 
@@ -78,6 +84,8 @@ def run(args: argparse.Namespace) -> int:
     from kitpipe.cli import EXIT_OK, print_json
     from kitpipe.pipeline import registry
     from kitpipe.pipeline.compare import (
+        Backend,
+        DaskBackend,
         LocalBackend,
         ProblemSet,
         ProgressBar,
@@ -124,7 +132,8 @@ def run(args: argparse.Namespace) -> int:
         timeout_s=args.timeout,
         memory_mb=args.memory,
     )
-    rows = compare(jobs, backend=LocalBackend(args.jobs), progress=ProgressBar())
+    backend: Backend = DaskBackend(args.cluster) if args.cluster else LocalBackend(args.jobs)
+    rows = compare(jobs, backend=backend, progress=ProgressBar())
     paths = write_reports(rows, Path(args.out), size_label=size_label)
     if args.json:
         print_json(

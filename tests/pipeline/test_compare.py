@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 from pathlib import Path
 
@@ -48,7 +49,7 @@ def test_every_planner_package_solves_gripper_and_numeric_goes_where_it_can(
     counter = problem_set("counter-domain", "counter-3")
     jobs = make_jobs(EVERY_PACKAGE, [gripper], timeout_s=30, memory_mb=4096)
     jobs += make_jobs(["fast-downward", "enhsp"], [counter], timeout_s=30, memory_mb=4096)
-    jobs = [j.__class__(**{**j.__dict__, "index": i}) for i, j in enumerate(jobs)]
+    jobs = [dataclasses.replace(j, index=i) for i, j in enumerate(jobs)]
     seen: list[int] = []
     rows = compare(
         jobs, backend=LocalBackend(2), progress=lambda done, total, row: seen.append(done)
@@ -91,18 +92,22 @@ def test_repeats_are_summarised_by_their_median() -> None:
     assert render_csv(rows).count("\n") == 6
 
 
-def test_a_job_that_fails_in_the_runner_is_a_row_and_the_rest_completes(tmp_path: Path) -> None:
-    registry.register_planner("vanishing", "pipeline_test_planners:HandPlanner")
-    jobs = make_jobs(
-        ["vanishing", "fast-downward"],
-        [problem_set("gripper-domain", "gripper-1ball")],
-        timeout_s=20,
-        memory_mb=4096,
-    )
-    registry.unregister_planner("vanishing")  # gone before its job runs
+def test_a_job_that_fails_in_the_runner_is_a_row_and_the_rest_completes() -> None:
+    # A planner that cannot run where its job runs (a worker without Java for ENHSP, say).
+    registry.register_planner("licensed", "pipeline_test_planners:UnavailablePlanner")
+    try:
+        jobs = make_jobs(
+            ["licensed", "fast-downward"],
+            [problem_set("gripper-domain", "gripper-1ball")],
+            timeout_s=20,
+            memory_mb=4096,
+        )
+    finally:
+        registry.unregister_planner("licensed")
     rows = compare(jobs, backend=LocalBackend(2))
-    assert [r.planner for r in rows] == ["vanishing", "fast-downward"]
+    assert [r.planner for r in rows] == ["licensed", "fast-downward"]
     assert rows[0].status == "planner_error" and "job failed" in rows[0].message
+    assert "needs a licence server" in rows[0].message
     assert rows[1].status == "solved" and rows[1].length >= 3
 
 
@@ -139,3 +144,29 @@ def test_jobs_are_plain_data_a_remote_worker_can_receive() -> None:
         memory_mb=512,
     )
     assert pickle.loads(pickle.dumps(jobs)) == jobs
+
+
+def test_a_dask_cluster_of_worker_processes_gives_the_local_results() -> None:
+    from distributed import LocalCluster
+
+    from kitpipe.pipeline.compare import DaskBackend
+
+    problems = [
+        problem_set("gripper-domain", "gripper-1ball"),
+        problem_set("gripper-domain", "gripper-unsolvable"),
+    ]
+    jobs = make_jobs(["fast-downward-opt"], problems, timeout_s=20, memory_mb=4096)
+    local = compare(jobs, backend=LocalBackend(2))
+    with LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
+        remote = compare(jobs, backend=DaskBackend(cluster.scheduler_address))
+
+    def outcome(rows: list) -> list[tuple[str, str, int, bool]]:
+        return [(r.problem, r.status, r.length, r.valid) for r in rows]
+
+    assert outcome(remote) == outcome(local)
+    assert outcome(local) == [
+        ("gripper-1ball", "solved_optimally", 3, True),
+        ("gripper-unsolvable", "unsolvable", 0, False),
+    ]
