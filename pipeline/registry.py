@@ -38,6 +38,7 @@ BUILTIN_PLANNERS: dict[str, str] = {
     "assembly-backtracking": "kitpipe.assembly.planners:BacktrackingPlanner",
     "assembly-astar": "kitpipe.assembly.planners:AstarPlanner",
     "assembly-optimal": "kitpipe.assembly.planners:OptimalPlanner",
+    "kitting": "kitpipe.pipeline.kitting_planner:KittingPlanner",
 }
 
 ORIGIN_UP = "unified-planning"

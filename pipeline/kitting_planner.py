@@ -1,0 +1,702 @@
+"""The built-in kitting planner: plans of SOAP kitting problems built from their structure.
+
+It reads a generated kitting problem (classical or counted variant) from its unified-planning
+Problem: robots, end effectors and holders, kit trays, work tables, parts (or counted stock),
+and the goal's kits. Kits are independent given the end effector in hand, so the plan is a
+sequence of *phases*, each with one end effector: a tray phase (finished kits to their boxes,
+new kit trays onto the freed work tables) followed by the fewest part phases that fill the
+kits on the tables. With several work tables, kits are built in batches, one kit per table,
+so that one change of end effector serves a whole batch. Within a phase, parts are taken in
+an order that respects placement precedences (a part resting on another after it) and, when
+world positions are known, goes to the nearest part next.
+
+Without a workstation it plans from the PDDL alone (positions unknown: the problem's order;
+no precedences: the PDDL does not state them). ``plan_task(task, workstation=ws, goal=goal)``
+adds both from the workstation (positions of parts, tables and holders; precedences from
+:func:`kitpipe.assembly.kits.kit_structure`).
+
+A goal the problem's facts make unreachable (a part in no vessel, a SKU no end effector
+handles, no empty holder to change the end effector, too few parts in stock, ...) is
+``unsolvable`` with the reason; a problem that is not such a kitting problem is
+``unsupported``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import deque
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+from kitpipe.pipeline.results import PlannerOutput, Status, Step
+
+Point = tuple[float, float, float]
+Fact = tuple[str, ...]
+
+_KITTING_ACTIONS = frozenset(
+    (
+        "take-kit-tray",
+        "place-kit-tray",
+        "create-kit",
+        "take-kit",
+        "place-kit",
+        "look-for-part",
+        "take-part",
+        "place-part",
+        "attach-end-effector",
+        "detach-end-effector",
+    )
+)
+
+
+class _Refusal(Exception):
+    """Why no plan is returned: ``status`` is unsolvable (proven) or unsupported."""
+
+    def __init__(self, status: Status, message: str) -> None:
+        super().__init__(message)
+        self.status = status
+        self.message = message
+
+
+def _unsolvable(message: str) -> _Refusal:
+    return _Refusal(Status.UNSOLVABLE, message)
+
+
+def _unsupported(message: str) -> _Refusal:
+    return _Refusal(Status.UNSUPPORTED, message)
+
+
+@dataclass(frozen=True)
+class KittingHints:
+    """What the PDDL does not say: world positions and placement precedences.
+
+    ``positions``: PDDL symbol -> world point (parts, vessels, work tables, holders, boxes).
+    ``place_offsets``: (kit symbol, target symbol) -> offset of the target's slot from the
+    work table, where a target is a part (classical) or a slot (counted).
+    ``precedences``: (kit symbol, before target, after target): ``after`` rests on ``before``.
+    """
+
+    positions: Mapping[str, Point] = field(default_factory=dict)
+    place_offsets: Mapping[tuple[str, str], Point] = field(default_factory=dict)
+    precedences: tuple[tuple[str, str, str], ...] = ()
+
+
+@dataclass(frozen=True)
+class KittingPlan:
+    """A plan in the problem's PDDL symbols, with what the planner counted."""
+
+    steps: tuple[Step, ...]
+    kits: int
+    batches: int
+    effector_changes: int
+    time_s: float
+
+
+# --- reading the problem ---------------------------------------------------------------------
+
+
+def problem_facts(problem: Any) -> tuple[set[Fact], list[Fact], dict[str, tuple[str, ...]]]:
+    """(true initial facts, goal facts, action -> parameter names) of a unified-planning problem.
+
+    Facts are (predicate, argument symbols...). Refuses goals that are not a conjunction of
+    positive facts.
+    """
+    init: set[Fact] = set()
+    for fluent, value in problem.explicit_initial_values.items():
+        if value.is_true():
+            init.add((fluent.fluent().name, *(a.object().name for a in fluent.args)))
+    goals: list[Fact] = []
+    pending = list(problem.goals)
+    while pending:
+        node = pending.pop(0)
+        if node.is_and():
+            pending[:0] = list(node.args)
+        elif node.is_fluent_exp() and all(a.is_object_exp() for a in node.args):
+            goals.append((node.fluent().name, *(a.object().name for a in node.args)))
+        elif node.is_true():
+            continue
+        else:
+            raise _unsupported(f"the goal {node} is not a conjunction of positive facts")
+    params = {a.name: tuple(p.name for p in a.parameters) for a in problem.actions}
+    return init, goals, params
+
+
+@dataclass
+class _Item:
+    """One part to put into a kit: ``target`` is the part (classical) or the slot (counted)."""
+
+    kit: str
+    target: str
+    sku: str
+    vessel: str
+    preds: list[int] = field(default_factory=list)  # indices of items of the same batch
+
+
+@dataclass
+class _Kit:
+    name: str
+    tray: str  # "" when the kit already exists
+    box: str  # "" when the goal leaves it on its table
+    table: str  # its table when it already stands on one
+    items: list[_Item] = field(default_factory=list)
+
+
+class _Problem:
+    """The kitting structure of a problem: what the robot can use and what the goal asks."""
+
+    def __init__(self, init: set[Fact], goals: list[Fact], params: dict[str, tuple[str, ...]]):
+        missing = sorted(_KITTING_ACTIONS - set(params))
+        if missing:
+            raise _unsupported(f"not a SOAP kitting problem (no action {missing[0]})")
+        self.params = params
+        self.counted = "vessel-stock" in {f[0] for f in init} or "slot-sku" in {f[0] for f in init}
+        by: dict[str, list[Fact]] = {}
+        for fact in init:
+            by.setdefault(fact[0], []).append(fact)
+        for facts in by.values():
+            facts.sort()
+        self.init = init
+
+        def args(pred: str) -> list[tuple[str, ...]]:
+            return [f[1:] for f in by.get(pred, [])]
+
+        robots = sorted(
+            {a[0] for a in args("robot-empty")}
+            | {a[0] for a in args("robot-with-end-effector")}
+            | {a[0] for a in args("robot-without-end-effector")}
+        )
+        if not robots:
+            raise _unsupported("the problem has no robot")
+        self.robot = robots[0]
+        if ("robot-empty", self.robot) not in init:
+            raise _unsupported(f"robot {self.robot} does not start with empty hands")
+        held = [a[1] for a in args("robot-with-end-effector") if a[0] == self.robot]
+        self.effector: str | None = held[0] if held else None
+        self.handles: dict[str, set[str]] = {}
+        for eff, sku in args("end-effector-handles-sku"):
+            self.handles.setdefault(eff, set()).add(sku)
+        self.holder_of = {e: h for e, h in args("end-effector-location-holder")}
+        self.empty_holders = [h for (h,) in args("holder-empty")]
+        # effectors the robot can have: its own and those in holders
+        usable = set(self.holder_of) | ({self.effector} if self.effector else set())
+        if self.effector is not None and not self.empty_holders:
+            usable = {self.effector}  # it can never put its effector down
+            self.no_change = (
+                f"robot {self.robot} cannot put {self.effector} down: no holder is empty"
+            )
+        else:
+            self.no_change = ""
+        self.usable = sorted(usable)
+        self.tray_box = {t: b for t, b in args("kit-tray-location-box")}
+        self.tray_sku = {t: s for t, s in args("kit-tray-sku")}
+        self.empty_tables = [t for (t,) in args("work-table-empty")]
+        self.kit_table = {k: t for k, t in args("kit-location-work-table")}
+        self.kit_tray = {k: t for k, t in args("kit-has-kit-tray")}
+        self.not_created = {k for (k,) in args("kit-not-created")}
+        self.part_vessel = {p: v for p, v in args("part-location-vessel")}
+        self.part_sku = {p: s for p, s in args("part-sku")}
+        self.part_kit = {(p, k) for p, k in args("part-location-kit")}
+        self.slot_sku = {s: k for s, k in args("slot-sku")}
+        self.slot_source = {(k, s): v for k, s, v in args("kit-slot-source")}
+        self.slot_empty = {(k, s) for k, s in args("kit-slot-empty")}
+        self.stock = {(v, s): c for v, s, c in args("vessel-stock")}
+        self.less = {hi: lo for lo, hi in args("count-next")}
+        self.kits = self._goal_kits(goals)
+
+    def _goal_kits(self, goals: list[Fact]) -> list[_Kit]:
+        """The kits the goal asks for, each with its tray, box and parts; unreachable -> raise."""
+        boxes: dict[str, str] = {}
+        trays: dict[str, str] = {}
+        parts: dict[str, list[_Item]] = {}
+        order: list[str] = []
+        wanted_part: dict[str, str] = {}
+        for fact in goals:
+            if fact in self.init:
+                continue  # already true; the plan never undoes such a fact of a goal kit
+            pred, *a = fact
+            kit = (
+                a[0]
+                if pred in ("kit-location-box", "kit-has-kit-tray", "kit-slot-filled")
+                else (a[1] if pred == "part-location-kit" else "")
+            )
+            if not kit:
+                raise _unsupported(f"the goal fact ({' '.join(fact)}) is not about a kit")
+            if kit not in order:
+                order.append(kit)
+            if pred == "kit-location-box":
+                boxes[kit] = a[1]
+            elif pred == "kit-has-kit-tray":
+                trays[kit] = a[1]
+            elif pred == "part-location-kit":
+                parts.setdefault(kit, []).append(self._part_item(a[0], kit, wanted_part))
+            else:
+                parts.setdefault(kit, []).append(self._slot_item(kit, a[1]))
+        self._check_stock([i for items in parts.values() for i in items])
+        kits = [self._kit(k, trays.get(k, ""), boxes.get(k, ""), parts.get(k, [])) for k in order]
+        taken = {k.tray for k in kits if k.tray}
+        free = [t for t in self.tray_box if t not in taken]
+        for made in kits:
+            if made.tray == "?":
+                if not free:
+                    raise _unsolvable(f"no kit tray is left in a box to make kit {made.name} from")
+                made.tray = free.pop(0)
+        return kits
+
+    def _part_item(self, part: str, kit: str, wanted: dict[str, str]) -> _Item:
+        if part in wanted:
+            raise _unsolvable(f"part {part} is wanted in two kits ({wanted[part]} and {kit})")
+        wanted[part] = kit
+        if part not in self.part_vessel:
+            raise _unsolvable(f"part {part} lies in no parts vessel (no action puts it in one)")
+        sku = self.part_sku.get(part)
+        if sku is None:
+            raise _unsolvable(f"part {part} has no SKU, so no end effector can look for it")
+        return _Item(kit, part, sku, self.part_vessel[part])
+
+    def _slot_item(self, kit: str, slot: str) -> _Item:
+        if (kit, slot) not in self.slot_empty:
+            raise _unsolvable(f"slot {slot} of kit {kit} is not an empty slot of that kit")
+        vessel = self.slot_source.get((kit, slot))
+        sku = self.slot_sku.get(slot)
+        if vessel is None or sku is None:
+            raise _unsolvable(f"slot {slot} of kit {kit} has no source vessel or no SKU")
+        return _Item(kit, slot, sku, vessel)
+
+    def _check_stock(self, items: list[_Item]) -> None:
+        """Every SKU handled by a usable effector; enough stock in every counted vessel."""
+        for item in items:
+            if not any(item.sku in self.handles.get(e, ()) for e in self.usable):
+                reason = self.no_change or f"no end effector the robot can use handles {item.sku}"
+                raise _unsolvable(f"{item.target} ({item.sku}) cannot be picked: {reason}")
+        if not self.counted:
+            return
+        need: dict[tuple[str, str], int] = {}
+        for item in items:
+            need[(item.vessel, item.sku)] = need.get((item.vessel, item.sku), 0) + 1
+        for (vessel, sku), n in sorted(need.items()):
+            count, have = self.stock.get((vessel, sku)), 0
+            while count is not None and count in self.less:
+                count, have = self.less[count], have + 1
+            if have < n:
+                raise _unsolvable(f"{vessel} holds {have} parts of {sku}; the goal needs {n}")
+
+    def _kit(self, name: str, tray: str, box: str, items: list[_Item]) -> _Kit:
+        if name in self.not_created:
+            if tray and tray not in self.tray_box:
+                raise _unsolvable(f"kit tray {tray} of kit {name} is in no box to take it from")
+            sku = self.tray_sku.get(tray) if tray else None
+            if tray and not any(sku in self.handles.get(e, ()) for e in self.usable):
+                raise _unsolvable(f"no end effector the robot can use handles kit tray {tray}")
+            return _Kit(name, tray or "?", box, "", items)
+        if tray and self.kit_tray.get(name) != tray:
+            raise _unsolvable(f"kit {name} is made, and not from kit tray {tray}")
+        if name not in self.kit_table:
+            if items:
+                raise _unsolvable(f"kit {name} stands on no work table, so no part can go in")
+            raise _unsupported(f"kit {name} is neither on a work table nor to be made")
+        return _Kit(name, "", box, self.kit_table[name], items)
+
+
+# --- phases: which end effector does what, fewest changes --------------------------------------
+
+
+class _Effectors:
+    """The fewest end-effector changes to fill a batch of kits, remembered per batch shape."""
+
+    def __init__(self, problem: _Problem) -> None:
+        self.p = problem
+        self.tray_effectors = frozenset(
+            e
+            for e in problem.usable
+            if set(problem.tray_sku.values()) & problem.handles.get(e, set())
+        )
+        self.memo: dict[Any, tuple[str, ...]] = {}
+
+    def phases(
+        self, items: list[_Item], start: str | None, tray_work: bool, tray_after: bool
+    ) -> tuple[str, ...]:
+        """Effectors of the batch's phases: the first does its tray work if ``tray_work``.
+
+        Cost: changes from ``start``, between phases, and one more at the end when tray work
+        follows (``tray_after``) and the last effector handles no kit tray.
+        """
+        key = (
+            tuple((i.sku, tuple(i.preds)) for i in items),
+            start,
+            tray_work,
+            tray_after,
+        )
+        found = self.memo.get(key)
+        if found is None:
+            found = self._search(items, start, tray_work, tray_after)
+            self.memo[key] = found
+        return found
+
+    def _closure(self, items: list[_Item], done: int, effector: str) -> int:
+        handled = self.p.handles.get(effector, set())
+        changed = True
+        while changed:
+            changed = False
+            for i, item in enumerate(items):
+                ready = all(done >> j & 1 for j in item.preds)
+                if not done >> i & 1 and item.sku in handled and ready:
+                    done |= 1 << i
+                    changed = True
+        return done
+
+    def _search(
+        self, items: list[_Item], start: str | None, tray_work: bool, tray_after: bool
+    ) -> tuple[str, ...]:
+        full = (1 << len(items)) - 1
+        firsts = sorted(self.tray_effectors) if tray_work else list(self.p.usable)
+        if tray_work and not firsts:
+            raise _unsolvable("no end effector the robot can use handles the kit trays")
+        # breadth-first over (done items, effector in hand); cost = number of changes
+        best: tuple[int, tuple[str, ...]] | None = None
+        queue: deque[tuple[int, int, tuple[str, ...]]] = deque()
+        for e in sorted(firsts, key=lambda e: e != start):
+            if start is not None and e != start and self.p.no_change:
+                continue
+            queue.append((0 if e == start else 1, self._closure(items, 0, e), (e,)))
+        seen: dict[tuple[int, str], int] = {}
+        while queue:
+            cost, done, seq = queue.popleft()
+            if best is not None and cost >= best[0]:
+                continue
+            if done == full:
+                total = cost + (1 if tray_after and seq[-1] not in self.tray_effectors else 0)
+                if best is None or total < best[0]:
+                    best = (total, seq)
+                continue
+            if self.p.no_change:
+                continue
+            for e in self.p.usable:
+                if e == seq[-1]:
+                    continue
+                nxt = self._closure(items, done, e)
+                if nxt == done or seen.get((nxt, e), 1 << 30) <= cost + 1:
+                    continue
+                seen[(nxt, e)] = cost + 1
+                queue.append((cost + 1, nxt, (*seq, e)))
+        if best is None:
+            raise _unsolvable(
+                self.p.no_change or "the parts cannot be placed in an order their precedences allow"
+            )
+        return best[1]
+
+
+# --- writing the plan --------------------------------------------------------------------------
+
+
+class _Writer:
+    """Emits steps in the problem's action signatures and tracks what the steps change."""
+
+    def __init__(self, problem: _Problem, hints: KittingHints) -> None:
+        self.p = problem
+        self.hints = hints
+        self.steps: list[Step] = []
+        self.effector = problem.effector
+        self.empty_holders = list(problem.empty_holders)
+        self.holder_of = dict(problem.holder_of)
+        self.stock = dict(problem.stock)
+        self.changes = 0
+        self.at: Point | None = None
+
+    def emit(self, action: str, **values: str) -> None:
+        self.steps.append((action, *(values[p] for p in self.p.params[action])))
+
+    def use(self, effector: str) -> None:
+        """Have ``effector`` in hand (detach the one held into the nearest empty holder)."""
+        if effector == self.effector:
+            return
+        robot = self.p.robot
+        if self.effector is not None:
+            own = self.p.holder_of.get(self.effector)
+            holder = own if own in self.empty_holders else self._nearest(self.empty_holders)
+            self.emit("detach-end-effector", robot=robot, end_effector=self.effector, holder=holder)
+            self.empty_holders.remove(holder)
+            self.holder_of[self.effector] = holder
+        holder = self.holder_of.pop(effector)
+        self.emit("attach-end-effector", robot=robot, end_effector=effector, holder=holder)
+        self.empty_holders.append(holder)
+        self.effector = effector
+        self.changes += 1
+        self.at = self.hints.positions.get(holder, self.at)
+
+    def _nearest(self, names: list[str]) -> str:
+        if self.at is None:
+            return names[0]
+        pos = self.hints.positions
+        return min(names, key=lambda n: math.dist(self.at, pos[n]) if n in pos else math.inf)  # type: ignore[arg-type]
+
+    def finish_kit(self, kit: _Kit, table: str) -> None:
+        robot, tray = self.p.robot, self._tray(kit)
+        assert self.effector is not None
+        self.emit(
+            "take-kit", robot=robot, kit=kit.name, kit_tray=tray, work_table=table,
+            end_effector=self.effector, sku=self.p.tray_sku[tray],
+        )  # fmt: skip
+        self.emit("place-kit", robot=robot, kit=kit.name, box=kit.box)
+        self.at = self.hints.positions.get(kit.box, self.at)
+
+    def start_kit(self, kit: _Kit, table: str) -> None:
+        robot = self.p.robot
+        assert self.effector is not None
+        self.emit(
+            "take-kit-tray", robot=robot, kit_tray=kit.tray, tray_box=self.p.tray_box[kit.tray],
+            end_effector=self.effector, sku=self.p.tray_sku[kit.tray],
+        )  # fmt: skip
+        self.emit("place-kit-tray", robot=robot, kit_tray=kit.tray, work_table=table)
+        self.emit("create-kit", kit=kit.name, kit_tray=kit.tray, work_table=table)
+        self.at = self.hints.positions.get(table, self.at)
+
+    def _tray(self, kit: _Kit) -> str:
+        return kit.tray or self.p.kit_tray[kit.name]
+
+    def fill(self, item: _Item, table: str) -> None:
+        robot, eff = self.p.robot, self.effector
+        assert eff is not None
+        if self.p.counted:
+            stock = self.stock[(item.vessel, item.sku)]
+            less = self.p.less[stock]
+            common = {"robot": robot, "sku": item.sku, "vessel": item.vessel}
+            self.emit("look-for-part", **common, end_effector=eff, stock=stock, less=less)
+            self.emit("take-part", **common, stock=stock, less=less)
+            self.emit("place-part", **common, kit=item.kit, slot=item.target, work_table=table)
+            self.stock[(item.vessel, item.sku)] = less
+        else:
+            common = {"robot": robot, "part": item.target}
+            self.emit("look-for-part", **common, vessel=item.vessel, end_effector=eff, sku=item.sku)
+            self.emit("take-part", **common, vessel=item.vessel)
+            self.emit("place-part", **common, kit=item.kit, work_table=table, sku=item.sku)
+        self.at = self.place_point(item, table)
+
+    def pick_point(self, item: _Item) -> Point | None:
+        pos = self.hints.positions
+        return pos.get(item.target) or pos.get(item.vessel)
+
+    def place_point(self, item: _Item, table: str) -> Point | None:
+        base = self.hints.positions.get(table)
+        if base is None:
+            return self.at
+        off = self.hints.place_offsets.get((item.kit, item.target), (0.0, 0.0, 0.0))
+        return (base[0] + off[0], base[1] + off[1], base[2] + off[2])
+
+
+def _batches(problem: _Problem) -> tuple[list[str], list[list[_Kit]]]:
+    """The work tables used and the kits in batches (one kit per table a batch)."""
+    existing = [k for k in problem.kits if k.table]
+    new = [k for k in problem.kits if not k.table]
+    tables = list(problem.empty_tables)
+    if new and not tables and not any(k.box for k in existing):
+        raise _unsupported("no work table is empty or will be freed to build the kits on")
+    width = len(tables) + len(existing)
+    stay = [k for k in problem.kits if not k.box]
+    if len(stay) > width:
+        raise _unsupported(f"{len(stay)} kits stay on {width} work tables")
+    # kits that stay on their tables go last; kits of one design together (same effectors)
+    new.sort(key=lambda k: (not k.box, tuple(sorted(i.sku for i in k.items))))
+    first = existing + new[: len(tables)]
+    rest = new[len(tables) :]
+    batches = [first] if first else []
+    size = max(1, width)
+    batches += [rest[i : i + size] for i in range(0, len(rest), size)]
+    return tables, batches
+
+
+def _distance(writer: _Writer, here: Point, item: _Item) -> float:
+    pick = writer.pick_point(item)
+    return math.dist(here, pick) if pick is not None else 0.0
+
+
+def _order(writer: _Writer, items: list[_Item], effector: str, done: set[int]) -> list[int]:
+    """The items this effector places now: ready ones, the nearest next when positions are known."""
+    handled = writer.p.handles.get(effector, set())
+    todo = [i for i, it in enumerate(items) if i not in done and it.sku in handled]
+    out: list[int] = []
+    placed = set(done)
+    at = writer.at
+    while todo:
+        ready = [i for i in todo if all(j in placed for j in items[i].preds)]
+        if not ready:
+            break
+        nxt = ready[0] if at is None else min(ready, key=lambda i: _distance(writer, at, items[i]))
+        out.append(nxt)
+        placed.add(nxt)
+        todo.remove(nxt)
+    return out
+
+
+def plan_problem(problem: Any, *, hints: KittingHints | None = None) -> KittingPlan:
+    """Plan a SOAP kitting problem (unified-planning Problem, classical or counted variant).
+
+    Raises ``_Refusal`` (internal) for unsolvable or unsupported problems; use
+    :func:`kitting_output` for a :class:`PlannerOutput`.
+    """
+    start = time.perf_counter()
+    hints = hints or KittingHints()
+    p = _Problem(*problem_facts(problem))
+    tables, batches = _batches(p)
+    precedence: dict[str, list[tuple[str, str]]] = {}
+    for kit_name, before, after in hints.precedences:
+        precedence.setdefault(kit_name, []).append((before, after))
+    effectors = _Effectors(p)
+    writer = _Writer(p, hints)
+    table_of: dict[str, str] = {k.name: k.table for k in p.kits if k.table}
+    free = list(tables)
+    previous: list[_Kit] = []
+    for n, batch in enumerate(batches):
+        items = [item for kit in batch for item in kit.items]
+        index = {(it.kit, it.target): i for i, it in enumerate(items)}
+        for it in items:
+            it.preds = []
+        for kit in batch:
+            for before, after in precedence.get(kit.name, ()):
+                if (kit.name, before) in index and (kit.name, after) in index:
+                    items[index[(kit.name, after)]].preds.append(index[(kit.name, before)])
+        new = [k for k in batch if not k.table]
+        finishing = [k for k in previous if k.box]
+        tray_work = bool(new or finishing)
+        tray_after = n + 1 < len(batches) or any(k.box for k in batch)
+        phases = effectors.phases(items, writer.effector, tray_work, tray_after)
+        # the first phase: finished kits to their boxes, new trays onto the freed tables
+        writer.use(phases[0])
+        for kit in finishing:
+            writer.finish_kit(kit, table_of[kit.name])
+            free.append(table_of[kit.name])
+        for kit in new:
+            table_of[kit.name] = free.pop(0)
+            writer.start_kit(kit, table_of[kit.name])
+        done: set[int] = set()
+        for effector in phases:
+            writer.use(effector)
+            for i in _order(writer, items, effector, done):
+                writer.fill(items[i], table_of[items[i].kit])
+                done.add(i)
+        if len(done) != len(items):  # the phases were computed for exactly these items
+            raise _Refusal(Status.PLANNER_ERROR, "internal: parts left over after the phases")
+        previous = batch
+    last = [k for k in previous if k.box]
+    if last:
+        tray = sorted(effectors.tray_effectors)
+        if writer.effector not in effectors.tray_effectors:
+            if not tray:
+                raise _unsolvable("no end effector the robot can use handles the kit trays")
+            writer.use(tray[0])
+        for kit in last:
+            writer.finish_kit(kit, table_of[kit.name])
+    return KittingPlan(
+        steps=tuple(writer.steps),
+        kits=len(p.kits),
+        batches=len(batches),
+        effector_changes=writer.changes,
+        time_s=time.perf_counter() - start,
+    )
+
+
+def kitting_output(problem: Any, *, hints: KittingHints | None = None) -> PlannerOutput:
+    """The planner's outcome as data: a plan, or unsolvable / unsupported with the reason."""
+    try:
+        plan = plan_problem(problem, hints=hints)
+    except _Refusal as refusal:
+        return PlannerOutput(refusal.status, message=refusal.message)
+    message = (
+        f"{plan.kits} kits in {plan.batches} batches, {plan.effector_changes} end-effector changes"
+    )
+    return PlannerOutput(Status.SOLVED, plan.steps, message)
+
+
+# --- with a workstation: positions and precedences ---------------------------------------------
+
+
+def workstation_hints(task: Any, workstation: Any, goal: Any) -> KittingHints:
+    """Positions and placement precedences of a generated task, from its workstation and goal."""
+    from kitpipe.assembly.kits import kit_structure
+
+    names = task.names
+    positions: dict[str, Point] = {}
+    for name, symbol in names.pairs:
+        if workstation.has_object(name):
+            positions[symbol] = tuple(workstation.world_pose(name).point)
+    counted = task.variant == "counted"
+    offsets: dict[tuple[str, str], Point] = {}
+    precedences: list[tuple[str, str, str]] = []
+    structures: dict[str, Any] = {}
+    for kit in goal.kits:
+        if not names.has_name(kit.kit):
+            continue
+        design = workstation.kit_design(kit.design)
+        slot_pose = {s.name: s.pose.point for s in design.slots}
+        if kit.design not in structures:
+            structures[kit.design] = kit_structure(workstation, kit.design)
+        target = {
+            slot: (names.symbol(slot) if counted else names.symbol(part))
+            for slot, part in kit.parts
+            if names.has_name(slot if counted else part)
+        }
+        ksym = names.symbol(kit.kit)
+        for slot, part in kit.parts:
+            if slot in target:
+                offsets[(ksym, target[slot])] = tuple(slot_pose.get(slot, (0.0, 0.0, 0.0)))
+                if counted and names.has_name(part) and workstation.has_object(part):
+                    positions[target[slot]] = tuple(workstation.world_pose(part).point)
+        for before, after in structures[kit.design].precedences:
+            if before in target and after in target:
+                precedences.append((ksym, target[before], target[after]))
+    return KittingHints(positions, offsets, tuple(precedences))
+
+
+def plan_task(
+    task: Any, *, workstation: Any = None, goal: Any = None, validate: bool = True
+) -> tuple[PlannerOutput, float, float]:
+    """Plan a kitpipe PlanningTask; (outcome, planner seconds, validation seconds).
+
+    With the workstation and goal it was built from, picks follow world positions and parts
+    resting on parts come after them. Every plan is checked by unified-planning's validator
+    (``validate=False`` skips that, for measurements only); a refused plan is ``invalid_plan``.
+    """
+    start = time.perf_counter()
+    hints = workstation_hints(task, workstation, goal) if workstation is not None else None
+    output = kitting_output(task.problem, hints=hints)
+    planned = time.perf_counter() - start
+    if not validate or not output.status.has_plan:
+        return output, planned, 0.0
+    from kitpipe.pipeline.up_engines import validate_steps
+
+    start = time.perf_counter()
+    valid, reason = validate_steps(task.problem, output.steps)
+    checked = time.perf_counter() - start
+    if not valid:
+        output = PlannerOutput(Status.INVALID_PLAN, output.steps, f"validator: {reason}")
+    return output, planned, checked
+
+
+# --- the registry's planner -----------------------------------------------------------------
+
+
+class KittingPlanner:
+    """Kitting: tool changes grouped per batch of kits, picks in precedence and travel order."""
+
+    description: ClassVar[str] = (
+        "kitpipe: kitting by structure (batches of kits, fewest end-effector changes)"
+    )
+    variant: ClassVar[str] = "classical"
+    features: ClassVar[frozenset[str] | None] = None  # it checks the problem itself
+    optimal: ClassVar[bool] = False
+
+    @staticmethod
+    def unavailable_reason() -> str:
+        return ""
+
+    def solve(self, request: Any) -> PlannerOutput:
+        hints = getattr(request, "hints", None)
+        output = kitting_output(request.problem, hints=hints)
+        request.log.write(f"kitting: {output.status.value}: {output.message}\n")
+        return output
+
+
+def steps_text(steps: Iterable[Step]) -> str:
+    """Steps as ``(action arg ...)`` lines (for logs and tests)."""
+    return "\n".join(f"({' '.join(s)})" for s in steps)
