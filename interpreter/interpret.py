@@ -119,6 +119,8 @@ class _Interpreter:
             if shape is not None and shape.cls == "BoxyShape" and shape.height is not None:
                 self.shapes[obj.name] = shape
         self.volume = self._work_volume()
+        self._boxes: dict[str, Box] | None = None
+        self._sorted_boxes: list[tuple[str, Box]] = []
         # goal knowledge: each goal kit's design, tray, slot of each part and place in its box
         self.kit_design: dict[str, str] = {}
         self.kit_tray: dict[str, str] = {}
@@ -204,19 +206,34 @@ class _Interpreter:
             ) from None
 
     def _obstacles(self, view: StateView, exclude: set[str]) -> list[Box]:
-        names = [n for n in self.shapes if n not in exclude]
+        """The obstacle boxes, highest first, but those of ``exclude``.
+
+        Boxes are read from the state once and then kept up to date: only what the robot
+        carries moves, and its boxes are read again when it is released.
+        """
+        if self._boxes is None:
+            self._boxes = {}
+            self._refresh_boxes(view, list(self.shapes))
+        return [box for name, box in self._sorted_boxes if name not in exclude]
+
+    def _refresh_boxes(self, view: StateView, names: Sequence[str]) -> None:
+        assert self._boxes is not None
+        wanted = [n for n in names if n in self.shapes]
         try:
-            poses = view.world_poses(names)
+            poses = view.world_poses(wanted)
         except KitpipeError:
             poses = {}
-            for n in names:
+            for n in wanted:
                 try:
                     poses[n] = view.world_pose(n)
                 except KitpipeError:
-                    continue  # gone (a removed PartsTrayWithParts has no shape anyway)
-        boxes = [bounding_box(poses[n], self.shapes[n]) for n in names if n in poses]
-        boxes.sort(key=lambda b: b.top, reverse=True)
-        return boxes
+                    continue  # an object without a pose is no obstacle
+        for name in wanted:
+            if name in poses:
+                self._boxes[name] = bounding_box(poses[name], self.shapes[name])
+            else:
+                self._boxes.pop(name, None)
+        self._sorted_boxes = sorted(self._boxes.items(), key=lambda item: -item[1].top)
 
     def _carried_names(self) -> set[str]:
         carry = self.robot.carrying
@@ -319,15 +336,15 @@ class _Interpreter:
         self._record_robot(view, step)
         effector = self.robot.effector or ""
         contents = view.contents(obj)
-        boxes = [
-            bounding_box(pose, self.shapes[name])
-            for name, pose in view.world_poses(
-                [n for n in (obj, *contents) if n in self.shapes]
-            ).items()
-        ]
+        names = (obj, *contents)
+        if self._boxes is not None:
+            boxes = [self._boxes[n] for n in names if n in self._boxes]
+        else:
+            shaped = [n for n in names if n in self.shapes]
+            poses = view.world_poses(shaped)
+            boxes = [bounding_box(poses[n], self.shapes[n]) for n in shaped]
         box = merge(boxes)
         self._attach(view, step, obj, effector)
-        names = (obj, *contents)
         if box is None:
             self.robot.carrying = _Carry(obj, names, 0.0, 0.0)
             return
@@ -355,7 +372,10 @@ class _Interpreter:
         self.commands.append(OpenGripper())
         self._record_robot(view, step)
         self._put(view, step, obj, on, target)
+        carried = self.robot.carrying
         self.robot.carrying = None
+        if carried is not None and self._boxes is not None:
+            self._refresh_boxes(view, carried.names)
 
     # ---- the actions ---------------------------------------------------------------------------
     def step(self, step: StepLike) -> None:
