@@ -210,7 +210,7 @@ class _Problem:
         boxes: dict[str, str] = {}
         trays: dict[str, str] = {}
         parts: dict[str, list[_Item]] = {}
-        order: list[str] = []
+        order: dict[str, None] = {}  # the goal's kits in the order it names them
         wanted_part: dict[str, str] = {}
         for fact in goals:
             if fact in self.init:
@@ -223,8 +223,7 @@ class _Problem:
             )
             if not kit:
                 raise _unsupported(f"the goal fact ({' '.join(fact)}) is not about a kit")
-            if kit not in order:
-                order.append(kit)
+            order.setdefault(kit)
             if pred == "kit-location-box":
                 boxes[kit] = a[1]
             elif pred == "kit-has-kit-tray":
