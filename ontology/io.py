@@ -46,8 +46,10 @@ def read_tree(path: str | Path, *, schema: KittingSchema | None = None) -> Node:
         return parse_kitting_xml(data, source=path, schema=schema)
     if kind == "owl":
         from kitpipe.ontology.owl_instances import parse_owl_instances
+        from kitpipe.ontology.validate import check_structure
 
-        return parse_owl_instances(data, source=path, schema=schema)
+        tree = parse_owl_instances(data, source=path, schema=schema)
+        return check_structure(tree, schema, source=str(path))
     if kind == "nist-owl":
         from kitpipe.ontology.nist_owl import parse_nist_owl
 

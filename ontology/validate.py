@@ -89,3 +89,83 @@ def _owner_of(ws: Workstation, location: Node) -> str | None:
             if any(value is location for value in node.all(key)):
                 return obj.name
     return None
+
+
+def check_structure(root: Node, schema: KittingSchema, *, source: str | None = None) -> Node:
+    """Check a tree read from OWL against the schema as kitting.xsd would check its XML form.
+
+    Every field must occur as often as the ontology says (minOccurs/maxOccurs) and every data
+    value must read as its datatype (numbers, booleans, unit names). Raises OntologyError naming
+    the individual at fault; returns the tree unchanged.
+    """
+    for node in root.walk():
+        cdef = schema.cls(node.cls)
+        if cdef.abstract:
+            raise OntologyError(
+                f"{node.cls} is abstract: use one of its subclasses",
+                path=source,
+                line=node.line,
+                name=node.name,
+            )
+        counts: dict[str, int] = {}
+        for element, _ in node.fields:
+            counts[element] = counts.get(element, 0) + 1
+        for fdef in cdef.fields:
+            n = counts.get(fdef.element, 0)
+            if n < fdef.min_occurs:
+                raise OntologyError(
+                    f"{node.cls} needs {fdef.prop} ({fdef.element})"
+                    + (f" at least {fdef.min_occurs} times" if fdef.min_occurs > 1 else ""),
+                    path=source,
+                    line=node.line,
+                    name=node.name,
+                )
+            if fdef.max_occurs is not None and n > fdef.max_occurs:
+                raise OntologyError(
+                    f"{node.cls} has {fdef.prop} {n} times, at most {fdef.max_occurs} allowed",
+                    path=source,
+                    line=node.line,
+                    name=node.name,
+                )
+        for element, value in node.fields:
+            fdef = cdef.field(element)
+            if fdef is None or fdef.kind != "data" or not isinstance(value, str):
+                continue
+            problem = _datatype_problem(schema, fdef.range, value)
+            if problem:
+                raise OntologyError(
+                    f"{fdef.prop} is {value!r}, {problem}",
+                    path=source,
+                    line=node.line,
+                    name=node.name,
+                )
+    return root
+
+
+def _datatype_problem(schema: KittingSchema, datatype: str, value: str) -> str | None:
+    """What is wrong with a data value of a datatype, or None."""
+    known = schema.datatypes.get(datatype)
+    if known is not None and known.values:
+        return None if value in known.values else f"expected one of {', '.join(known.values)}"
+    python_type = schema.data_python_type(datatype)
+    if python_type is bool:
+        return None if value in ("true", "false", "1", "0") else "expected true or false"
+    if python_type is float:
+        try:
+            number = float(value)
+        except ValueError:
+            return "expected a number"
+        if datatype == "PositiveDecimalType" and not number > 0:
+            return "expected a number greater than 0"
+        return None
+    if python_type is int:
+        try:
+            whole = int(value)
+        except ValueError:
+            return "expected a whole number"
+        base = known.base if known else datatype
+        if base == "positiveInteger" and whole < 1:
+            return "expected a whole number greater than 0"
+        if base == "nonNegativeInteger" and whole < 0:
+            return "expected a whole number of 0 or more"
+    return None
