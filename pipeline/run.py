@@ -23,6 +23,16 @@ from kitpipe.errors import UsageError
 
 DEFAULT_OUT = "kitpipe-out"
 DEFAULT_ORDER = {"kit_design_a2b1c1": 1}  # with the default example: NIST's a2b1c1, one kit
+OUTPUT_FILES = (
+    "goal.xml",
+    "domain.pddl",
+    "problem.pddl",
+    "plan.txt",
+    "program.crcl",
+    "program.xml",
+    "report.json",
+    "report.md",
+)
 
 
 @dataclass(frozen=True, slots=True)
@@ -110,6 +120,8 @@ def run_job(
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise UsageError(f"cannot create the output folder {out}: {exc.strerror}") from None
+    for stale in OUTPUT_FILES:  # no file of an earlier run may pass for this run's
+        (out / stale).unlink(missing_ok=True)
     files: list[str] = []
     clock = _Clock(on_stage)
 
@@ -157,8 +169,8 @@ def run_job(
 
     if db_url is None:
         db_file = out / "kitpipe.db"
-        for stale in (db_file, Path(f"{db_file}-wal"), Path(f"{db_file}-shm")):
-            stale.unlink(missing_ok=True)
+        for old_db in (db_file, Path(f"{db_file}-wal"), Path(f"{db_file}-shm")):
+            old_db.unlink(missing_ok=True)
         db_url = f"sqlite:///{db_file.resolve()}"
         files.append("kitpipe.db")
     db = PoseDatabase(db_url)

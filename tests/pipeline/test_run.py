@@ -97,3 +97,16 @@ def test_an_order_the_supplies_cannot_meet_is_an_input_error(
     code = main(["run", "a2b1c1", "--order", "kit_design_a2b1c1=2", "--out", str(tmp_path)])
     assert code == 3
     assert "cannot meet the order" in capsys.readouterr().err
+
+
+def test_no_plan_in_time_exits_1_with_a_report(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    (tmp_path / "program.crcl").write_text("stale")  # an earlier run's file is removed
+    code = main(["run", "--timeout", "0.01", "--out", str(tmp_path)])
+    assert code == 1
+    report = json.loads((tmp_path / "report.json").read_text())
+    assert report["status"] == "no_plan" and "timeout" in report["message"]
+    assert list(report["stage_times_s"]) == ["goal", "pddl", "plan"]
+    assert not (tmp_path / "program.crcl").exists()
+    assert "timeout" in capsys.readouterr().err
