@@ -4,9 +4,9 @@ Each plan action becomes a Message naming it and the robot commands that carry i
 poses read from the state store in the action's own transaction, in which the action's changes
 are then recorded (the robot's new pose, what it grasped or released, a kit created, an emptied
 PartsTrayWithParts removed). Motion follows ``geometry``: straight up out of where the robot
-worked, the shortest way over what lies between, straight down onto the target. The controlled
-point is the tip of the end effector (its origin, where it meets
-the tool changer, plus its ``Length`` along its Z axis), or the tool changer without one.
+worked, the shortest way over what lies between, straight down onto the target. The
+controlled point is the tip of the end effector (its origin, where it meets the tool changer,
+plus its ``Length`` along its Z axis), or the tool changer without one.
 
 Grasp poses are those the Kitting Viewer's CloseGripper rule attaches at: the middle of the top
 of a part, the origin (middle of the bottom) of a kit tray, gripper Z axis (0,0,-1). Tool
