@@ -100,7 +100,10 @@ def _sku(
     )
 
 
-def _effector(spec: EffectorSpec, ref: str) -> Node:
+def _effector(spec: EffectorSpec, ref: str, *, on_robot: bool = False) -> Node:
+    # in a holder the effector points down; on the robot it shares the robot's frame, whose Z
+    # axis points down (as in NIST's example)
+    z_axis = (0.0, 0.0, 1.0) if on_robot else (0.0, 0.0, -1.0)
     fields: list[tuple[str, Value]] = [
         ("Name", spec.name),
         (
@@ -109,7 +112,7 @@ def _effector(spec: EffectorSpec, ref: str) -> Node:
                 "PoseOnlyLocation",
                 f"{spec.name}_pose",
                 ref,
-                Pose((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 0.0, -1.0)),
+                Pose((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), z_axis),
             ),
         ),
         ("Description", spec.description),
@@ -142,11 +145,12 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
         )
         for p in spec.parts
     ]
-    tray_cols = max(1, math.ceil(spec.parts_per_tray / 2))
-    pmax_l = max(p.length for p in spec.parts)
-    pmax_w = max(p.width for p in spec.parts)
-    tray_l = max(0.6, tray_cols * (pmax_l + 0.05) + 0.05)
-    tray_w = max(0.3, 2 * (pmax_w + 0.05) + 0.05) if spec.parts_per_tray > 1 else 0.3
+    tray_rows = 2 if spec.parts_per_tray <= 4 else 4
+    tray_cols = max(1, math.ceil(spec.parts_per_tray / tray_rows))
+    pitch_x = max(p.length for p in spec.parts) + 0.05
+    pitch_y = max(p.width for p in spec.parts) + 0.05
+    tray_l = max(0.6, tray_cols * pitch_x + 0.05)
+    tray_w = max(0.3, tray_rows * pitch_y + 0.05)
     skus += [
         _sku(
             kit_tray_sku,
@@ -261,6 +265,14 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
     )
 
     objects: list[tuple[str, Value]] = []
+    spots: list[tuple[float, float]] = [(4.0, 1.0), (8.5, 1.0)]  # work table, changing station
+    finished: list[str] = []
+
+    def spot(x: float, y: float) -> float:
+        """Note where a station goes (for the robot's work volume); return its y."""
+        spots.append((x, y))
+        return y
+
     # boxes of empty kit trays
     total_kits = sum(d.kits for d in spec.designs)
     n_boxes = max(1, math.ceil(total_kits / spec.trays_per_box))
@@ -312,7 +324,7 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
                     "LargeBoxWithEmptyKitTrays",
                     (
                         ("Name", name),
-                        _loc(name, ws, _at(1.5, 1.0 - b * 1.0)),
+                        _loc(name, ws, _at(1.5, spot(1.5, 1.0 - b * 1.0))),
                         (
                             "LargeContainer",
                             Node(
@@ -331,10 +343,11 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
             )
         )
     # boxes receiving finished kits, one row per design
-    for di, d in enumerate(spec.designs):
+    for d in spec.designs:
         short = d.name.removeprefix("kit_design_")
         n = max(1, math.ceil(d.kits / d.box_capacity))
         for b in range(n):
+            finished.append(f"{short}_{b + 1}")
             name = (
                 "finished_kit_receiver"
                 if len(spec.designs) == 1 and n == 1
@@ -352,7 +365,7 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
                         "LargeBoxWithKits",
                         (
                             ("Name", name),
-                            _loc(name, ws, _at(2.5 + b * 1.0, 1.0 - di * 1.0)),
+                            _loc(name, ws, _at(2.5, spot(2.5, 1.0 - len(finished) * 1.0))),
                             (
                                 "LargeContainer",
                                 Node(
@@ -398,9 +411,9 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
             parts = []
             for k in range(min(spec.parts_per_tray, count - made)):
                 made += 1
-                row, col = k % 2, k // 2
-                x = (col - (tray_cols - 1) / 2) * (pmax_l + 0.05)
-                y = 0.1 if row == 0 else -0.1
+                row, col = k % tray_rows, k // tray_rows
+                x = (col - (tray_cols - 1) / 2) * pitch_x
+                y = (row - (tray_rows - 1) / 2) * pitch_y
                 pname = f"part_{short}_{made}"
                 parts.append(
                     (
@@ -416,8 +429,13 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
                         ),
                     )
                 )
-            px = 4.5 + (tray_no - 1) % 4 * 1.0
-            py = 1.0 - (tray_no - 1) // 4 * 0.8
+            # a row of parts trays from x = 5.5 (NIST's first supply), more rows in front
+            per_row = max(1, math.floor((2.4 - tray_l / 2) / (tray_l + 0.2)) + 1)
+            column, row_no = (tray_no - 1) % per_row, (tray_no - 1) // per_row
+            px = 4.5 + column * (tray_l + 0.2)
+            py = 1.0 - row_no * (tray_w + 0.3)
+            if row_no > 0:
+                py -= 0.6  # clear of the work table's row
             objects.append(
                 (
                     "Object",
@@ -425,7 +443,7 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
                         "PartsTrayWithParts",
                         (
                             ("Name", sname),
-                            _loc(sname, ws, _at(px + 1.0, py)),
+                            _loc(sname, ws, _at(px + 1.0, spot(px + 1.0, py))),
                             (
                                 "PartsTray",
                                 Node(
@@ -447,11 +465,11 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
     on_robot = [e for e in spec.effectors if e.on_robot]
     robot_fields: list[tuple[str, Value]] = [
         ("Name", "robot_1"),
-        _loc("robot", ws, _at(0.25, 0.0, 2.0)),
+        _loc("robot", ws, Pose((0.25, 0.0, 2.0), (1.0, 0.0, 0.0), (0.0, 0.0, -1.0))),
         ("Description", "gantry robot"),
     ]
     if on_robot:
-        robot_fields.append(("EndEffector", _effector(on_robot[0], "robot_1")))
+        robot_fields.append(("EndEffector", _effector(on_robot[0], "robot_1", on_robot=True)))
     robot_fields += [
         ("MaximumLoadWeight", _f(7.0)),
         (
@@ -466,8 +484,8 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
                             "Point",
                             (
                                 ("Name", "point_max"),
-                                ("X", _f(10.0)),
-                                ("Y", _f(3.0)),
+                                ("X", _f(max(x for x, _ in spots) + 1.5)),
+                                ("Y", _f(max(y for _, y in spots) + 1.5)),
                                 ("Z", _f(2.5)),
                             ),
                         ),
@@ -478,8 +496,8 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
                             "Point",
                             (
                                 ("Name", "point_min"),
-                                ("X", _f(0.0)),
-                                ("Y", _f(-3.0)),
+                                ("X", _f(min(0.0, min(x for x, _ in spots) - 1.5))),
+                                ("Y", _f(min(y for _, y in spots) - 1.5)),
                                 ("Z", _f(0.0)),
                             ),
                         ),
