@@ -9,10 +9,11 @@ kits (``order_goal``); the classical PDDL variant.
    ``--kits`` sizes; optimal planners only up to ``--opt-max`` kits. Median planner time
    (inside the child), median wall time of the whole run, plan length.
 2. Scale: at ``--scale`` sizes, where the time goes: generating the workstation and goal,
-   building the unified-planning problem, rendering and reading back its PDDL, the kitting
-   planner itself (from the PDDL alone, and with the workstation's positions and
-   precedences), unified-planning's validation of the plan, and the whole pipeline run
-   (up to ``--e2e-max`` kits).
+   building the unified-planning problem, writing and reading back its PDDL (up to
+   ``--pddl-max`` kits: unified-planning's writer and reader grow faster than linearly), the
+   kitting planner itself (from the problem alone, and with the workstation's positions and
+   precedences), unified-planning's validation of the plan (up to ``--validate-max``), and the
+   whole pipeline run (up to ``--e2e-max`` kits).
 
     python bench/kitting_planner.py
     python bench/kitting_planner.py --kits 1,2,5 --scale 10,100 --repeats 1
@@ -84,7 +85,7 @@ def lengths(
             )
 
 
-def scale(sizes: list[int], repeats: int, e2e_max: int, validate_max: int) -> None:
+def scale(sizes: list[int], repeats: int, e2e_max: int, validate_max: int, pddl_max: int) -> None:
     from kitpipe.pddl import build_task, parse_pddl, render_pddl
     from kitpipe.pipeline.kitting_planner import plan_task
     from kitpipe.pipeline.solve import pddl_problem, solve_pddl
@@ -93,7 +94,7 @@ def scale(sizes: list[int], repeats: int, e2e_max: int, validate_max: int) -> No
     print("\n## Where the time goes (s; planner: median of repeats)\n")
     print(
         "| kits | steps | workstation+goal | UP problem | PDDL write | PDDL read | planner "
-        "(PDDL) | planner (+ws) | ms/kit | UP validation | pipeline run |"
+        "(problem) | planner (+ws) | ms/kit | UP validation | pipeline run |"
     )
     print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for n in sizes:
@@ -102,13 +103,16 @@ def scale(sizes: list[int], repeats: int, e2e_max: int, validate_max: int) -> No
         t_ws, clock = _lap(clock)
         task = build_task(ws, goal, variant="classical")
         t_task, clock = _lap(clock)
-        domain, problem_text = render_pddl(task)
-        t_write, clock = _lap(clock)
-        read = parse_pddl(domain, problem_text)
-        t_read, clock = _lap(clock)
+        write_cell = read_cell = "-"
+        if n <= pddl_max:
+            domain, problem_text = render_pddl(task)
+            t_write, clock = _lap(clock)
+            parse_pddl(domain, problem_text)
+            t_read, clock = _lap(clock)
+            write_cell, read_cell = f"{t_write:.2f}", f"{t_read:.2f}"
         plain, hinted, steps = [], [], ()
         for _ in range(repeats):
-            out, planned, _ = plan_task(read, validate=False)  # as in the child: from the PDDL
+            out, planned, _ = plan_task(task, validate=False)  # from the problem alone
             plain.append(planned)
             steps = out.steps
             out2, planned2, _ = plan_task(task, workstation=ws, goal=goal, validate=False)
@@ -118,11 +122,11 @@ def scale(sizes: list[int], repeats: int, e2e_max: int, validate_max: int) -> No
         valid_cell = "-"
         if n <= validate_max:
             clock = time.perf_counter()
-            valid, reason = validate_steps(read.problem, steps)
+            valid, reason = validate_steps(task.problem, steps)
             t_valid, clock = _lap(clock)
             valid_cell = f"{t_valid:.1f}" if valid else f"invalid: {reason}"
         run_cell = "-"
-        if n <= e2e_max:
+        if n <= min(e2e_max, pddl_max):
             pddl = pddl_problem(domain, problem_text, name=f"large-{n}", size=n)
             clock = time.perf_counter()
             result = solve_pddl(pddl, planner="kitting", timeout_s=600)
@@ -130,7 +134,7 @@ def scale(sizes: list[int], repeats: int, e2e_max: int, validate_max: int) -> No
             run_cell = f"{t_run:.1f}" if result.valid else result.status.value
         p_plain, p_hint = _median(plain), _median(hinted)
         print(
-            f"| {n} | {len(steps)} | {t_ws:.2f} | {t_task:.2f} | {t_write:.2f} | {t_read:.2f} "
+            f"| {n} | {len(steps)} | {t_ws:.2f} | {t_task:.2f} | {write_cell} | {read_cell} "
             f"| {p_plain:.3f} | {p_hint:.3f} | {1000 * p_plain / n:.2f} | {valid_cell} "
             f"| {run_cell} |",
             flush=True,
@@ -149,7 +153,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--scale", default="10,100,300,1000", help="sizes of the scale part")
     parser.add_argument("--repeats", type=int, default=3, help="runs of each measurement")
     parser.add_argument("--timeout", type=float, default=120.0, help="limit per planner run (s)")
-    parser.add_argument("--e2e-max", type=int, default=300, help="largest pipeline run (kits)")
+    parser.add_argument("--e2e-max", type=int, default=100, help="largest pipeline run (kits)")
+    parser.add_argument("--pddl-max", type=int, default=100, help="largest PDDL write/read")
     parser.add_argument("--validate-max", type=int, default=1000, help="largest UP validation")
     args = parser.parse_args(argv)
     from unified_planning.shortcuts import get_environment
@@ -159,7 +164,7 @@ def main(argv: list[str] | None = None) -> int:
         planners = [p for p in args.planners.split(",") if p]
         lengths(_ints(args.kits), planners, args.repeats, args.timeout, args.opt_max)
     if args.scale:
-        scale(_ints(args.scale), args.repeats, args.e2e_max, args.validate_max)
+        scale(_ints(args.scale), args.repeats, args.e2e_max, args.validate_max, args.pddl_max)
     return 0
 
 

@@ -167,8 +167,8 @@ class _Problem:
             | {a[0] for a in args("robot-with-end-effector")}
             | {a[0] for a in args("robot-without-end-effector")}
         )
-        if not robots:
-            raise _unsupported("the problem has no robot")
+        if len(robots) != 1:
+            raise _unsupported(f"the problem has {len(robots)} robots; the planner plans for one")
         self.robot = robots[0]
         if ("robot-empty", self.robot) not in init:
             raise _unsupported(f"robot {self.robot} does not start with empty hands")
@@ -284,6 +284,8 @@ class _Problem:
     def _kit(self, name: str, tray: str, box: str, items: list[_Item]) -> _Kit:
         if name in self.not_created:
             if tray and tray not in self.tray_box:
+                if any(f[0] == "kit-tray-location-work-table" and f[1] == tray for f in self.init):
+                    raise _unsupported(f"kit tray {tray} starts on a work table")
                 raise _unsolvable(f"kit tray {tray} of kit {name} is in no box to take it from")
             sku = self.tray_sku.get(tray) if tray else None
             if tray and not any(sku in self.handles.get(e, ()) for e in self.usable):
@@ -690,8 +692,7 @@ class KittingPlanner:
         return ""
 
     def solve(self, request: Any) -> PlannerOutput:
-        hints = getattr(request, "hints", None)
-        output = kitting_output(request.problem, hints=hints)
+        output = kitting_output(request.problem)  # the PDDL alone: no positions, precedences
         request.log.write(f"kitting: {output.status.value}: {output.message}\n")
         return output
 
