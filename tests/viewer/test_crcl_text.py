@@ -199,3 +199,29 @@ def test_repeated_lines_read_the_same_each_time(compat: bool) -> None:
         ]  # fmt: skip
         assert [c.line for c in program] == [1, 3, 4, 5, 7]
     assert program[0] == program[-2] == program[-1]
+
+
+@pytest.mark.parametrize("compat", [False, True])
+def test_narrow_and_full_patterns_read_the_same(compat: bool) -> None:
+    # the usual layout takes a narrow fast pattern, any other layout the full grammar
+    tight = "MoveTo({{1.5,-2,3e-1}, {0,0,-1}, {1,0,0}})\nDwell(.5)\nSetRelativeSpeed(+8.)\n"
+    loose = (
+        "MoveTo( { {1.5 , -2,3e-1},{0, 0,-1} ,{1,0,0} } )\nDwell( .5 )\nSetRelativeSpeed( +8. )\n"
+    )
+    a = parse_text_crcl(tight, compat=compat).commands
+    b = parse_text_crcl(loose, compat=compat).commands
+    assert a == b
+    assert a[0].pose.point == (1.5, -2.0, 0.3)  # type: ignore[attr-defined]
+    assert (a[1].seconds, a[2].percent) == (0.5, 8.0)  # type: ignore[attr-defined]
+
+
+@pytest.mark.parametrize("compat", [False, True])
+@pytest.mark.parametrize("number", ["1.2.3", ".", "1e", "+-1", "1_0", "nan", "inf"])
+def test_number_characters_that_are_no_number_are_unreadable(compat: bool, number: str) -> None:
+    text = f"MoveTo({{{{{number},1,1}}, {{0,0,-1}}, {{1,0,0}}}})\nDwell({number})\n"
+    program = parse_text_crcl(text, compat=compat).commands
+    assert program[0].name == "Unreadable"
+    # the 2013 program reads a number that a character other than ")" follows (Dwell(1.2.3)
+    # is Dwell(1.2)); "nan" and "inf" are no number in either grammar
+    unreadable = not compat or number in (".", "+-1", "nan", "inf")
+    assert (program[1].name == "Unreadable") == unreadable

@@ -25,6 +25,7 @@ from __future__ import annotations
 import re
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
+from typing import Any
 
 from kitpipe.errors import CrclParseError
 from kitpipe.viewer.crcl.model import (
@@ -86,6 +87,173 @@ _C_THROUGH_START = re.compile(r"\s*MoveThroughTo\s*\(\s*\{\s*")
 _C_POSE_AT = re.compile(rf"\s*{_POSE}\s*")
 _C_THROUGH_END = re.compile(rf"\}}\s*,\s*({_INT})")
 
+# ------------------------------------------------------------------------------ fast paths
+# Narrower patterns tried first, for the layout programs are written in (no white space inside
+# a vector, at most spaces between vectors). A number field holds only the characters of a
+# number; float() accepts exactly the numbers of _NUM among such strings (and raises on the
+# rest, which then take the full path), so whatever a fast pattern reads, the full grammar
+# reads the same way in both grammars.
+_FN = r"([-+.0-9eE]+)"
+_FV = rf"\{{{_FN},{_FN},{_FN}\}}"
+_FPOSE = rf"\{{{_FV}, *{_FV}, *{_FV}\}}"
+_F_POSE_ARG = re.compile(rf"\({_FPOSE}\)\s*\Z")  # matched at the "(" of a command
+_F_FLOAT_ARG = re.compile(r"\(([-+.0-9eE]+)\)\s*\Z")
+_F_INT_ARG = re.compile(r"\(([-+]?[0-9]+)\)\s*\Z")
+_F_STRING_ARG = re.compile(r'\("([^"]+)"\)\s*\Z')
+_F_POSE_AT = re.compile(rf"\s*{_FPOSE}\s*")
+_F_NOCAP_POSE = _FPOSE.replace("(", "(?:")
+_F_THROUGH = re.compile(
+    rf"\s*MoveThroughTo\s*\(\s*\{{\s*({_F_NOCAP_POSE}(?:\s*,\s*{_F_NOCAP_POSE})*)\s*\}}"
+    rf"\s*,\s*([-+]?[0-9]+)\s*\)\s*\Z"
+)
+_F_POSE_RE = re.compile(_FPOSE)
+
+_new = object.__new__
+_set_line: Callable[[object, int], None] = vars(Command)["line"].__set__
+_set_point: Callable[[object, object], None] = vars(Pose)["point"].__set__
+_set_z: Callable[[object, object], None] = vars(Pose)["z_axis"].__set__
+_set_x: Callable[[object, object], None] = vars(Pose)["x_axis"].__set__
+
+
+def _fast_pose(groups: tuple[str | Any, ...]) -> Pose:
+    """The pose of nine number fields (raises ValueError for a field that is no number)."""
+    v = tuple(map(float, groups))
+    pose = _new(Pose)
+    _set_point(pose, v[0:3])
+    _set_z(pose, v[3:6])
+    _set_x(pose, v[6:9])
+    return pose
+
+
+Maker = Callable[..., Command]
+Cloner = Callable[[Command, int], Command]
+
+
+def _maker(cls: type[Command]) -> Maker:
+    """``make(line, *fields)``: a command built without the dataclass's keyword machinery."""
+    sets = [vars(cls)[f].__set__ for f in cls.__slots__]
+    set_line = _set_line
+    if not sets:
+
+        def make0(line: int) -> Command:
+            cmd = _new(cls)
+            set_line(cmd, line)
+            return cmd
+
+        return make0
+    if len(sets) == 1:
+        (set1,) = sets
+
+        def make1(line: int, a: object) -> Command:
+            cmd = _new(cls)
+            set1(cmd, a)
+            set_line(cmd, line)
+            return cmd
+
+        return make1
+
+    def make(line: int, *fields: object) -> Command:
+        cmd = _new(cls)
+        for set_field, value in zip(sets, fields, strict=True):
+            set_field(cmd, value)
+        set_line(cmd, line)
+        return cmd
+
+    return make
+
+
+def _cloner(cls: type[Command]) -> Cloner:
+    """``clone(cmd, line)``: the same command read from another line."""
+    descriptors = [vars(cls)[f] for f in cls.__slots__]
+    set_line = _set_line
+    if not descriptors:
+
+        def clone0(cmd: Command, line: int) -> Command:
+            new = _new(cls)
+            set_line(new, line)
+            return new
+
+        return clone0
+    if len(descriptors) == 1:
+        get1, set1 = descriptors[0].__get__, descriptors[0].__set__
+
+        def clone1(cmd: Command, line: int) -> Command:
+            new = _new(cls)
+            set1(new, get1(cmd))
+            set_line(new, line)
+            return new
+
+        return clone1
+
+    def clone(cmd: Command, line: int) -> Command:
+        new = _new(cls)
+        for d in descriptors:
+            d.__set__(new, d.__get__(cmd))
+        set_line(new, line)
+        return new
+
+    return clone
+
+
+_ALL = (
+    CloseGripper, CloseToolChanger, Dwell, EndCanon, InitCanon, Message, MoveStraightTo,
+    MoveThroughTo, MoveTo, OpenGripper, OpenToolChanger, SetAbsoluteAcceleration,
+    SetAbsoluteSpeed, SetAngleUnits, SetCoordinateFrame, SetEndAngleTolerance,
+    SetEndPointTolerance, SetIntermediatePointTolerance, SetLengthUnits,
+    SetRelativeAcceleration, SetRelativeSpeed, StopMotion, Unreadable,
+)  # fmt: skip
+_MAKE: dict[type[Command], Maker] = {cls: _maker(cls) for cls in _ALL}
+_CLONE: dict[type[Command], Cloner] = {cls: _cloner(cls) for cls in _ALL}
+_MAKE_MOVE_TO = _MAKE[MoveTo]
+_MAKE_THROUGH = _MAKE[MoveThroughTo]
+
+# command name -> (pattern of its argument list, how to build it); both grammars read these
+# exact names and argument forms the same way
+_FAST_POSE_KINDS = {
+    name: _MAKE[cls] for name, cls in (("MoveTo", MoveTo), ("MoveStraightTo", MoveStraightTo))
+}
+_FAST_FLOAT_KINDS = {
+    name: _MAKE[cls]
+    for name, cls in {
+        "Dwell": Dwell,
+        "SetAbsoluteAcceleration": SetAbsoluteAcceleration,
+        "SetAbsoluteSpeed": SetAbsoluteSpeed,
+        "SetEndAngleTolerance": SetEndAngleTolerance,
+        "SetEndPointTolerance": SetEndPointTolerance,
+        "SetIntermediatePointTolerance": SetIntermediatePointTolerance,
+        "SetRelativeAcceleration": SetRelativeAcceleration,
+        "SetRelativeSpeed": SetRelativeSpeed,
+    }.items()
+}
+
+
+def _fast_command(text: str, number: int, compat: bool) -> Command | None:
+    """``text`` (starting with the command name) read by a narrow pattern, or None."""
+    at = text.find("(")
+    if at <= 0:
+        return None
+    name = text[:at]
+    try:
+        make = _FAST_POSE_KINDS.get(name)
+        if make is not None:
+            m = _F_POSE_ARG.match(text, at)
+            return make(number, _fast_pose(m.groups())) if m is not None else None
+        make = _FAST_FLOAT_KINDS.get(name)
+        if make is not None:
+            m = _F_FLOAT_ARG.match(text, at)
+            return make(number, float(m.group(1))) if m is not None else None
+    except ValueError:  # a field of number characters that is no number: the full path says so
+        return None
+    if name == "Message":
+        m = _F_STRING_ARG.match(text, at)
+        return _MAKE[Message](number, m.group(1)) if m is not None else None
+    if name == "EndCanon":
+        m = _F_INT_ARG.match(text, at)
+        return _MAKE[EndCanon](number, int(m.group(1))) if m is not None else None
+    if compat and name in _NOARG_NAMES and _C_NOARG.match(text, at):
+        return _MAKE[_NOARG[name]](number)
+    return None
+
 
 def _pose(groups: tuple[str | None, ...]) -> Pose:
     """The pose of the nine numbers a pose pattern matched (point, Z axis, X axis)."""
@@ -93,7 +261,7 @@ def _pose(groups: tuple[str | None, ...]) -> Pose:
     return Pose((v[0], v[1], v[2]), (v[3], v[4], v[5]), (v[6], v[7], v[8]))
 
 
-_NOARG: dict[str, Callable[..., Command]] = {
+_NOARG: dict[str, type[Command]] = {
     "InitCanon": InitCanon,
     "OpenGripper": OpenGripper,
     "CloseGripper": CloseGripper,
@@ -112,32 +280,23 @@ _FLOAT_ARG: dict[str, Callable[..., Command]] = {
 }
 # fast path: the exact text of argument-free commands
 _EXACT = {f"{name}()": cls for name, cls in _NOARG.items()}
+_NOARG_NAMES = frozenset(_NOARG)
 
 
 class _Lines:
-    """Numbered lines with one line of push-back (for MoveThroughTo look-ahead)."""
+    """Numbered lines: the reader takes them from ``source`` and counts them in ``number``."""
 
-    __slots__ = ("_it", "_pending", "number")
+    __slots__ = ("number", "source")
 
     def __init__(self, lines: Iterable[str]) -> None:
-        self._it = iter(lines)
-        self._pending: str | None = None
+        self.source = iter(lines)
         self.number = 0
 
     def next(self) -> str | None:
-        line: str | None
-        if self._pending is not None:
-            line, self._pending = self._pending, None
-        else:
-            line = next(self._it, None)
-            if line is None:
-                return None
-        self.number += 1
+        line = next(self.source, None)
+        if line is not None:
+            self.number += 1
         return line
-
-    def push_back(self, line: str) -> None:
-        self._pending = line
-        self.number -= 1
 
 
 def _strict_command(body: str, number: int) -> Command:
@@ -199,6 +358,15 @@ def _strict_command(body: str, number: int) -> Command:
 
 
 def _strict_through(text: str, number: int) -> Command:
+    m = _F_THROUGH.match(text)
+    if m is not None:
+        try:
+            poses = tuple(_fast_pose(p.groups()) for p in _F_POSE_RE.finditer(m.group(1)))
+        except ValueError:
+            pass
+        else:
+            if len(poses) == int(m.group(2)):
+                return _MAKE_THROUGH(number, poses)
     m = _S_THROUGH.match(text)
     if m is None:
         return Unreadable(text, "malformed MoveThroughTo", line=number)
@@ -208,7 +376,7 @@ def _strict_through(text: str, number: int) -> Command:
     return MoveThroughTo(poses, line=number)
 
 
-_CACHE_LIMIT = 65536
+_CACHE_LIMIT = 1024  # small: a big cache costs more in memory traffic and GC than it saves
 
 
 def _args(cmd: Command) -> tuple[object, ...]:
@@ -218,61 +386,72 @@ def _args(cmd: Command) -> tuple[object, ...]:
 
 def _iter_strict(source: Iterable[str]) -> Iterator[Command]:
     # lines repeat a lot in robot programs: remember what each text parses to (bounded)
-    cache: dict[str, tuple[Callable[..., Command], tuple[object, ...]]] = {}
+    cache: dict[str, tuple[Cloner, Command]] = {}
     get = cache.get
-    it = iter(source)
+    clones = _CLONE
+    exact = _EXACT
+    fast = _fast_command
     number = 0
-    pending: str | None = None
-    while True:
-        raw: str | None
-        if pending is not None:
-            raw, pending = pending, None
-        else:
-            raw = next(it, None)
-            if raw is None:
-                return
+    parts: list[str] | None = None  # the lines of an unfinished MoveThroughTo
+    first = depth = 0
+    for raw in source:
         number += 1
+        if parts is not None:
+            cont = raw.lstrip()
+            if cont and cont[0] in "{},)":
+                line = raw.rstrip("\r\n")
+                parts.append(line)
+                depth += line.count("(") - line.count(")")
+                if depth > 0:
+                    continue
+                yield _finish_through(parts, first, cache)
+                parts = None
+                continue
+            yield _finish_through(parts, first, cache)  # this line is not part of it
+            parts = None
         stripped = raw.strip()
         hit = get(stripped)
         if hit is not None:
-            yield hit[0](*hit[1], line=number)
+            yield hit[0](hit[1], number)
             continue
         if not stripped:
             continue
-        first = number
-        body = raw.rstrip("\r\n")
-        if stripped.startswith("MoveThroughTo") and body.count("(") > body.count(")"):
-            parts = [body]
+        cls = exact.get(stripped)
+        if cls is not None:
+            yield _MAKE[cls](number)
+            continue
+        if stripped[0] == "M" and stripped.startswith("MoveThroughTo"):
+            body = raw.rstrip("\r\n")
             depth = body.count("(") - body.count(")")
-            while depth > 0:
-                nxt = next(it, None)
-                if nxt is None:
-                    break
-                cont = nxt.lstrip()
-                if not cont or cont[0] not in "{},)":
-                    pending = nxt
-                    break
-                number += 1
-                nxt = nxt.rstrip("\r\n")
-                parts.append(nxt)
-                depth += nxt.count("(") - nxt.count(")")
-            text = "\n".join(parts)
-            hit = get(text)
-            if hit is not None:
-                yield hit[0](*hit[1], line=first)
+            if depth > 0:
+                parts, first = [body], number
                 continue
-            cmd = _strict_through(text, first)
-            if len(parts) == 1:  # an unfinished command: it depends on what follows
-                yield cmd
-                continue
-            key = text  # contains a line break, so never equal to a one-line key
-        else:
-            cmd = _strict_command(body, first)
-            key = stripped
+        cmd = fast(stripped, number, False)
+        if cmd is None:
+            cmd = _strict_command(raw.rstrip("\r\n"), number)
         if len(cache) >= _CACHE_LIMIT:
             cache.clear()
-        cache[key] = (type(cmd), _args(cmd))
+        cache[stripped] = (clones[type(cmd)], cmd)
         yield cmd
+    if parts is not None:
+        yield _finish_through(parts, first, cache)
+
+
+def _finish_through(
+    parts: list[str], first: int, cache: dict[str, tuple[Cloner, Command]]
+) -> Command:
+    """The MoveThroughTo of ``parts`` (lines without their endings) starting on line ``first``."""
+    if len(parts) == 1:  # an unfinished command: it depends on what follows, so not remembered
+        return _strict_through(parts[0], first)
+    text = "\n".join(parts)  # contains a line break, so never equal to a one-line key
+    hit = cache.get(text)
+    if hit is not None:
+        return hit[0](hit[1], first)
+    cmd = _strict_through(text, first)
+    if len(cache) >= _CACHE_LIMIT:
+        cache.clear()
+    cache[text] = (_CLONE[type(cmd)], cmd)
+    return cmd
 
 
 # ------------------------------------------------------------------------------------ compat
@@ -340,10 +519,19 @@ def _compat_line(raw: str, number: int, lines: _Lines, poses: _PoseCache) -> Com
 def _pose_at(line: str, at: int, cache: _PoseCache) -> tuple[Pose, int] | None:
     """The pose starting at ``at`` (after white space) and where it ends (remembered)."""
     key = (line, at)
-    if key in cache:
-        return cache[key]
-    m = _C_POSE_AT.match(line, at)
-    found = (_pose(m.groups()), m.end()) if m is not None else None
+    found = cache.get(key, False)
+    if found is not False:
+        return found  # type: ignore[return-value]
+    m = _F_POSE_AT.match(line, at)
+    found = None
+    if m is not None:
+        try:
+            found = (_fast_pose(m.groups()), m.end())
+        except ValueError:
+            m = None
+    if m is None:
+        m = _C_POSE_AT.match(line, at)
+        found = (_pose(m.groups()), m.end()) if m is not None else None
     if len(cache) >= _CACHE_LIMIT:
         cache.clear()
     cache[key] = found
@@ -383,25 +571,32 @@ def _compat_through(first: str, at: int, number: int, lines: _Lines, cache: _Pos
 
 
 def _iter_compat(lines: _Lines) -> Iterator[Command]:
-    cache: dict[str, tuple[Callable[..., Command], tuple[object, ...]]] = {}
+    cache: dict[str, tuple[Cloner, Command]] = {}
+    get = cache.get
+    clones = _CLONE
+    fast = _fast_command
     poses: _PoseCache = {}
-    while True:
-        raw = lines.next()
-        if raw is None:
-            return
+    source = lines.source
+    for raw in source:
+        lines.number += 1
         body = raw.lstrip(" \t")
         if not body or body[0] in "\r\n":
             continue
-        hit = cache.get(raw)
+        hit = get(raw)
         if hit is not None:
-            yield hit[0](*hit[1], line=lines.number)
+            yield hit[0](hit[1], lines.number)
             continue
         number = lines.number
-        cmd = _compat_line(raw if raw.endswith("\n") else raw + "\n", number, lines, poses)
+        if body[0] != "M" or not body.startswith("MoveThroughTo"):
+            cmd = fast(body, number, True)
+            if cmd is None:
+                cmd = _compat_line(raw if raw.endswith("\n") else raw + "\n", number, lines, poses)
+        else:
+            cmd = _compat_line(raw if raw.endswith("\n") else raw + "\n", number, lines, poses)
         if lines.number == number:  # a single line: the same text always reads the same
             if len(cache) >= _CACHE_LIMIT:
                 cache.clear()
-            cache[raw] = (type(cmd), _args(cmd))
+            cache[raw] = (clones[type(cmd)], cmd)
         yield cmd
 
 
