@@ -47,6 +47,11 @@ from kitpipe.viewer.crcl.model import (
 )
 from kitpipe.viewer.world import IDENTITY, TINYVAL, Frame, Thing, Vec3, World, compose, is_up
 
+_X: Vec3 = (1.0, 0.0, 0.0)
+_ORIGIN: Vec3 = (0.0, 0.0, 0.0)
+_new_frame = tuple.__new__  # a Frame without the named tuple's Python-level constructor
+_DOWN: Vec3 = (0.0, 0.0, -1.0)
+
 #: the viewer's robot maximum speed (mm/s) and acceleration (mm/s²), which commands cannot change
 ROBOT_MAX_SPEED = 1000.0
 ROBOT_MAX_ACCEL = 10000.0
@@ -170,7 +175,6 @@ class Simulator:
         self.index = 0  # commands seen so far
         self.message = ""  # error or warning of the last command
         self.robot_dirty = False  # the robot moved since its poses were last computed
-        self._targets: dict[int, tuple[Pose, float, tuple[Vec3, Vec3, Vec3]]] = {}
         # the axes the gripper's relative pose was last computed from (to skip recomputing it)
         self._rel_axes: tuple[Vec3 | None, Vec3 | None] = (None, None)
         # the controlled pose
@@ -455,24 +459,19 @@ class Simulator:
         self._move(cmd, cmd.poses)
 
     def _target(self, cmd: Command, pose: Pose) -> tuple[Vec3, Vec3, Vec3]:
-        """The commanded pose in millimeters with unit axes (remembered per pose object)."""
-        hit = self._targets.get(id(pose))
-        if hit is not None and hit[0] is pose and hit[1] == self.length_factor:
-            return hit[2]
-        z = _normalized(pose.z_axis, "Z", cmd)
-        x = _normalized(pose.x_axis, "X", cmd)
-        if abs(x[0] * z[0] + x[1] * z[1] + x[2] * z[2]) > ORTHOGONALITY_TOLERANCE:
-            raise EvaluationError(
-                f"{cmd.name}: X axis {pose.x_axis} and Z axis {pose.z_axis} are not orthogonal",
-                line=cmd.line,
-            )
+        """The commanded pose in millimeters with unit axes."""
+        z, x = pose.z_axis, pose.x_axis
+        if z != _DOWN or x != _X:  # (the usual orientation is unit and orthogonal)
+            z = _normalized(z, "Z", cmd)
+            x = _normalized(x, "X", cmd)
+            if abs(x[0] * z[0] + x[1] * z[1] + x[2] * z[2]) > ORTHOGONALITY_TOLERANCE:
+                raise EvaluationError(
+                    f"{cmd.name}: X axis {pose.x_axis} and Z axis {pose.z_axis} are not orthogonal",
+                    line=cmd.line,
+                )
         f = self.length_factor
         p = pose.point
-        target = ((p[0] * f, p[1] * f, p[2] * f), x, z)
-        if len(self._targets) >= 4096:
-            self._targets.clear()
-        self._targets[id(pose)] = (pose, f, target)
-        return target
+        return (p if f == 1.0 else (p[0] * f, p[1] * f, p[2] * f)), x, z
 
     def _rotation_rate(self) -> float:
         """Gripper rotation speed (rad/s) at the current speed setting."""
@@ -487,7 +486,8 @@ class Simulator:
             errors += 1
             speed = ROBOT_MAX_SPEED / 10.0  # the viewer takes 10 x distance / maximum speed
         w = self.world
-        effector = w.things.get(w.robot_effector) if w.robot_effector else None
+        name = w.robot_effector
+        effector = w.things.get(name) if name else None
         length = effector.length if effector is not None else 0.0
         a, ax, az = self.now, self.now_x, self.now_z
         quill_path = 0.0
@@ -495,19 +495,20 @@ class Simulator:
         total_dist = 0.0
         total_time = 0.0
         sqrt = math.sqrt
-        targets = self._targets
         factor = self.length_factor
         for pose in poses:
-            hit = targets.get(id(pose))
-            if hit is not None and hit[0] is pose and hit[1] == factor:
-                b, bx, bz = hit[2]
+            bz, bx = pose.z_axis, pose.x_axis
+            if bz == _DOWN and bx == _X:  # exact unit axes: normalizing keeps them as they are
+                b = pose.point
+                if factor != 1.0:
+                    b = (b[0] * factor, b[1] * factor, b[2] * factor)
             else:
                 b, bx, bz = self._target(cmd, pose)
             dx, dy, dz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
             dist = sqrt(dx * dx + dy * dy + dz * dz)
             leg_rot = 0.0
             if effector is None:
-                if bx != (1.0, 0.0, 0.0) or bz != (0.0, 0.0, -1.0):
+                if bx != _X or bz != _DOWN:
                     self.message = (
                         "Error: attempt to reorient without a gripper; "
                         "setting Z axis 0,0,-1, X axis 1,0,0"
@@ -537,10 +538,14 @@ class Simulator:
         else:
             self.time += max(self._trapezoid(quill_path, speed), rot_time)
         self.now, self.now_x, self.now_z = a, ax, az
-        if effector is not None and (ax is not self._rel_axes[0] or az is not self._rel_axes[1]):
-            # the gripper's pose relative to the quill (whose Z axis is 0,0,-1)
-            effector.rel = Frame((0.0, 0.0, 0.0), (ax[0], -ax[1], -ax[2]), (az[0], -az[1], -az[2]))
-            self._rel_axes = (ax, az)
+        if effector is not None:
+            rel_x, rel_z = self._rel_axes
+            if ax is not rel_x or az is not rel_z:
+                # the gripper's pose relative to the quill (whose Z axis is 0,0,-1)
+                effector.rel = _new_frame(
+                    Frame, (_ORIGIN, (ax[0], -ax[1], -ax[2]), (az[0], -az[1], -az[2]))
+                )
+                self._rel_axes = (ax, az)
         self.robot_dirty = True  # the quill's pose follows in _refresh_robot
         if errors:
             self.motion_errors += 1
