@@ -15,6 +15,8 @@ changes put the tool changer at the end effector's origin in its holder.
 
 from __future__ import annotations
 
+import itertools
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -415,9 +417,41 @@ class _Interpreter:
         table_world = self._world(view, step, table)
         shape = self.shapes.get(table)
         top = shape.height if shape is not None and shape.height is not None else 0.0
-        point = table_world.apply((0.0, 0.0, top))
+        x, y = self._tray_spot(view, tray, table, table_world)
+        point = table_world.apply((x, y, top))
         target = Pose(point, table_world.x_axis, table_world.z_axis)
         self._release(view, step, tray, table, target, self.settings.release_gap_m * self.per_m)
+
+    def _tray_spot(
+        self, view: StateView, tray: str, table: str, table_world: Pose
+    ) -> tuple[float, float]:
+        """Where on the table (its frame) a kit tray goes: nearest the middle of its parts.
+
+        The table's origin when the setting is off, when shapes or parts are unknown, or when
+        something else already lies on the table.
+        """
+        table_shape, tray_shape = self.shapes.get(table), self.shapes.get(tray)
+        if not self.settings.kit_tray_near_parts or table_shape is None or tray_shape is None:
+            return (0.0, 0.0)
+        if any(child != tray for child in view.children(table)):
+            return (0.0, 0.0)
+        parts = [p for (kit, p) in self.part_slot if self.kit_tray.get(kit) == tray]
+        try:
+            worlds = view.world_poses(parts)
+        except KitpipeError:
+            return (0.0, 0.0)
+        if not parts or len(worlds) != len(parts):
+            return (0.0, 0.0)
+        to_table = table_world.inverse()
+        local = [to_table.apply(worlds[p].point) for p in parts]
+        spot = []
+        for axis, (table_size, tray_size) in enumerate(
+            ((table_shape.length, tray_shape.length), (table_shape.width, tray_shape.width))
+        ):
+            free = max(0.0, ((table_size or 0.0) - (tray_size or 0.0)) / 2 - self.side)
+            middle = sum(p[axis] for p in local) / len(local)
+            spot.append(min(free, max(-free, middle)))
+        return (spot[0], spot[1])
 
     def create_kit(self, view: StateView, step: StepLike) -> None:
         kit, tray = step.args[0], step.args[1]
@@ -501,6 +535,63 @@ class _Interpreter:
             chosen = free[0]
         filled.add(chosen.name)
         return chosen
+
+    def order_picks(self, units: list[tuple[StepLike, ...]]) -> list[tuple[StepLike, ...]]:
+        """Part picks into one kit, in the order that makes the robot's way shortest.
+
+        The way is measured in the horizontal plane: from where the robot is, to each part and
+        on to its slot. All orders are tried for up to 7 parts, the nearest part next for more.
+        The plan's order is kept where a slot lies above the tray's floor (a part that may
+        rest on another) or a place is unknown.
+        """
+        kit = units[0][-1].args[2]
+        design_name, tray = self.kit_design.get(kit), self.kit_tray.get(kit)
+        if design_name is None or tray is None:
+            return units
+        design = self.ws.kit_design(design_name)
+        if any(abs(slot.pose.point[2]) > 0.001 * self.per_m for slot in design.slots):
+            return units
+        parts = [unit[0].args[1] for unit in units]
+        wanted = {self.part_slot.get((kit, p)) for p in parts}
+        slots = {s.name: s for s in design.slots}
+        if None in wanted or not wanted <= set(slots) or len(wanted) != len(parts):
+            return units  # slots chosen as the parts come: keep the plan's order
+
+        def places(view: StateView) -> tuple[dict[str, Pose], Pose]:
+            return view.world_poses([*parts]), view.world_pose(tray)
+
+        try:
+            worlds, tray_world = self.store.transact(places)
+        except KitpipeError:
+            return units
+        if len(worlds) != len(parts):
+            return units
+        pick = {p: worlds[p].point[:2] for p in parts}
+        drop = {p: tray_world.apply(slots[self.part_slot[(kit, p)]].pose.point)[:2] for p in parts}
+        here = self.robot.tip[:2]
+
+        def way(order: Sequence[str]) -> float:
+            total, at = 0.0, here
+            for p in order:
+                total += math.dist(at, pick[p]) + math.dist(pick[p], drop[p])
+                at = drop[p]
+            return total
+
+        if len(parts) <= 7:
+            best = min(itertools.permutations(parts), key=way)
+        else:
+            best_list: list[str] = []
+            at, left = here, list(parts)
+            while left:
+                nxt = min(left, key=lambda p: math.dist(at, pick[p]))
+                best_list.append(nxt)
+                left.remove(nxt)
+                at = drop[nxt]
+            best = tuple(best_list)
+        if way(best) >= way(parts) - 1e-9:
+            return units
+        by_part = dict(zip(parts, units, strict=True))
+        return [by_part[p] for p in best]
 
     def take_kit(self, view: StateView, step: StepLike) -> None:
         kit, tray = step.args[1], step.args[2]
@@ -606,6 +697,40 @@ _ARITY = {
 }
 
 
+def _pick_unit(steps: Sequence[StepLike], i: int) -> tuple[StepLike, ...] | None:
+    """The steps that pick and place one part from ``i`` ([look-for-part,] take, place)."""
+    start = i
+    if steps[i].action == "look-for-part":
+        i += 1
+    if (
+        i + 1 >= len(steps)
+        or steps[i].action != "take-part"
+        or steps[i + 1].action != ("place-part")
+    ):
+        return None
+    unit = tuple(steps[start : i + 2])
+    if any(len(s.args) < _ARITY[s.action] for s in unit):
+        return None
+    part, robot = unit[0].args[1], unit[0].args[0]
+    if any(s.args[1] != part or s.args[0] != robot for s in unit):
+        return None
+    return unit
+
+
+def _pick_run(steps: Sequence[StepLike], i: int) -> tuple[list[tuple[StepLike, ...]], int]:
+    """The part picks from ``i`` on, one after the other, by one robot into one kit."""
+    units: list[tuple[StepLike, ...]] = []
+    while i < len(steps):
+        unit = _pick_unit(steps, i)
+        if unit is None or (units and unit[-1].args[2] != units[0][-1].args[2]):
+            break
+        if units and unit[0].args[0] != units[0][0].args[0]:
+            break
+        units.append(unit)
+        i += len(unit)
+    return units, i
+
+
 def interpret_plan(
     steps: Sequence[StepLike],
     poses: StateStore,
@@ -616,8 +741,18 @@ def interpret_plan(
 ) -> Interpretation:
     """The CRCL program of a plan, with the warnings met on the way."""
     state = _Interpreter(workstation, goal, poses, settings or MotionSettings())
-    for step in steps:
-        state.step(step)
+    todo = list(steps)
+    i = 0
+    while i < len(todo):
+        units, end = _pick_run(todo, i) if state.settings.order_picks else ([], i)
+        if len(units) > 1:
+            for unit in state.order_picks(units):
+                for step in unit:
+                    state.step(step)
+            i = end
+            continue
+        state.step(todo[i])
+        i += 1
     commands = [*state.preamble(), *state.commands, EndCanon(0)]
     program = CrclProgram(tuple(commands), source=None, format="text")
     return Interpretation(program, tuple(state.warnings), len(steps))

@@ -22,13 +22,21 @@ class MotionSettings:
     * ``release_gap_m``: height above its support at which a tray or kit is released
       (NIST's commands1 uses 0.1 mm); ``part_release_gap_m`` the same for a part above its
       kit design slot (commands1: none).
+    * ``order_picks``: within a run of part picks for one kit (look-for-part, take-part,
+      place-part, part after part), pick the parts in the order that makes the robot's way
+      shortest (the parts go to the same slots whatever the order);
+    * ``kit_tray_near_parts``: put a kit tray on the work table where its parts come from
+      (the point of the table top nearest the parts' middle, the tray wholly on the table,
+      ``side_clearance_m`` from its edges), rather than at the table's origin.
     """
 
     speed_percent: float = 100.0
     acceleration_percent: float = 100.0
     end_point_tolerance_m: float = 0.0001
-    intermediate_point_tolerance_m: float = 0.01
-    clearance_m: float = 0.05
+    intermediate_point_tolerance_m: float = 0.005
+    clearance_m: float = 0.02
     side_clearance_m: float = 0.02
     release_gap_m: float = 0.0001
     part_release_gap_m: float = 0.0
+    order_picks: bool = True
+    kit_tray_near_parts: bool = True

@@ -37,6 +37,14 @@ from kitpipe.viewer.evaluate import evaluate
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "interpreter"
 COMMANDS1_SCORE = 76.386926  # NIST's commands1 with the default scoring (issue 3's reference)
+#: the plan's order as given, the kit tray at the table's origin, 5 cm clearance: the settings
+#: under which the hand-computed poses below hold (commands1 does the same)
+AS_PLANNED = MotionSettings(
+    clearance_m=0.05,
+    intermediate_point_tolerance_m=0.01,
+    order_picks=False,
+    kit_tray_near_parts=False,
+)
 
 
 def read_plan(path: Path) -> list[PlanStep]:
@@ -62,6 +70,12 @@ def plan() -> list[PlanStep]:
 
 @pytest.fixture(scope="module")
 def program(nist, plan):  # type: ignore[no-untyped-def]
+    ws, goal = nist
+    return interpret(plan, MemoryStore(ws), workstation=ws, goal=goal, settings=AS_PLANNED)
+
+
+@pytest.fixture(scope="module")
+def best(nist, plan):  # type: ignore[no-untyped-def]
     ws, goal = nist
     return interpret(plan, MemoryStore(ws), workstation=ws, goal=goal)
 
@@ -207,9 +221,55 @@ def test_an_unknown_action_is_an_error(nist) -> None:  # type: ignore[no-untyped
 def test_a_larger_clearance_raises_every_transfer(nist, plan, program) -> None:  # type: ignore[no-untyped-def]
     ws, goal = nist
     high = interpret(
-        plan, MemoryStore(ws), workstation=ws, goal=goal, settings=MotionSettings(clearance_m=0.2)
+        plan,
+        MemoryStore(ws),
+        workstation=ws,
+        goal=goal,
+        settings=MotionSettings(
+            clearance_m=0.2,
+            intermediate_point_tolerance_m=0.01,
+            order_picks=False,
+            kit_tray_near_parts=False,
+        ),
     )
     assert evaluate(high, ws, goal.state).metrics.objects_located_correctly == 13
     low_distance = evaluate(program, ws, goal.state).metrics.total_robot_distance_m
     high_distance = evaluate(high, ws, goal.state).metrics.total_robot_distance_m
     assert high_distance > low_distance + 1.0  # every lift and descent is 0.15 m longer
+
+
+def test_the_default_settings_score_at_least_90_with_every_object_placed(nist, best) -> None:  # type: ignore[no-untyped-def]
+    # the aim of the plan-quality issue, with the default scoring; commands1 scores 76.39
+    ws, goal = nist
+    result = evaluate(best, ws, goal.state)
+    m = result.metrics
+    assert m.objects_located_correctly == 13
+    assert m.total_errors == 0 and m.useless_commands == 0
+    assert result.score >= 90.0
+
+
+def test_the_kit_tray_goes_where_the_table_is_nearest_its_parts(best) -> None:  # type: ignore[no-untyped-def]
+    # parts at x 5.659, 5.659, 6.42, 7.61 (middle 6.33975), y 1.1, 0.9, 1.0, 1.02 (1.005); the
+    # table (1.6 x 0.8 at (4, 1)) holds the 0.5 x 0.3 tray with 0.02 margin up to x 4 + 0.53:
+    # the tray is released 0.1 mm above the table top at (4.53, 1.005)
+    assert close(end_point_before(best, OpenGripper, 1), (4.53, 1.005, 0.5001))
+
+
+def test_parts_are_picked_farthest_from_the_table_first(best, plan) -> None:  # type: ignore[no-untyped-def]
+    # from the part gripper's holder (x 8.75) every part lies on the way to the table: picking
+    # part_c_1 (x 7.61) first saves its way back; each pick stays look, take, place
+    messages = [c.text for c in best if isinstance(c, Message)]
+    assert sorted(messages) == sorted(" ".join((s.action, *s.args)) for s in plan)
+    picks = [m.split()[2] for m in messages if m.startswith("take-part")]
+    assert picks[0] == "part_c_1" and sorted(picks) == [
+        "part_a_1",
+        "part_a_2",
+        "part_b_1",
+        "part_c_1",
+    ]
+    for part in picks:
+        at = messages.index(
+            next(m for m in messages if m.startswith(f"look-for-part robot_1 {part} "))
+        )
+        assert messages[at + 1].startswith(f"take-part robot_1 {part} ")
+        assert messages[at + 2].startswith(f"place-part robot_1 {part} ")
