@@ -7,6 +7,7 @@ Loading replaces the whole content in one transaction; every update is one trans
 
 from __future__ import annotations
 
+import gc
 import json
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -16,7 +17,7 @@ import sqlalchemy as sa
 from sqlalchemy import exc
 from sqlalchemy.engine import Connection
 
-from kitpipe.db import updates
+from kitpipe.db import swap, updates
 from kitpipe.db.engine import (
     DEFAULT_URL,
     Backend,
@@ -24,7 +25,15 @@ from kitpipe.db.engine import (
     in_transaction,
     open_backend,
 )
-from kitpipe.db.mapping import FORMAT_VERSION, POSE_COLUMNS, WORLD_COLUMNS, Mapping, mapping_for
+from kitpipe.db.mapping import (
+    FORMAT_VERSION,
+    POSE_COLUMNS,
+    SHADOW_SUFFIX,
+    SWAP_SUFFIX,
+    WORLD_COLUMNS,
+    Mapping,
+    mapping_for,
+)
 from kitpipe.db.queries import ObjectPose, PoseView, pose_values
 from kitpipe.db.store import Rows, assemble, read_all, tree_rows
 from kitpipe.errors import DatabaseError
@@ -33,6 +42,21 @@ from kitpipe.ontology.schema import KittingSchema, load_schema
 from kitpipe.ontology.workstation import KitDesign, Shape, Slot, Workstation
 
 Progress = Callable[[int, int], None]  # (rows inserted so far, rows in all)
+
+SWAP_NODES = 10_000  # MySQL: a previous content of this many nodes is swapped out, not deleted
+SQLITE_LOAD_CACHE_KIB = 128 * 1024  # SQLite's page cache during a load (the default is 2 MiB)
+
+
+@contextmanager
+def _gc_paused() -> Iterator[None]:
+    """The cyclic garbage collector off for a while (restored as it was)."""
+    was_on = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was_on:
+            gc.enable()
 
 
 class PoseDatabase:
@@ -103,7 +127,13 @@ class PoseDatabase:
 
     # ---- loading -----------------------------------------------------------------------
     def load(self, ws: Workstation, *, progress: Progress | None = None) -> int:
-        """Replace the database's content by the workstation, all or nothing; the row count."""
+        """Replace the database's content by the workstation, all or nothing; the row count.
+
+        SQLite, and MySQL with a small previous content: one transaction deletes every row and
+        inserts the new ones. MySQL with a previous content of ``SWAP_NODES`` nodes or more
+        (where InnoDB's deleting would take seconds): the rows go into shadow tables, which
+        one atomic ``RENAME TABLE`` swaps in (see docs/database.md).
+        """
         if (
             ws.schema is not self.mapping.schema
             and mapping_for(ws.schema).digest != self.mapping.digest
@@ -111,47 +141,61 @@ class PoseDatabase:
             raise DatabaseError(
                 "the workstation follows another kitting ontology than this database", name=ws.name
             )
-        rows = tree_rows(
-            self.mapping, ws.root, first_id=1, parent_id=None, parent_field=None, position=0
-        )
-        objects = self._object_rows(ws, rows)
-        mapping = self.mapping
-        meta_rows = [
-            {"key": "format_version", "value": str(FORMAT_VERSION)},
-            {"key": "ontology_digest", "value": mapping.digest},
-            {"key": "tables", "value": json.dumps(mapping.table_names())},
-            {"key": "workstation", "value": ws.name},
-            {"key": "root_id", "value": "1"},
-            {"key": "next_id", "value": str(len(rows.nodes) + 1)},
-            {"key": "source", "value": ws.source or ""},
-        ]
-        if self.backend.dialect == "mysql":
-            # MySQL commits DDL at once: the tables are made before the data transaction
-            in_transaction(self.backend, self._prepare_tables, write=False)
-
-        rows.extra = [(mapping.obj, objects), (mapping.meta, meta_rows)]
-        total = rows.count()
-
-        def work(conn: Connection) -> int:
+        with _gc_paused():  # many small objects, none of them garbage: no collector passes
+            rows = tree_rows(
+                self.mapping, ws.root, first_id=1, parent_id=None, parent_field=None, position=0
+            )
+            objects = self._object_rows(ws, rows)
+            mapping = self.mapping
+            meta_rows = [
+                {"key": "format_version", "value": str(FORMAT_VERSION)},
+                {"key": "ontology_digest", "value": mapping.digest},
+                {"key": "tables", "value": json.dumps(mapping.table_names())},
+                {"key": "workstation", "value": ws.name},
+                {"key": "root_id", "value": "1"},
+                {"key": "next_id", "value": str(len(rows.nodes) + 1)},
+                {"key": "source", "value": ws.source or ""},
+            ]
+            rows.extra = [(mapping.obj, objects), (mapping.meta, meta_rows)]
+            total = rows.count()
             mysql = self.backend.dialect == "mysql"
-            if not mysql:
-                self._prepare_tables(conn)
-            else:  # every row is replaced by a checked, consistent set: no per-row checks
-                conn.exec_driver_sql("SET SESSION foreign_key_checks = 0, unique_checks = 0")
-            try:
-                for table in reversed(mapping.metadata.sorted_tables):
-                    conn.execute(table.delete())
-                for done in rows.insert(conn, mapping):
-                    if progress is not None:
-                        progress(done, total)
-            finally:
-                if mysql:
-                    conn.exec_driver_sql("SET SESSION foreign_key_checks = 1, unique_checks = 1")
-            return total
-
-        count = in_transaction(self.backend, work, bulk=True)
+            previous = 0
+            if mysql:
+                # MySQL commits DDL at once: the tables are made before the data transaction
+                previous = in_transaction(self.backend, self._prepare_tables, write=False)
+            if mysql and previous >= SWAP_NODES:
+                count = swap.load(self.backend, mapping, rows, total, progress)
+            else:
+                count = in_transaction(
+                    self.backend, lambda conn: self._replace(conn, rows, total, progress), bulk=True
+                )
         self._state = None
         return count
+
+    def _replace(self, conn: Connection, rows: Rows, total: int, progress: Progress | None) -> int:
+        """Delete every row and insert the new ones, in the caller's transaction."""
+        mapping = self.mapping
+        mysql = self.backend.dialect == "mysql"
+        cache_size = None
+        if not mysql:
+            self._prepare_tables(conn)
+            # a bigger page cache for this transaction: no spilling to the WAL half-way
+            cache_size = int(conn.exec_driver_sql("PRAGMA cache_size").scalar() or -2000)
+            conn.exec_driver_sql(f"PRAGMA cache_size = -{SQLITE_LOAD_CACHE_KIB}")
+        else:  # every row is replaced by a checked, consistent set: no per-row checks
+            conn.exec_driver_sql("SET SESSION foreign_key_checks = 0, unique_checks = 0")
+        try:
+            for table in reversed(mapping.metadata.sorted_tables):
+                conn.execute(table.delete())
+            for done in rows.insert(conn, mapping):
+                if progress is not None:
+                    progress(done, total)
+        finally:
+            if mysql:
+                conn.exec_driver_sql("SET SESSION foreign_key_checks = 1, unique_checks = 1")
+            else:
+                conn.exec_driver_sql(f"PRAGMA cache_size = {cache_size}")
+        return total
 
     def clear(self) -> None:
         """Remove the workstation, keeping the tables (the next load then makes no DDL)."""
@@ -171,8 +215,9 @@ class PoseDatabase:
         in_transaction(self.backend, work)
         self._state = None
 
-    def _prepare_tables(self, conn: Connection) -> None:
-        """Create the tables; drop those of another ontology or format version first."""
+    def _prepare_tables(self, conn: Connection) -> int:
+        """Create the tables; drop those of another ontology or format version (and shadow
+        tables) first. The node count of the content kept (0 if the tables were made anew)."""
         meta = self._read_meta(conn)
         current = meta is not None and (
             meta.get("ontology_digest") == self.mapping.digest
@@ -183,13 +228,23 @@ class PoseDatabase:
             if meta is not None and "tables" in meta:
                 names |= set(json.loads(meta["tables"]))
             existing = set(sa.inspect(conn).get_table_names())
+            names |= {n for n in existing if n.endswith((SHADOW_SUFFIX, SWAP_SUFFIX))}
             fixed = ["kp_object", "kp_meta", "kp_node"]
             order = sorted(n for n in names if n not in fixed) + fixed
             preparer = conn.dialect.identifier_preparer
-            for name in order:
-                if name in existing:
-                    conn.exec_driver_sql(f"DROP TABLE {preparer.quote_identifier(name)}")
+            if conn.dialect.name == "mysql":  # shadow tables may point to each other
+                conn.exec_driver_sql("SET SESSION foreign_key_checks = 0")
+            try:
+                for name in order:
+                    if name in existing:
+                        conn.exec_driver_sql(f"DROP TABLE {preparer.quote_identifier(name)}")
+            finally:
+                if conn.dialect.name == "mysql":
+                    conn.exec_driver_sql("SET SESSION foreign_key_checks = 1")
         self.mapping.metadata.create_all(conn, checkfirst=True)
+        if not current or meta is None:
+            return 0
+        return max(int(meta.get("next_id", "1")) - 1, 0)
 
     def _object_rows(self, ws: Workstation, rows: Rows) -> list[dict[str, Any]]:
         out = []

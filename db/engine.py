@@ -138,7 +138,8 @@ def _sqlite_transactions(engine: Engine, *, wal: bool) -> None:
 def _is_retryable(error: exc.DBAPIError, dialect: str) -> bool:
     code = _mysql_code(error)
     if dialect == "mysql":
-        return code in (1213, 1205)  # deadlock, lock wait timeout
+        # deadlock, lock wait timeout, a table swapped in by a load after the snapshot was taken
+        return code in (1213, 1205, 1412)
     return False
 
 

@@ -23,7 +23,7 @@ import hashlib
 import json
 import re
 from dataclasses import dataclass
-from functools import cache
+from functools import cache, cached_property
 from typing import Any
 
 import sqlalchemy as sa
@@ -39,6 +39,8 @@ _TABLE_OPTIONS: dict[str, Any] = {
     "mysql_charset": "utf8mb4",
     "mysql_collate": "utf8mb4_bin",
 }
+SHADOW_SUFFIX = "$s"  # shadow tables of a MySQL swap load (snake case never makes a "$")
+SWAP_SUFFIX = "$t"  # the name a table has for a moment inside the swapping RENAME
 POSE_COLUMNS = ("px", "py", "pz", "xi", "xj", "xk", "zi", "zj", "zk")
 WORLD_COLUMNS = tuple("w" + c for c in POSE_COLUMNS)
 
@@ -88,6 +90,11 @@ class Mapping:
     def table_names(self) -> tuple[str, ...]:
         return tuple(t.name for t in self.metadata.sorted_tables)
 
+    @cached_property
+    def shadow(self) -> dict[str, sa.Table]:
+        """Table name -> its shadow: same columns, keys and indexes, foreign keys to shadows."""
+        return shadow_tables(self.metadata)
+
 
 def schema_digest(schema: KittingSchema) -> str:
     """A digest of everything in the ontology that shapes the SQL schema."""
@@ -101,6 +108,43 @@ def schema_digest(schema: KittingSchema) -> str:
 
 def _field_key(f: FieldDef) -> tuple[str, str, str, int, int | None]:
     return (f.element, f.kind, f.range, f.min_occurs, f.max_occurs)
+
+
+def shadow_name(name: str) -> str:
+    return name + SHADOW_SUFFIX
+
+
+def shadow_tables(metadata: sa.MetaData) -> dict[str, sa.Table]:
+    """A copy of every table under its shadow name, in a metadata of its own."""
+    md = sa.MetaData()
+    out: dict[str, sa.Table] = {}
+    for table in metadata.sorted_tables:
+        columns = []
+        for c in table.columns:
+            keys = [
+                sa.ForeignKey(f"{shadow_name(fk.column.table.name)}.{fk.column.name}")
+                for fk in c.foreign_keys
+            ]
+            columns.append(
+                sa.Column(
+                    c.name,
+                    c.type,
+                    *keys,
+                    primary_key=c.primary_key,
+                    nullable=c.nullable,
+                    autoincrement=c.autoincrement,
+                    unique=c.unique,
+                )
+            )
+        # indexes keep their names (MySQL's index names are per table), so a swap changes none
+        indexes = [
+            sa.Index(i.name, *(c.name for c in i.columns), unique=bool(i.unique))
+            for i in table.indexes
+        ]
+        out[table.name] = sa.Table(
+            shadow_name(table.name), md, *columns, *indexes, **table.dialect_kwargs
+        )
+    return out
 
 
 @cache

@@ -19,6 +19,7 @@ from kitpipe.ontology.node import Node
 from kitpipe.ontology.pose import IDENTITY, Pose
 from kitpipe.ontology.workstation import KitDesign, Shape, Slot, pose_of
 
+BATCH = 500  # names per query of world_poses
 LENGTH_TO_METERS = {"meter": 1.0, "millimeter": 0.001, "inch": 0.0254}
 
 
@@ -96,14 +97,16 @@ class PoseView:
         self.mapping = mapping
         self.workstation = workstation
         self.root_id = root_id
-        # the hot path: a parameterised statement given to the driver as is
+        # the hot path: parameterised statements given to the driver as they are
         preparer = conn.dialect.identifier_preparer
-        mark = "?" if conn.dialect.paramstyle == "qmark" else "%s"
-        columns = ", ".join(preparer.quote(c) for c in WORLD_COLUMNS)
+        self._quote = preparer.quote
+        self._mark = "?" if conn.dialect.paramstyle == "qmark" else "%s"
+        self._table = preparer.format_table(mapping.obj)
+        self._world_select = "SELECT " + ", ".join(preparer.quote(c) for c in WORLD_COLUMNS)
         self._world_sql = (
-            f"SELECT {columns} FROM {preparer.format_table(mapping.obj)} "
-            f"WHERE {preparer.quote('name')} = {mark}"
+            f"{self._world_select} FROM {self._table} WHERE {preparer.quote('name')} = {self._mark}"
         )
+        self._many: dict[int, str] = {}
         self._cursor: Any = None
 
     # ---- poses ---------------------------------------------------------------------------
@@ -122,11 +125,10 @@ class PoseView:
     def world_pose(self, name: str) -> Pose:
         """The object's pose in the workstation frame."""
         # the hot path goes to the driver's cursor as is (still a parameterised statement)
-        if self._cursor is None:
-            self._cursor = self.conn.connection.driver_connection.cursor()  # type: ignore[union-attr]
+        cursor = self._driver_cursor()
         try:
-            self._cursor.execute(self._world_sql, (name,))
-            row = self._cursor.fetchone()
+            cursor.execute(self._world_sql, (name,))
+            row = cursor.fetchone()
         except self.conn.dialect.loaded_dbapi.Error as error:
             raise DatabaseError(f"database error: {error}", name=name) from None
         if row is None:
@@ -136,24 +138,41 @@ class PoseView:
         return Pose((row[0], row[1], row[2]), (row[3], row[4], row[5]), (row[6], row[7], row[8]))
 
     def world_poses(self, names: list[str] | tuple[str, ...]) -> dict[str, Pose]:
-        """World poses of many objects at once."""
-        obj = self.mapping.obj
+        """World poses of many objects at once (one query per ``BATCH`` names)."""
+        cursor = self._driver_cursor()
         out: dict[str, Pose] = {}
-        for start in range(0, len(names), 500):
-            chunk = list(names[start : start + 500])
-            query = sa.select(obj.c.name, *(obj.c[c] for c in WORLD_COLUMNS)).where(
-                obj.c.name.in_(chunk)
-            )
-            for row in self.conn.execute(query):
-                out[row[0]] = Pose(
-                    (row[1], row[2], row[3]), (row[4], row[5], row[6]), (row[7], row[8], row[9])
+        unique = list(dict.fromkeys(names))
+        for start in range(0, len(unique), BATCH):
+            chunk = unique[start : start + BATCH]
+            try:
+                cursor.execute(self._many_sql(len(chunk)), chunk)
+                found = cursor.fetchall()
+            except self.conn.dialect.loaded_dbapi.Error as error:
+                raise DatabaseError(f"database error: {error}") from None
+            for row in found:
+                out[row[9]] = Pose(
+                    (row[0], row[1], row[2]), (row[3], row[4], row[5]), (row[6], row[7], row[8])
                 )
-        for name in names:
+        for name in unique:
             if name not in out:
                 if name != self.workstation:
                     raise self._missing(name)
                 out[name] = IDENTITY
         return out
+
+    def _driver_cursor(self) -> Any:
+        if self._cursor is None:
+            self._cursor = self.conn.connection.driver_connection.cursor()  # type: ignore[union-attr]
+        return self._cursor
+
+    def _many_sql(self, count: int) -> str:
+        sql = self._many.get(count)
+        if sql is None:
+            sql = self._many[count] = (
+                f"{self._world_select}, {self._quote('name')} FROM {self._table} "
+                f"WHERE {self._quote('name')} IN ({', '.join([self._mark] * count)})"
+            )
+        return sql
 
     # ---- containment ---------------------------------------------------------------------
     def children(self, name: str) -> tuple[str, ...]:

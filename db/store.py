@@ -45,24 +45,48 @@ class Rows:
             + sum(len(rows) for _, rows in self.extra)
         )
 
-    def insert(self, conn: Connection, mapping: Mapping, *, batch: int = 20000) -> Iterator[int]:
-        """Insert every row (node rows first); yields the running row count after each batch."""
-        done = 0
+    def tables(self, mapping: Mapping) -> list[tuple[sa.Table, Sequence[Sequence[Any]]]]:
+        """Each table with its rows, node rows first (the order inserting follows)."""
         tables: list[tuple[sa.Table, Sequence[Sequence[Any]]]] = [(mapping.node, self.nodes)]
         tables += [(mapping.classes[c].table, rows) for c, rows in self.classes.items()]
         tables += [(mapping.classes[c].lists[e], rows) for (c, e), rows in self.lists.items()]
         for table, dicts in self.extra:
             keys = [c.name for c in table.columns]
             tables.append((table, [tuple(d[k] for k in keys) for d in dicts]))
-        for table, rows in tables:
-            if not rows:
-                continue
-            sql = insert_sql(conn, table)
-            for start in range(0, len(rows), batch):
-                chunk = [tuple(row) for row in rows[start : start + batch]]
-                conn.exec_driver_sql(sql, chunk)
-                done += len(chunk)
-                yield done
+        return [(table, rows) for table, rows in tables if rows]
+
+    def insert(
+        self,
+        conn: Connection,
+        mapping: Mapping,
+        *,
+        batch: int = 20000,
+        into: dict[str, sa.Table] | None = None,
+    ) -> Iterator[int]:
+        """Insert every row (node rows first); yields the running row count after each batch.
+
+        ``into`` maps table names to the tables that get the rows instead (shadow tables).
+        """
+        done = 0
+        for count in insert_tables(conn, self.tables(mapping), batch=batch, into=into):
+            done += count
+            yield done
+
+
+def insert_tables(
+    conn: Connection,
+    tables: Iterable[tuple[sa.Table, Sequence[Sequence[Any]]]],
+    *,
+    batch: int = 20000,
+    into: dict[str, sa.Table] | None = None,
+) -> Iterator[int]:
+    """Insert the rows of each table by the driver's executemany; yields each batch's size."""
+    for table, rows in tables:
+        sql = insert_sql(conn, into[table.name] if into is not None else table)
+        for start in range(0, len(rows), batch):
+            chunk = [tuple(row) for row in rows[start : start + batch]]
+            conn.exec_driver_sql(sql, chunk)
+            yield len(chunk)
 
 
 def insert_sql(conn: Connection, table: sa.Table) -> str:

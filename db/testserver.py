@@ -91,11 +91,26 @@ class Server:
         self.admin(f"DROP DATABASE IF EXISTS `{name}`")
 
 
+def memory_folder(free_bytes: int = 1 << 30) -> str | None:
+    """A folder in memory (``/dev/shm``) with that much room, for a faster throwaway server."""
+    folder = "/dev/shm"
+    try:
+        if os.path.isdir(folder) and shutil.disk_usage(folder).free >= free_bytes:
+            return folder
+    except OSError:
+        return None
+    return None
+
+
 @contextmanager
-def throwaway_mariadb(*, user: str = "kitpipe") -> Iterator[Server]:
-    """Start a private MariaDB server; stop it and delete its files afterwards."""
+def throwaway_mariadb(*, user: str = "kitpipe", parent: str | None = None) -> Iterator[Server]:
+    """Start a private MariaDB server; stop it and delete its files afterwards.
+
+    Its files go into a new folder in ``parent`` (default: the system's temporary folder;
+    tests pass ``memory_folder()``, where DDL and the server's start need no disk writes).
+    """
     server_bin, install_bin = binaries()
-    base = tempfile.mkdtemp(prefix="kitpipe-mariadb-")
+    base = tempfile.mkdtemp(prefix="kitpipe-mariadb-", dir=parent)
     datadir = os.path.join(base, "data")
     sock = os.path.join(base, "mysqld.sock")
     log = os.path.join(base, "server.log")

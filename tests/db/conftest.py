@@ -8,7 +8,7 @@ session. Missing binaries fail the tests; they are never skipped.
 from __future__ import annotations
 
 import itertools
-from collections.abc import Iterator
+from collections.abc import Generator, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -24,10 +24,10 @@ _counter = itertools.count()
 
 @pytest.fixture(scope="session")
 def mariadb_server() -> Iterator[object]:
-    from kitpipe.db.testserver import throwaway_mariadb
+    from kitpipe.db.testserver import memory_folder, throwaway_mariadb
 
-    try:
-        context = throwaway_mariadb()
+    try:  # its files in memory if there is room: DDL is what takes MariaDB's time in tests
+        context = throwaway_mariadb(parent=memory_folder())
         server = context.__enter__()
     except DatabaseError as exc:
         pytest.fail(f"cannot start the throwaway MariaDB server: {exc}", pytrace=False)
@@ -40,7 +40,7 @@ def mariadb_server() -> Iterator[object]:
 _pool: list[str] = []  # MariaDB databases holding the empty tables of the packaged ontology
 
 
-def make_url(backend: str, request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[str]:
+def make_url(backend: str, request: pytest.FixtureRequest, tmp_path: Path) -> Generator[str]:
     """A database with no workstation in it (MariaDB ones are reused: DDL is slow there)."""
     if backend == "sqlite":
         yield f"sqlite:///{tmp_path / 'kitpipe.db'}"
@@ -76,6 +76,31 @@ def _give_back(server: Any, name: str, url: str) -> None:
 def db_url(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[str]:
     """A fresh empty database on each backend."""
     yield from make_url(request.param, request, tmp_path)
+
+
+@pytest.fixture
+def mariadb_url(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[str]:
+    """A fresh empty MariaDB database, for what only MySQL does (the table swap of big loads)."""
+    yield from make_url("mariadb", request, tmp_path)
+
+
+@pytest.fixture(scope="module", params=BACKENDS)
+def read_only_url(
+    request: pytest.FixtureRequest,
+    tmp_path_factory: pytest.TempPathFactory,
+    nist_init: Workstation,
+) -> Iterator[str]:
+    """A database holding Init1, shared by a module's tests that only read (checked after)."""
+    from kitpipe.db import PoseDatabase
+
+    urls = make_url(request.param, request, tmp_path_factory.mktemp("read_only"))
+    url = next(urls)
+    with PoseDatabase(url) as db:
+        db.load(nist_init)
+    yield url
+    with PoseDatabase(url) as db:
+        assert db.workstation() == nist_init, "a read-only test changed the shared database"
+    urls.close()  # gives the MariaDB database back
 
 
 @pytest.fixture(params=BACKENDS)

@@ -1,7 +1,9 @@
 """A separate process writing to a database, for the reliability tests (run as a script).
 
-db_worker.py load URL FILE OBJECTS   load FILE scaled up to OBJECTS objects; after the first
-                                     batch of rows, say "inserting" and wait to be killed
+db_worker.py load URL FILE OBJECTS [SWAP_NODES]
+                                     load FILE scaled up to OBJECTS objects (MySQL: by a table
+                                     swap if the previous content has SWAP_NODES nodes); after
+                                     the first batch of rows, say "inserting" and wait to be killed
 db_worker.py move URL NAME COUNT GO  wait for the file GO, then move NAME COUNT times
 """
 
@@ -11,12 +13,14 @@ import sys
 import time
 from pathlib import Path
 
-from kitpipe.db import PoseDatabase
+from kitpipe.db import PoseDatabase, database
 from kitpipe.db.synthetic import scale_up
 from kitpipe.ontology import Pose, load_workstation
 
 
-def load(url: str, path: str, objects: int) -> None:
+def load(url: str, path: str, objects: int, swap_nodes: int | None = None) -> None:
+    if swap_nodes is not None:
+        database.SWAP_NODES = swap_nodes
     big = scale_up(load_workstation(path), objects)
     db = PoseDatabase(url)
 
@@ -42,6 +46,6 @@ def move(url: str, name: str, count: int, go: str) -> None:
 if __name__ == "__main__":
     mode, *rest = sys.argv[1:]
     if mode == "load":
-        load(rest[0], rest[1], int(rest[2]))
+        load(rest[0], rest[1], int(rest[2]), int(rest[3]) if len(rest) > 3 else None)
     else:
         move(rest[0], rest[1], int(rest[2]), rest[3])

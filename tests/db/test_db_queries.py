@@ -11,7 +11,7 @@ from collections.abc import Iterator
 
 import pytest
 
-from kitpipe.db import ConflictError, PoseDatabase
+from kitpipe.db import ConflictError, PoseDatabase, queries
 from kitpipe.errors import DatabaseError
 from kitpipe.ontology import Pose
 from kitpipe.ontology.pose import Vec3
@@ -23,8 +23,16 @@ Z = (0.0, 0.0, 1.0)
 
 @pytest.fixture
 def db(db_url: str, nist_init: Workstation) -> Iterator[PoseDatabase]:
+    """Init1 in a database of its own, for tests that change it."""
     with PoseDatabase(db_url) as database:
         database.load(nist_init)
+        yield database
+
+
+@pytest.fixture
+def ro(read_only_url: str) -> Iterator[PoseDatabase]:
+    """Init1 in a database shared by the tests that only read."""
+    with PoseDatabase(read_only_url) as database:
         yield database
 
 
@@ -35,41 +43,55 @@ def approx_pose(pose: Pose | None, point: Vec3, x_axis: Vec3 = X, z_axis: Vec3 =
     assert pose.z_axis == pytest.approx(z_axis, abs=1e-9)
 
 
-def test_pose_relative_and_in_the_workstation(db: PoseDatabase) -> None:
-    found = db.object_pose("part_a_1")
+def test_pose_relative_and_in_the_workstation(ro: PoseDatabase) -> None:
+    found = ro.object_pose("part_a_1")
     assert found.ref_object == "part_a_supply"
     assert found.location_cls == "PoseLocationIn"
     approx_pose(found.pose, (0.159, 0.1, 0.0001))
     approx_pose(found.world, (5.659, 1.1, 0.0001))
-    approx_pose(db.world_pose("part_a_supply"), (5.5, 1.0, 0.0))
-    approx_pose(db.world_pose("kitting_workstation_1"), (0.0, 0.0, 0.0))
+    approx_pose(ro.world_pose("part_a_supply"), (5.5, 1.0, 0.0))
+    approx_pose(ro.world_pose("kitting_workstation_1"), (0.0, 0.0, 0.0))
 
 
-def test_world_poses_agree_with_the_model(db: PoseDatabase, nist_init: Workstation) -> None:
-    with db.view() as view:
+def test_world_poses_agree_with_the_model(ro: PoseDatabase, nist_init: Workstation) -> None:
+    with ro.view() as view:
         many = view.world_poses([o.name for o in nist_init.objects])
         for obj in nist_init.objects:
             assert view.world_pose(obj.name) == nist_init.world_pose(obj.name)
             assert many[obj.name] == nist_init.world_pose(obj.name)
 
 
-def test_objects_inside_a_container(db: PoseDatabase) -> None:
-    assert db.children("part_a_supply") == ("part_a_tray", "part_a_1", "part_a_2")
-    assert set(db.contents("empty_kit_tray_supply")) == {"empty_kit_tray_box", "kit_tray_1"}
-    assert db.children("part_a_1") == ()
+def test_world_poses_in_several_queries(
+    ro: PoseDatabase, nist_init: Workstation, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(queries, "BATCH", 5)  # 23 objects: five queries
+    names = [o.name for o in reversed(nist_init.objects)] * 2 + ["kitting_workstation_1"]
+    with ro.view() as view:
+        many = view.world_poses(names)
+        assert set(many) == set(names)
+        for name in names:
+            assert many[name] == nist_init.world_pose(name)
+        with pytest.raises(DatabaseError, match="no such object"):
+            view.world_poses(["part_a_1", "part_z_9"])
 
 
-def test_holder_of_an_end_effector(db: PoseDatabase) -> None:
-    assert db.holder_of("part_gripper") == "part_gripper_holder"
-    assert db.holder_of("tray_gripper") is None  # on the robot
+def test_objects_inside_a_container(ro: PoseDatabase) -> None:
+    assert ro.children("part_a_supply") == ("part_a_tray", "part_a_1", "part_a_2")
+    assert set(ro.contents("empty_kit_tray_supply")) == {"empty_kit_tray_box", "kit_tray_1"}
+    assert ro.children("part_a_1") == ()
 
 
-def test_slot_poses_of_a_kit_design(db: PoseDatabase) -> None:
-    slots = dict((s.name, p) for s, p in db.slot_world_poses("kit_design_a2b1c1", "kit_tray_1"))
+def test_holder_of_an_end_effector(ro: PoseDatabase) -> None:
+    assert ro.holder_of("part_gripper") == "part_gripper_holder"
+    assert ro.holder_of("tray_gripper") is None  # on the robot
+
+
+def test_slot_poses_of_a_kit_design(ro: PoseDatabase) -> None:
+    slots = dict((s.name, p) for s, p in ro.slot_world_poses("kit_design_a2b1c1", "kit_tray_1"))
     assert len(slots) == 4
     # kit_tray_1 is at (1.5, 1, 0.0001) in the world; slot a_1 at (-0.14, 0.07, 0) in the tray
     approx_pose(slots["part_ref_and_pose_kit_a2b1c1_a_1"], (1.36, 1.07, 0.0001))
-    design = db.kit_design("kit_design_a2b1c1")
+    design = ro.kit_design("kit_design_a2b1c1")
     assert design.kit_tray_sku == "stock_keeping_unit_kit_tray"
     assert design.part_counts() == {
         "stock_keeping_unit_part_a": 2,
@@ -78,31 +100,31 @@ def test_slot_poses_of_a_kit_design(db: PoseDatabase) -> None:
     }
 
 
-def test_sku_and_shape(db: PoseDatabase) -> None:
-    assert db.sku_of("part_a_1") == "stock_keeping_unit_part_a"
-    shape = db.shape_of("part_a_1")
+def test_sku_and_shape(ro: PoseDatabase) -> None:
+    assert ro.sku_of("part_a_1") == "stock_keeping_unit_part_a"
+    shape = ro.shape_of("part_a_1")
     assert shape is not None and shape.name == "shape_part_a"
     assert (shape.length, shape.width, shape.height) == (0.1, 0.08, 0.15)
-    base = db.shape_of("changing_station_base")  # its own InternalShape
+    base = ro.shape_of("changing_station_base")  # its own InternalShape
     assert base is not None and base.name == "shape_changing_station_base"
-    assert db.sku_of("changing_station_1") is None
-    assert db.length_unit == "meter"
+    assert ro.sku_of("changing_station_1") is None
+    assert ro.length_unit == "meter"
 
 
-def test_unknown_names_give_a_clear_error(db: PoseDatabase) -> None:
+def test_unknown_names_give_a_clear_error(ro: PoseDatabase) -> None:
     with pytest.raises(DatabaseError, match="no such object"):
-        db.world_pose("part_z_9")
+        ro.world_pose("part_z_9")
     with pytest.raises(DatabaseError, match="KitDesign"):
-        db.kit_design("part_a_1")
+        ro.kit_design("part_a_1")
 
 
-def test_names_are_parameters_not_sql(db: PoseDatabase, nist_init: Workstation) -> None:
+def test_names_are_parameters_not_sql(ro: PoseDatabase, nist_init: Workstation) -> None:
     hostile = "x' OR '1'='1'; DROP TABLE kp_object; --"
     with pytest.raises(DatabaseError, match="no such object"):
-        db.world_pose(hostile)
+        ro.world_pose(hostile)
     with pytest.raises(DatabaseError, match="no such object"):
-        db.object_pose(hostile)
-    assert db.workstation() == nist_init
+        ro.object_pose(hostile)
+    assert ro.workstation() == nist_init
 
 
 def test_move_updates_the_object_and_what_it_carries(db: PoseDatabase) -> None:
