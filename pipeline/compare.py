@@ -79,6 +79,8 @@ class Row:
         message = result.message
         if result.capable:
             message += f"; planners that could take it: {', '.join(result.capable)}"
+        if result.log_tail:  # a failed planner's last words
+            message += f"; its output ends: {result.log_tail.splitlines()[-1].strip()[:200]}"
         return cls(
             problem=job.problem_name,
             size=job.size,

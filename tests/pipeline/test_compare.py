@@ -170,3 +170,19 @@ def test_a_dask_cluster_of_worker_processes_gives_the_local_results() -> None:
         ("gripper-1ball", "solved_optimally", 3, True),
         ("gripper-unsolvable", "unsolvable", 0, False),
     ]
+
+
+def test_a_crashed_planner_row_ends_with_its_last_output() -> None:
+    registry.register_planner("crashing", "pipeline_test_planners:CrashingPlanner")
+    try:
+        jobs = make_jobs(
+            ["crashing"],
+            [problem_set("gripper-domain", "gripper-1ball")],
+            timeout_s=10,
+            memory_mb=2048,
+        )
+    finally:
+        registry.unregister_planner("crashing")
+    (row,) = compare(jobs, backend=LocalBackend(1))
+    assert row.status == "planner_error" and "SIGABRT" in row.message
+    assert row.message.endswith("its output ends: search: expanding node 42 and then giving up")
