@@ -7,7 +7,9 @@ it finishes, and returns a ``RunReport``. A search that finds no plan is an outc
 
 Files: domain.pddl, problem.pddl, plan.txt, program.crcl (NIST text CRCL), program.xml (CRCL
 XML, validated against CRCLProgramInstance.xsd), goal.xml (the goal state, NIST XML),
-kitpipe.db (the pose database, unless another database is given), report.json, report.md.
+kitpipe.db (the pose database, unless another database is given), report.json, report.md and
+report.html (the viewer's report: metrics, the score's factors, plots per command, the scene
+before and after). The report keeps the evaluated program's playback for ``kitpipe run --view``.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +34,7 @@ OUTPUT_FILES = (
     "program.xml",
     "report.json",
     "report.md",
+    "report.html",
 )
 
 
@@ -56,6 +59,8 @@ class RunReport:
     evaluation: dict[str, Any] | None = None
     warnings: tuple[str, ...] = ()
     message: str = ""
+    #: the evaluated program, to be stepped through in the viewer (not part of the report)
+    playback: Any = field(default=None, repr=False, compare=False)
 
     def to_json(self) -> dict[str, Any]:
         """The evaluator's JSON plus each stage's time, the planner and the plan length."""
@@ -200,15 +205,25 @@ def run_job(
 
     # 6. evaluation, of the program as written in the chosen format
     from kitpipe.viewer.crcl import load_program
-    from kitpipe.viewer.evaluate import evaluate
+    from kitpipe.viewer.playback import Playback, ViewInputs
 
-    written = load_program(out / ("program.crcl" if program_format == "text" else "program.xml"))
-    evaluation = evaluate(written, ws, goal.state)
+    written_path = out / ("program.crcl" if program_format == "text" else "program.xml")
+    written = load_program(written_path)
+    playback = Playback(ViewInputs(written.commands, ws, goal.state, source=str(written_path)))
+    evaluation = playback.evaluation
     data = evaluation.to_json()
     clock.done("evaluate", f"score {evaluation.score:.2f}")
-    return _finish(
+
+    # 7. the viewer's report
+    from kitpipe.viewer.report import write_report
+
+    write_report(playback, out / "report.html", title=f"kitpipe run: {ws.name}")
+    files.append("report.html")
+    clock.done("report", "report.html: metrics, factors, plots, scene before and after")
+    report = _finish(
         out, clock, files, spec.name, len(steps), data, interpretation.warnings, "ok", ""
     )
+    return replace(report, playback=playback)
 
 
 def _default_order(ws: Any, workstation: str | None) -> dict[str, int]:

@@ -1,10 +1,12 @@
 """``kitpipe run``: the main job, from a goal to a scored robot program.
 
     kitpipe run [WORKSTATION] [--order DESIGN=N | --goal FILE] [--planner NAME] [--db URL]
-                [--out DIR] [--format text|xml] [--json]
+                [--out DIR] [--format text|xml] [--json] [--view [--host H] [--port P]]
 
 Without arguments it runs the embedded default: NIST's a2b1c1 workstation, one kit. Files go to
-``--out`` (default ``kitpipe-out/`` in the current folder). Exit code 0 with a scored program,
+``--out`` (default ``kitpipe-out/`` in the current folder). With ``--view`` the browser viewer
+then serves the generated program (127.0.0.1:8080 unless ``--host``/``--port`` say otherwise;
+Ctrl-C stops it). Exit code 0 with a scored program,
 1 when the planner finds no plan, 2 on usage errors, 3 on bad input.
 """
 
@@ -40,6 +42,15 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--timeout", type=float, default=60.0, metavar="S", help="planner limit (s)"
     )
     parser.add_argument("--json", action="store_true", help="print report.json's content")
+    parser.add_argument(
+        "--view", action="store_true", help="then open the generated program in the viewer"
+    )
+    parser.add_argument(
+        "--host", default="127.0.0.1", help="viewer address with --view (default 127.0.0.1)"
+    )
+    parser.add_argument(
+        "--port", type=int, default=8080, help="viewer port with --view (default 8080; 0: any)"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -54,6 +65,12 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("give either --order DESIGN=N or --goal FILE, not both")
     if args.timeout <= 0:
         raise UsageError("--timeout must be positive")
+    if args.view:
+        from kitpipe.viewer.web import check_port_free
+
+        if not 0 <= args.port <= 65535:
+            raise UsageError(f"--port must be between 0 and 65535 (got {args.port})")
+        check_port_free(args.host, args.port)  # before the run, not after it
     order = parse_order(args.order) if args.order else None
     stream = sys.stderr if args.json else sys.stdout
 
@@ -82,4 +99,12 @@ def run(args: argparse.Namespace) -> int:
     if report.status != "ok":
         print(f"kitpipe run: {report.message}", file=sys.stderr)
         return EXIT_FAILED
+    if args.view:
+        from kitpipe.viewer.web import KittingViewer, serve
+
+        def announce(viewer: KittingViewer) -> None:
+            print(f"Kitting Viewer: {viewer.url}  (g: next command, Ctrl-C: stop)", file=stream)
+            stream.flush()
+
+        serve(report.playback, host=args.host, port=args.port, dump_dir=args.out, on_ready=announce)
     return EXIT_OK

@@ -3,6 +3,12 @@
 from __future__ import annotations
 
 import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import urllib.request
 from pathlib import Path
 
 import pytest
@@ -24,7 +30,9 @@ FILES = {
     "kitpipe.db",
     "report.json",
     "report.md",
+    "report.html",
 }
+STAGES = ["goal", "pddl", "plan", "database", "interpret", "evaluate", "report"]
 
 
 def test_the_default_run_builds_nists_kit_and_beats_commands1(
@@ -33,8 +41,8 @@ def test_the_default_run_builds_nists_kit_and_beats_commands1(
     out = tmp_path / "out"
     assert main(["run", "--out", str(out)]) == 0
     printed = capsys.readouterr().out.splitlines()
-    stages = [line.split()[0] for line in printed[:6]]
-    assert stages == ["goal", "pddl", "plan", "database", "interpret", "evaluate"]
+    stages = [line.split()[0] for line in printed[:7]]
+    assert stages == STAGES
     assert {p.name for p in out.iterdir()} >= FILES
     report = json.loads((out / "report.json").read_text())
     assert report["status"] == "ok"
@@ -49,6 +57,11 @@ def test_the_default_run_builds_nists_kit_and_beats_commands1(
         load_crcl_xml(out / "program.xml").commands == load_text_crcl(out / "program.crcl").commands
     )
     assert "| plan |" in (out / "report.md").read_text()
+    # report.html beside report.md: the same score, the factors, the scene before and after
+    html = (out / "report.html").read_text()
+    assert html.lstrip().lower().startswith("<!doctype html")
+    assert f"{report['score']:.6f}" in html  # the score as report.json gives it
+    assert "distance" in html and html.count("data:image/png;base64,") >= 2
 
 
 def test_xml_program_and_another_database_as_json(
@@ -110,3 +123,65 @@ def test_no_plan_in_time_exits_1_with_a_report(
     assert list(report["stage_times_s"]) == ["goal", "pddl", "plan"]
     assert not (tmp_path / "program.crcl").exists()
     assert "timeout" in capsys.readouterr().err
+
+
+VIEW = ("--view", "--port", "0")
+
+
+def test_view_serves_the_generated_program_in_the_browser_viewer(tmp_path: Path) -> None:
+    # kitpipe run --view in a process of its own, on a free port: the page loads over HTTP
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "kitpipe.cli",
+            "run",
+            "--planner",
+            "kitting",
+            "--out",
+            str(out),
+            *VIEW,
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
+    try:
+        assert proc.stdout is not None
+        url = None
+        for line in proc.stdout:
+            if line.startswith("Kitting Viewer: "):
+                url = line.split()[2]
+                break
+        assert url is not None, "no viewer: " + (proc.stderr.read() if proc.stderr else "")
+        assert url.startswith("http://127.0.0.1:") and not url.endswith(":0")
+        assert (out / "report.html").exists()  # the run finished before the viewer started
+        with urllib.request.urlopen(url, timeout=20) as response:
+            assert response.status == 200 and b"<html" in response.read(4000).lower()
+    finally:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 130  # stopped by Ctrl-C, as kitpipe view is
+
+
+def test_view_on_a_port_in_use_fails_before_the_run(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen(1)
+        port = busy.getsockname()[1]
+        out = tmp_path / "out"
+        assert (
+            main(["run", "--out", str(out), "--view", "--port", str(port)]) == 3
+        )  # input error, as kitpipe view
+        err = capsys.readouterr().err
+    assert "already in use" in err
+    assert not (out / "plan.txt").exists()
