@@ -229,28 +229,31 @@ class Simulator:
     ) -> None:
         """Execute every command in order; ``after`` is called after each one."""
         it: Iterator[Command] = iter(commands)
-        dispatch = self._dispatch
+        # the common case, as execute() would do it: a command in sequence that is not the last
+        in_sequence = {
+            kind: handler
+            for kind, handler in self._dispatch.items()
+            if kind is not InitCanon and kind is not EndCanon
+        }
+        get = in_sequence.get
         cmd = next(it, None)
-        while cmd is not None:
-            nxt = next(it, None)
-            kind = type(cmd)
-            handler = dispatch.get(kind)
-            if (
-                handler is not None
-                and nxt is not None
-                and self.state == READY
-                and kind is not InitCanon
-                and kind is not EndCanon
-            ):
-                # the common case, as execute() would do it: a command in sequence
+        if cmd is None:
+            self.fresh()
+            return
+        for nxt in it:
+            handler = get(type(cmd))
+            if handler is not None and self.state == READY:
                 self.message = ""
                 self.index += 1
                 handler(cmd)
             else:
-                self.execute(cmd, last=nxt is None)
+                self.execute(cmd)
             if after is not None:
                 after(cmd)
             cmd = nxt
+        self.execute(cmd, last=True)
+        if after is not None:
+            after(cmd)
         self.fresh()
 
     def execute(self, cmd: Command, *, last: bool = False) -> None:
@@ -605,7 +608,8 @@ class Simulator:
         length = effector.length if effector is not None else 0.0
         a, az = self.now, self.now_z
         quill = (a[0] - length * az[0], a[1] - length * az[1], a[2] - length * az[2])
-        robot.rel = Frame(quill, robot.rel.x_axis, robot.rel.z_axis)
+        rel = robot.rel
+        robot.rel = _new_frame(Frame, (quill, rel[1], rel[2]))
         robot.world = robot.rel
         for child in robot.children:
             w.update_subtree(child, robot.world)
@@ -650,7 +654,7 @@ class Simulator:
             return
         if self.robot_dirty:  # the gripper's axes in the workstation, without the full update
             robot = w.things[w.robot].rel
-            axes = compose(Frame(robot.point, robot.x_axis, robot.z_axis), gripper.rel)
+            axes = compose(robot, gripper.rel)
             gx, gz = axes.x_axis, axes.z_axis
         else:
             gx, gz = gripper.world.x_axis, gripper.world.z_axis
@@ -678,8 +682,8 @@ class Simulator:
         # X axis in gripper coordinates: the 2013 program negates J of the primary X axis;
         # the documented rule uses the X axis in workstation coordinates
         x = solid.rel.x_axis if self.compat else solid.world.x_axis
-        solid.rel = Frame(
-            (0.0, 0.0, gripper.length + height), (x[0], -x[1], x[2]), (0.0, 0.0, -1.0)
+        solid.rel = _new_frame(
+            Frame, ((0.0, 0.0, gripper.length + height), (x[0], -x[1], x[2]), (0.0, 0.0, -1.0))
         )
         w.reparent(solid.name, gripper.name)
         if solid.kind == "Part":
@@ -774,8 +778,13 @@ class Simulator:
             target, (x_off, y_off, z_off) = surface
             rx, ry = target.world.x_axis[0], target.world.x_axis[1]
             sx, sy = here.x_axis[0], here.x_axis[1]
-            solid.rel = Frame(
-                (x_off, y_off, z_off), (rx * sx + ry * sy, rx * sy - ry * sx, 0.0), (0.0, 0.0, 1.0)
+            solid.rel = _new_frame(
+                Frame,
+                (
+                    (x_off, y_off, z_off),
+                    (rx * sx + ry * sy, rx * sy - ry * sx, 0.0),
+                    (0.0, 0.0, 1.0),
+                ),
             )
             w.reparent(name, target.name)
         else:

@@ -108,14 +108,14 @@ def _compose(parent: Frame, child: Frame) -> Frame:
     z2i, z2j, z2k = child.z_axis
     ox, oy, oz = child.point
     px, py, pz = parent.point
-    return Frame(
+    return _new(Frame, (
         (x1i * ox + y1i * oy + z1i * oz + px, x1j * ox + y1j * oy + z1j * oz + py,
          x1k * ox + y1k * oy + z1k * oz + pz),
         (x1i * x2i + y1i * x2j + z1i * x2k, x1j * x2i + y1j * x2j + z1j * x2k,
          x1k * x2i + y1k * x2j + z1k * x2k),
         (x1i * z2i + y1i * z2j + z1i * z2k, x1j * z2i + y1j * z2j + z1j * z2k,
          x1k * z2i + y1k * z2j + z1k * z2k),
-    )  # fmt: skip
+    ))  # fmt: skip
 
 
 def is_up(v: Vec3) -> bool:

@@ -205,6 +205,10 @@ _ALL = (
 _MAKE: dict[type[Command], Maker] = {cls: _maker(cls) for cls in _ALL}
 _CLONE: dict[type[Command], Cloner] = {cls: _cloner(cls) for cls in _ALL}
 _MAKE_MOVE_TO = _MAKE[MoveTo]
+_MOVES: dict[str, tuple[type[Command], Callable[[object, object], None]]] = {
+    "MoveTo": (MoveTo, vars(MoveTo)["pose"].__set__),
+    "MoveStraightTo": (MoveStraightTo, vars(MoveStraightTo)["pose"].__set__),
+}
 _MAKE_THROUGH = _MAKE[MoveThroughTo]
 
 # command name -> (pattern of its argument list, how to build it); both grammars read these
@@ -391,6 +395,9 @@ def _iter_strict(source: Iterable[str]) -> Iterator[Command]:
     clones = _CLONE
     exact = _EXACT
     fast = _fast_command
+    moves = _MOVES
+    pose_arg = _F_POSE_ARG.match
+    new, set_point, set_z, set_x, set_line = _new, _set_point, _set_z, _set_x, _set_line
     number = 0
     parts: list[str] | None = None  # the lines of an unfinished MoveThroughTo
     first = depth = 0
@@ -426,7 +433,26 @@ def _iter_strict(source: Iterable[str]) -> Iterator[Command]:
             if depth > 0:
                 parts, first = [body], number
                 continue
-        cmd = fast(stripped, number, False)
+        cmd: Command | None = None
+        at = stripped.find("(")
+        move = moves.get(stripped[:at])
+        if move is not None:  # the most frequent command, read here without further calls
+            m = pose_arg(stripped, at)
+            if m is not None:
+                try:
+                    v = tuple(map(float, m.groups()))
+                except ValueError:  # number characters that are no number: the full path
+                    pass
+                else:
+                    pose = new(Pose)
+                    set_point(pose, v[0:3])
+                    set_z(pose, v[3:6])
+                    set_x(pose, v[6:9])
+                    cmd = new(move[0])
+                    move[1](cmd, pose)
+                    set_line(cmd, number)
+        else:
+            cmd = fast(stripped, number, False)
         if cmd is None:
             cmd = _strict_command(raw.rstrip("\r\n"), number)
         if len(cache) >= _CACHE_LIMIT:
