@@ -197,7 +197,7 @@ def test_positions_shorten_travel_between_picks() -> None:
     blind, _, _ = plan_task(task)
     seeing, _, _ = plan_task(task, workstation=ws, goal=goal)
     assert seeing.status is Status.SOLVED and len(seeing.steps) == len(blind.steps)
-    assert pick_travel(ws, task, seeing.steps) <= pick_travel(ws, task, blind.steps)
+    assert pick_travel(ws, task, seeing.steps) < pick_travel(ws, task, blind.steps)
 
 
 # --- refusals ------------------------------------------------------------------------------
