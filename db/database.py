@@ -2,7 +2,8 @@
 
 ``PoseDatabase(url)`` opens (lazily) a SQLite file (default ``sqlite:///kitpipe.db``), SQLite in
 memory (``sqlite://``) or MySQL/MariaDB (``mysql+pymysql://user:password@host:port/db``).
-Loading replaces the whole content in one transaction; every update is one transaction.
+Loading replaces the whole content, all or nothing (one transaction, or on MySQL with a big
+previous content a swap of shadow tables: kitpipe.db.swap); every update is one transaction.
 """
 
 from __future__ import annotations
@@ -223,11 +224,11 @@ class PoseDatabase:
             meta.get("ontology_digest") == self.mapping.digest
             and meta.get("format_version") == str(FORMAT_VERSION)
         )
+        existing = set(sa.inspect(conn).get_table_names())  # one query (has_table is one each)
         if not current:
             names = set(self.mapping.table_names())
             if meta is not None and "tables" in meta:
                 names |= set(json.loads(meta["tables"]))
-            existing = set(sa.inspect(conn).get_table_names())
             names |= {n for n in existing if n.endswith((SHADOW_SUFFIX, SWAP_SUFFIX))}
             fixed = ["kp_object", "kp_meta", "kp_node"]
             order = sorted(n for n in names if n not in fixed) + fixed
@@ -241,7 +242,10 @@ class PoseDatabase:
             finally:
                 if conn.dialect.name == "mysql":
                     conn.exec_driver_sql("SET SESSION foreign_key_checks = 1")
-        self.mapping.metadata.create_all(conn, checkfirst=True)
+            existing = set()
+        missing = [t for t in self.mapping.metadata.sorted_tables if t.name not in existing]
+        if missing:
+            self.mapping.metadata.create_all(conn, tables=missing, checkfirst=False)
         if not current or meta is None:
             return 0
         return max(int(meta.get("next_id", "1")) - 1, 0)
