@@ -603,6 +603,9 @@ def _iter_compat(lines: _Lines) -> Iterator[Command]:
     fast = _fast_command
     poses: _PoseCache = {}
     source = lines.source
+    moves = _MOVES
+    pose_arg = _F_POSE_ARG.match
+    new, set_point, set_z, set_x, set_line = _new, _set_point, _set_z, _set_x, _set_line
     for raw in source:
         lines.number += 1
         body = raw.lstrip(" \t")
@@ -614,7 +617,26 @@ def _iter_compat(lines: _Lines) -> Iterator[Command]:
             continue
         number = lines.number
         if body[0] != "M" or not body.startswith("MoveThroughTo"):
-            cmd = fast(body, number, True)
+            cmd: Command | None = None
+            at = body.find("(")
+            move = moves.get(body[:at])
+            if move is not None:  # as in _iter_strict
+                m = pose_arg(body, at)
+                if m is not None:
+                    try:
+                        v = tuple(map(float, m.groups()))
+                    except ValueError:
+                        pass
+                    else:
+                        pose = new(Pose)
+                        set_point(pose, v[0:3])
+                        set_z(pose, v[3:6])
+                        set_x(pose, v[6:9])
+                        cmd = new(move[0])
+                        move[1](cmd, pose)
+                        set_line(cmd, number)
+            else:
+                cmd = fast(body, number, True)
             if cmd is None:
                 cmd = _compat_line(raw if raw.endswith("\n") else raw + "\n", number, lines, poses)
         else:
