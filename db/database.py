@@ -42,7 +42,8 @@ from kitpipe.ontology.pose import Pose
 from kitpipe.ontology.schema import KittingSchema, load_schema
 from kitpipe.ontology.workstation import KitDesign, Shape, Slot, Workstation
 
-Progress = Callable[[int, int], None]  # (rows inserted so far, rows in all)
+# (rows inserted so far, rows in all); a table swap calls it from its two filling threads in turn
+Progress = Callable[[int, int], None]
 
 SWAP_NODES = 10_000  # MySQL: a previous content of this many nodes is swapped out, not deleted
 SQLITE_LOAD_CACHE_KIB = 128 * 1024  # SQLite's page cache during a load (the default is 2 MiB)
