@@ -381,6 +381,8 @@ def _strict_through(text: str, number: int) -> Command:
 
 
 _CACHE_LIMIT = 1024  # small: a big cache costs more in memory traffic and GC than it saves
+#: lines read without the cache when it filled up with few hits (lines that hardly repeat)
+_CACHE_REST = 16 * _CACHE_LIMIT
 
 
 def _args(cmd: Command) -> tuple[object, ...]:
@@ -398,7 +400,7 @@ def _iter_strict(source: Iterable[str]) -> Iterator[Command]:
     moves = _MOVES
     pose_arg = _F_POSE_ARG.match
     new, set_point, set_z, set_x, set_line = _new, _set_point, _set_z, _set_x, _set_line
-    number = 0
+    number = hits = resting = 0  # resting: lines still to read without the cache
     parts: list[str] | None = None  # the lines of an unfinished MoveThroughTo
     first = depth = 0
     for raw in source:
@@ -417,10 +419,14 @@ def _iter_strict(source: Iterable[str]) -> Iterator[Command]:
             yield _finish_through(parts, first, cache)  # this line is not part of it
             parts = None
         stripped = raw.strip()
-        hit = get(stripped)
-        if hit is not None:
-            yield hit[0](hit[1], number)
-            continue
+        if resting:
+            resting -= 1
+        else:
+            hit = get(stripped)
+            if hit is not None:
+                hits += 1
+                yield hit[0](hit[1], number)
+                continue
         if not stripped:
             continue
         cls = exact.get(stripped)
@@ -455,9 +461,13 @@ def _iter_strict(source: Iterable[str]) -> Iterator[Command]:
             cmd = fast(stripped, number, False)
         if cmd is None:
             cmd = _strict_command(raw.rstrip("\r\n"), number)
-        if len(cache) >= _CACHE_LIMIT:
-            cache.clear()
-        cache[stripped] = (clones[type(cmd)], cmd)
+        if not resting:
+            if len(cache) >= _CACHE_LIMIT:
+                cache.clear()
+                if hits < _CACHE_LIMIT // 8:  # lines hardly repeat: rest the cache a while
+                    resting = _CACHE_REST
+                hits = 0
+            cache[stripped] = (clones[type(cmd)], cmd)
         yield cmd
     if parts is not None:
         yield _finish_through(parts, first, cache)
@@ -606,15 +616,20 @@ def _iter_compat(lines: _Lines) -> Iterator[Command]:
     moves = _MOVES
     pose_arg = _F_POSE_ARG.match
     new, set_point, set_z, set_x, set_line = _new, _set_point, _set_z, _set_x, _set_line
+    hits = resting = 0
     for raw in source:
         lines.number += 1
         body = raw.lstrip(" \t")
         if not body or body[0] in "\r\n":
             continue
-        hit = get(raw)
-        if hit is not None:
-            yield hit[0](hit[1], lines.number)
-            continue
+        if resting:
+            resting -= 1
+        else:
+            hit = get(raw)
+            if hit is not None:
+                hits += 1
+                yield hit[0](hit[1], lines.number)
+                continue
         number = lines.number
         if body[0] != "M" or not body.startswith("MoveThroughTo"):
             cmd: Command | None = None
@@ -641,9 +656,12 @@ def _iter_compat(lines: _Lines) -> Iterator[Command]:
                 cmd = _compat_line(raw if raw.endswith("\n") else raw + "\n", number, lines, poses)
         else:
             cmd = _compat_line(raw if raw.endswith("\n") else raw + "\n", number, lines, poses)
-        if lines.number == number:  # a single line: the same text always reads the same
+        if lines.number == number and not resting:  # one line: the same text reads the same
             if len(cache) >= _CACHE_LIMIT:
                 cache.clear()
+                if hits < _CACHE_LIMIT // 8:
+                    resting = _CACHE_REST
+                hits = 0
             cache[raw] = (clones[type(cmd)], cmd)
         yield cmd
 
