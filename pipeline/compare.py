@@ -6,6 +6,11 @@ from a pool of threads, each watching its own planner child process; :class:`Das
 submits the same ``run_job`` to the workers of a Dask distributed cluster. A job whose run
 fails in the backend (a worker that dies) becomes a row with status ``planner_error`` and
 the reason; the rest of the table still completes.
+
+For kitting problems (generated from a workstation and a goal) a job also scores its plan,
+where it ran: the plan is interpreted into a CRCL program with the state in memory, and the
+program is evaluated against the initial and goal states with NIST's default scoring. A
+failure of that step is the row's ``score_status`` and message, never the end of the run.
 """
 
 from __future__ import annotations
@@ -19,7 +24,7 @@ from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Protocol
+from typing import IO, Any, Protocol
 
 from kitpipe.errors import PlannerError
 from kitpipe.pipeline import registry
@@ -38,6 +43,38 @@ class ProblemSet:
     name: str
     size: int
     variants: Mapping[str, PddlProblem]
+    #: for a kitting problem: what a plan of each variant is scored with
+    scoring: Mapping[str, KittingScoring] | None = None
+
+
+@dataclass(frozen=True)
+class KittingScoring:
+    """What scores a kitting plan: the planning task (to read the plan in the workstation's
+    names), the workstation in its initial state and the goal."""
+
+    task: Any  # kitpipe.pddl.PlanningTask
+    workstation: Any  # kitpipe.ontology.Workstation
+    goal: Any  # kitpipe.ontology.goal.Goal
+
+
+@dataclass(frozen=True)
+class CrclScore:
+    """A plan's CRCL program as the evaluator sees it (or why it could not be scored)."""
+
+    status: str  # "scored", "interpret_error" or "evaluate_error"
+    score: float | None = None
+    robot_distance_m: float | None = None
+    execution_time_s: float | None = None
+    goal_objects_ok: str = ""  # "located correctly / movable goal objects"
+    message: str = ""
+
+
+@dataclass(frozen=True)
+class JobOutcome:
+    """What a job returns from wherever it ran: the planner's result and the plan's score."""
+
+    plan: PlanResult
+    crcl: CrclScore | None = None
 
 
 @dataclass(frozen=True)
@@ -57,6 +94,7 @@ class Job:
     problem: PddlProblem
     timeout_s: float
     memory_mb: int | None
+    scoring: KittingScoring | None = None
 
 
 @dataclass(frozen=True)
@@ -73,14 +111,21 @@ class Row:
     valid: bool
     variant: str
     message: str
+    score_status: str = ""  # "" (no plan, or not a kitting problem), "scored", "..._error"
+    score: float | None = None
+    robot_distance_m: float | None = None
+    execution_time_s: float | None = None
+    goal_objects_ok: str = ""
 
     @classmethod
-    def from_result(cls, job: Job, result: PlanResult) -> Row:
+    def from_result(cls, job: Job, result: PlanResult, crcl: CrclScore | None = None) -> Row:
         message = result.message
         if result.capable:
             message += f"; planners that could take it: {', '.join(result.capable)}"
         if result.log_tail:  # a failed planner's last words
             message += f"; its output ends: {result.log_tail.splitlines()[-1].strip()[:200]}"
+        if crcl is not None and crcl.message:
+            message += f"; scoring: {crcl.message}" if message else f"scoring: {crcl.message}"
         return cls(
             problem=job.problem_name,
             size=job.size,
@@ -92,6 +137,11 @@ class Row:
             valid=result.valid,
             variant=result.variant or job.problem.variant,
             message=message,
+            score_status=crcl.status if crcl else "",
+            score=crcl.score if crcl else None,
+            robot_distance_m=crcl.robot_distance_m if crcl else None,
+            execution_time_s=crcl.execution_time_s if crcl else None,
+            goal_objects_ok=crcl.goal_objects_ok if crcl else "",
         )
 
 
@@ -105,6 +155,11 @@ CSV_FIELDS = (
     "length",
     "valid",
     "variant",
+    "score_status",
+    "score",
+    "robot_distance_m",
+    "execution_time_s",
+    "goal_objects_ok",
     "message",
 )
 
@@ -121,15 +176,56 @@ def choose_variant(spec: registry.PlannerSpec, variants: Mapping[str, PddlProble
     return present[0]
 
 
-def run_job(job: Job) -> PlanResult:
-    """Run one job (in whatever process a backend chose): refused, or run isolated."""
+def run_job(job: Job) -> JobOutcome:
+    """Run one job (in whatever process a backend chose): refused, or run isolated; a kitting
+    plan is then scored."""
     spec = job.spec
     if not spec.available:
         raise PlannerError(f"planner {spec.name} is not available: {spec.reason}", name=spec.name)
     refused = unsupported_result(spec, job.problem)
     if refused is not None:
-        return refused
-    return run_spec(spec, job.problem, timeout_s=job.timeout_s, memory_mb=job.memory_mb)
+        return JobOutcome(refused)
+    result = run_spec(spec, job.problem, timeout_s=job.timeout_s, memory_mb=job.memory_mb)
+    if job.scoring is None or not (result.status.has_plan and result.valid):
+        return JobOutcome(result)
+    return JobOutcome(result, score_plan(job.scoring, result))
+
+
+def score_plan(scoring: KittingScoring, result: PlanResult) -> CrclScore:
+    """Interpret a kitting plan (state in memory) and evaluate its program (default scoring).
+
+    Whatever goes wrong in another stage on the way is the score's status, not an exception:
+    one plan the interpreter or the evaluator cannot take must not end a comparison.
+    """
+    from kitpipe.errors import KitpipeError
+    from kitpipe.interpreter import MemoryStore, interpret_plan
+    from kitpipe.pddl import PlanStep
+    from kitpipe.pipeline.solve import steps_in_ontology_names
+    from kitpipe.viewer.evaluate import evaluate
+
+    ws, goal = scoring.workstation, scoring.goal
+    try:
+        named = steps_in_ontology_names(scoring.task, result)
+        steps = tuple(PlanStep(s[0], tuple(s[1:])) for s in named)
+        program = interpret_plan(steps, MemoryStore(ws), workstation=ws, goal=goal).program
+    except KitpipeError as exc:
+        return CrclScore("interpret_error", message=str(exc))
+    except Exception as exc:  # a defect of another stage: reported in the row, the run goes on
+        return CrclScore("interpret_error", message=f"{type(exc).__name__}: {exc}")
+    try:
+        evaluation = evaluate(program.commands, ws, goal.state)
+    except KitpipeError as exc:
+        return CrclScore("evaluate_error", message=str(exc))
+    except Exception as exc:  # as above: RecursionError, ValueError, ... of the evaluator
+        return CrclScore("evaluate_error", message=f"{type(exc).__name__}: {exc}")
+    metrics = evaluation.metrics
+    return CrclScore(
+        "scored",
+        score=round(evaluation.score, 4),
+        robot_distance_m=round(metrics.total_robot_distance_m, 4),
+        execution_time_s=round(metrics.total_execution_time_s, 3),
+        goal_objects_ok=f"{metrics.objects_located_correctly}/{len(evaluation.checks)}",
+    )
 
 
 # --- backends -------------------------------------------------------------------------------
@@ -138,7 +234,7 @@ def run_job(job: Job) -> PlanResult:
 class Backend(Protocol):
     """Runs jobs, yielding each with its result (or the exception its run raised)."""
 
-    def run(self, jobs: Sequence[Job]) -> Iterator[tuple[Job, PlanResult | BaseException]]: ...
+    def run(self, jobs: Sequence[Job]) -> Iterator[tuple[Job, JobOutcome | BaseException]]: ...
 
 
 class LocalBackend:
@@ -147,9 +243,9 @@ class LocalBackend:
     def __init__(self, workers: int = 1) -> None:
         self.workers = max(1, workers)
 
-    def run(self, jobs: Sequence[Job]) -> Iterator[tuple[Job, PlanResult | BaseException]]:
+    def run(self, jobs: Sequence[Job]) -> Iterator[tuple[Job, JobOutcome | BaseException]]:
         with ThreadPoolExecutor(max_workers=self.workers) as pool:
-            futures: dict[Future[PlanResult], Job] = {pool.submit(run_job, j): j for j in jobs}
+            futures: dict[Future[JobOutcome], Job] = {pool.submit(run_job, j): j for j in jobs}
             for future in as_completed(futures):
                 error = future.exception()
                 yield futures[future], (error if error is not None else future.result())
@@ -167,7 +263,7 @@ class DaskBackend:
         self.address = address
         self.connect_timeout_s = connect_timeout_s
 
-    def run(self, jobs: Sequence[Job]) -> Iterator[tuple[Job, PlanResult | BaseException]]:
+    def run(self, jobs: Sequence[Job]) -> Iterator[tuple[Job, JobOutcome | BaseException]]:
         try:
             from distributed import Client, as_completed
         except ImportError as exc:
@@ -180,10 +276,12 @@ class DaskBackend:
             raise PlannerError(f"cannot reach the Dask cluster at {self.address}: {exc}") from exc
         try:
             batch = uuid.uuid4().hex[:8]
-            futures = {
-                client.submit(run_job, job, pure=False, key=f"kitpipe-{batch}-{job.index}"): job
-                for job in jobs
-            }
+            # One submission of all the jobs: the scheduler sees them as one group and queues
+            # them, sending a worker about one job per thread at a time: a worker that dies takes
+            # only the jobs it was running with it, and only those are counted against it.
+            keys = [f"kitpipe-{batch}-{job.index}" for job in jobs]
+            submitted = client.map(run_job, list(jobs), key=keys, pure=False)
+            futures = dict(zip(submitted, jobs, strict=True))
             for future in as_completed(futures):
                 job = futures[future]
                 try:
@@ -211,6 +309,7 @@ def make_jobs(
     for problem_set in sorted(problems, key=lambda p: (p.size, p.name)):
         for spec in specs:
             problem = choose_variant(spec, problem_set.variants)
+            scoring = (problem_set.scoring or {}).get(problem.variant)
             for repeat in range(1, repeats + 1):
                 jobs.append(
                     Job(
@@ -223,6 +322,7 @@ def make_jobs(
                         problem=problem,
                         timeout_s=timeout_s,
                         memory_mb=memory_mb,
+                        scoring=scoring,
                     )
                 )
     return jobs
@@ -238,9 +338,12 @@ def compare(
     rows: dict[int, Row] = {}
     for job, outcome in backend.run(jobs):
         if isinstance(outcome, BaseException):
-            message = f"the job failed: {type(outcome).__name__}: {outcome}"
-            outcome = PlanResult(Status.PLANNER_ERROR, job.planner, message=message)
-        rows[job.index] = Row.from_result(job, outcome)
+            kind = type(outcome).__name__
+            message = f"the job failed: {kind}: {outcome}"
+            if kind == "KilledWorker":  # Dask's word for a task whose worker processes died
+                message = f"the job's worker process died ({kind}: {outcome})"
+            outcome = JobOutcome(PlanResult(Status.PLANNER_ERROR, job.planner, message=message))
+        rows[job.index] = Row.from_result(job, outcome.plan, outcome.crcl)
         if progress is not None:
             progress(len(rows), len(jobs), rows[job.index])
     return [rows[j.index] for j in jobs if j.index in rows]
@@ -275,8 +378,36 @@ def render_csv(rows: Iterable[Row]) -> str:
     writer = csv.writer(out, lineterminator="\n")
     writer.writerow(CSV_FIELDS)
     for r in rows:
-        writer.writerow([getattr(r, f) for f in CSV_FIELDS])
+        writer.writerow(["" if getattr(r, f) is None else getattr(r, f) for f in CSV_FIELDS])
     return out.getvalue()
+
+
+def parse_csv(text: str) -> list[Row]:
+    """The rows of a ``compare.csv`` (as :func:`render_csv` writes them)."""
+
+    def number(value: str) -> float | None:
+        return float(value) if value else None
+
+    return [
+        Row(
+            problem=r["problem"],
+            size=int(r["size"]),
+            planner=r["planner"],
+            repeat=int(r["repeat"]),
+            status=r["status"],
+            time_s=float(r["time_s"]),
+            length=int(r["length"]),
+            valid=r["valid"] == "True",
+            variant=r["variant"],
+            message=r["message"],
+            score_status=r.get("score_status", ""),
+            score=number(r.get("score", "")),
+            robot_distance_m=number(r.get("robot_distance_m", "")),
+            execution_time_s=number(r.get("execution_time_s", "")),
+            goal_objects_ok=r.get("goal_objects_ok", ""),
+        )
+        for r in csv.DictReader(io.StringIO(text))
+    ]
 
 
 @dataclass(frozen=True)
@@ -340,7 +471,55 @@ def render_markdown(rows: Sequence[Row]) -> str:
         "Cells: median solve time (s) / median plan length over the runs with a validated "
         "plan; * = proven optimal; (k/n) = solved in k of n runs; otherwise the status."
     )
+    lines += ["", *render_runs_markdown(rows)]
     return "\n".join(lines) + "\n"
+
+
+RUN_COLUMNS = (
+    "problem",
+    "size",
+    "planner",
+    "repeat",
+    "status",
+    "time_s",
+    "length",
+    "score",
+    "robot_distance_m",
+    "execution_time_s",
+    "goal_objects_ok",
+)
+
+
+def render_runs_markdown(rows: Sequence[Row]) -> list[str]:
+    """Every run as a line, with its plan's CRCL score (empty where there is none)."""
+    lines = [
+        "| " + " | ".join(RUN_COLUMNS) + " |",
+        "|---|---:|---|---:|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        status = r.status if r.score_status in ("", "scored") else f"{r.status}, {r.score_status}"
+        values = [
+            r.problem,
+            str(r.size),
+            r.planner,
+            str(r.repeat),
+            status.replace("_", " "),
+            f"{r.time_s:.2f}",
+            str(r.length) if Status(r.status).has_plan else "",
+            "" if r.score is None else f"{r.score:.2f}",
+            "" if r.robot_distance_m is None else f"{r.robot_distance_m:.3f}",
+            "" if r.execution_time_s is None else f"{r.execution_time_s:.2f}",
+            r.goal_objects_ok,
+        ]
+        lines.append("| " + " | ".join(values) + " |")
+    lines.append("")
+    lines.append(
+        "score: the plan's CRCL program (interpreted with the state in memory) evaluated "
+        "against the initial and goal states with NIST's default scoring; robot distance (m), "
+        "execution time (s) and goal objects located correctly / movable goal objects as the "
+        "evaluator measures them. Empty for PDDL read from files and for runs without a plan."
+    )
+    return lines
 
 
 def _cell_text(cell: Cell) -> str:

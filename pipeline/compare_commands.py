@@ -5,8 +5,9 @@
     kitpipe compare ... --cluster tcp://HOST:PORT      # on a Dask distributed cluster
 
 Kitting problems are generated for each number of kits, in every PDDL variant a chosen
-planner takes; PDDL files are given to every planner as they are. Writes ``compare.csv``,
-``compare.md`` and ``compare.png`` into ``--out`` (default ``compare``).
+planner takes, and each plan is scored (its CRCL program, interpreted in memory, evaluated
+with the default scoring); PDDL files are given to every planner as they are. Writes
+``compare.csv``, ``compare.md`` and ``compare.png`` into ``--out`` (default ``compare``).
 """
 
 from __future__ import annotations
@@ -86,6 +87,7 @@ def run(args: argparse.Namespace) -> int:
     from kitpipe.pipeline.compare import (
         Backend,
         DaskBackend,
+        KittingScoring,
         LocalBackend,
         ProblemSet,
         ProgressBar,
@@ -120,10 +122,12 @@ def run(args: argparse.Namespace) -> int:
         for design, kits in _sizes(args.order):
             goal = order_goal(ws, {design: kits})
             name = f"{design}-{kits}"
-            variants = {
-                v: kitting_problem(ws, goal, variant=v, name=name, size=kits).pddl for v in wanted
+            generated = {
+                v: kitting_problem(ws, goal, variant=v, name=name, size=kits) for v in wanted
             }
-            problems.append(ProblemSet(name, kits, variants))
+            variants = {v: k.pddl for v, k in generated.items()}
+            scoring = {v: KittingScoring(k.task, ws, goal) for v, k in generated.items()}
+            problems.append(ProblemSet(name, kits, variants, scoring))
 
     jobs = make_jobs(
         [s.name for s in specs],
