@@ -4,11 +4,14 @@ The workstation is generated (``kitpipe.examples.generate``, the ``large`` layou
 a2b1c1 of four parts, parts trays of 20 parts, a box of 10 empty kit trays per 10 kits) with
 supplies for the largest order, and every end effector in a holder of the changing station.
 Each order of N kits is one problem on that same workstation; every planner gets the PDDL
-variant it takes (ENHSP the numeric one, the others the classical one).
+variant it takes (ENHSP the numeric one, the others the classical one). By default every
+available planner runs, kitpipe's own ``kitting`` planner among them when it is registered
+(the assembly sequencers are left out: they refuse kitting problems).
 
 The table and plot are written by ``kitpipe compare`` itself (run as a command), into
 ``--out``; this script prints the figures: per planner, the largest order solved within the
-limit and the solve time (median over ``--repeats``) and plan length at each size.
+limit and the solve time (median over ``--repeats``), plan length and CRCL score (the plan
+interpreted and evaluated with the default scoring) at each size.
 
     python bench/planners.py                                  # 1 2 5 10 20 50 kits, 60 s, 2 jobs
     python bench/planners.py --kits 1,2,5 --timeout 10 --planners fast-downward,lpg
@@ -17,8 +20,9 @@ limit and the solve time (median over ``--repeats``) and plan length at each siz
 from __future__ import annotations
 
 import argparse
-import csv
 import dataclasses
+import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -73,6 +77,7 @@ def main(argv: list[str] | None = None) -> int:
         "--jobs", str(args.jobs), "--repeats", str(args.repeats), "--out", str(out),
     ]  # fmt: skip
     print("$", " ".join(command), flush=True)
+    print(f"load average at the start: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     start = time.monotonic()
     done = subprocess.run(command, check=False)
     if done.returncode != 0:
@@ -83,28 +88,17 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def report(csv_path: Path, kits: list[int]) -> None:
-    """Per planner: the largest order it solved, and time / length at each size."""
-    from kitpipe.pipeline.compare import Row, summarise
+    """Per planner: the largest order it solved, and time / length / score at each size."""
+    from kitpipe.pipeline.compare import parse_csv, summarise
 
-    with open(csv_path, newline="") as f:
-        rows = [
-            Row(
-                r["problem"],
-                int(r["size"]),
-                r["planner"],
-                int(r["repeat"]),
-                r["status"],
-                float(r["time_s"]),
-                int(r["length"]),
-                r["valid"] == "True",
-                r["variant"],
-                r["message"],
-            )
-            for r in csv.DictReader(f)
-        ]
+    rows = parse_csv(csv_path.read_text(encoding="utf-8"))
     cells = summarise(rows)
     planners = list(dict.fromkeys(r.planner for r in rows))
     names = {r.size: r.problem for r in rows}
+    scores: dict[tuple[str, str], list[float]] = {}
+    for r in rows:
+        if r.score is not None:
+            scores.setdefault((r.problem, r.planner), []).append(r.score)
     for planner in planners:
         parts = []
         largest = 0
@@ -114,10 +108,14 @@ def report(csv_path: Path, kits: list[int]) -> None:
                 continue
             if cell.time_s is not None:
                 largest = max(largest, k)
-                parts.append(f"{k}: {cell.time_s:.2f} s / {cell.length:g}")
+                text = f"{k}: {cell.time_s:.2f} s / {cell.length:g}"
+                got = scores.get((names[k], planner))
+                text += f" / score {statistics.median(got):.2f}" if got else " / no score"
+                parts.append(text)
             else:
                 parts.append(f"{k}: {cell.status}")
         print(f"{planner:<18} largest solved {largest:>3} kits | " + "; ".join(parts))
+    print(f"load average at the end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 
 if __name__ == "__main__":
