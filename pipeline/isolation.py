@@ -11,6 +11,7 @@ threads at once.
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import json
 import os
@@ -152,26 +153,57 @@ class _ForkServer:
     def __init__(self) -> None:
         self._lock = threading.Lock()
         self._proc: subprocess.Popen[bytes] | None = None
+        self._ready = False
 
-    def _start(self) -> subprocess.Popen[bytes]:
-        proc = subprocess.Popen(
+    def _spawn(self) -> None:
+        if self._proc is None:
+            atexit.register(self.close)
+        self._proc = subprocess.Popen(
             [sys.executable, "-m", "kitpipe.pipeline.fork_server"],
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
             stderr=subprocess.DEVNULL,
             env=_child_env(),
         )
-        assert proc.stdout is not None
+        self._ready = False
+
+    def _wait_ready(self) -> None:
+        proc = self._proc
+        assert proc is not None and proc.stdout is not None
         if proc.stdout.readline().strip() != b"ready":
             proc.kill()
             proc.wait()
+            self._proc = None
             raise OSError("the planner fork server did not start")
-        return proc
+        self._ready = True
+
+    def close(self) -> None:
+        """Stop the server (it exits when its input closes) and reap it."""
+        proc, self._proc = self._proc, None
+        if proc is None or proc.poll() is not None:
+            return
+        with contextlib.suppress(OSError):
+            assert proc.stdin is not None
+            proc.stdin.close()
+        try:
+            proc.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+    def prestart(self) -> None:
+        """Start the server without waiting: it imports while the caller does other work."""
+        with self._lock:
+            if self._proc is None or self._proc.poll() is not None:
+                self._spawn()
 
     def fork(self, workdir: Path, log_path: Path) -> _ForkedChild:
         with self._lock:
             if self._proc is None or self._proc.poll() is not None:
-                self._proc = self._start()
+                self._spawn()
+            if not self._ready:
+                self._wait_ready()
+            assert self._proc is not None
             assert self._proc.stdin is not None and self._proc.stdout is not None
             self._proc.stdin.write(f"{workdir}\t{log_path}\n".encode())
             self._proc.stdin.flush()
@@ -182,6 +214,14 @@ class _ForkServer:
 
 
 _server = _ForkServer()
+
+
+def start_planner_server() -> None:
+    """Start the planner fork server now, so that its imports overlap the caller's work (one
+    planner run then waits for it less); nothing with ``KITPIPE_PLANNER_START=spawn``."""
+    if os.environ.get("KITPIPE_PLANNER_START") != "spawn":
+        with contextlib.suppress(OSError):
+            _server.prestart()
 
 
 def _launch(workdir: Path, log_path: Path) -> _Child:
