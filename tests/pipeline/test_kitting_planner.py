@@ -136,6 +136,16 @@ def test_three_designs_every_effector_valid() -> None:
         assert plan is not None and len(output.steps) <= len(plan.actions)
 
 
+def test_three_designs_one_kit_each_optimal() -> None:
+    # three effectors (tray gripper, vacuum cup, two fingers): fewest changes is the optimum
+    ws = load_workstation(example_path("three_designs"))
+    goal = order_goal(ws, dict.fromkeys(ws.kit_designs, 1))
+    task = build_task(ws, goal)
+    output, _, _ = plan_task(task, workstation=ws, goal=goal)
+    optimal = solve_here(task.problem, "fast-downward-opt", timeout_s=120)
+    assert optimal is not None and len(output.steps) == len(optimal.actions)
+
+
 # --- precedences and travel, from the workstation --------------------------------------------
 
 
