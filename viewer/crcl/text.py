@@ -365,7 +365,7 @@ def _strict_through(text: str, number: int) -> Command:
     m = _F_THROUGH.match(text)
     if m is not None:
         try:
-            poses = tuple(_fast_pose(p.groups()) for p in _F_POSE_RE.finditer(m.group(1)))
+            poses = tuple(map(_fast_pose, _F_POSE_RE.findall(m.group(1))))
         except ValueError:
             pass
         else:
