@@ -9,23 +9,21 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
+from typing import Protocol
 from xml.sax.saxutils import escape
-
-from rdflib import Graph, Literal, URIRef
-from rdflib.namespace import RDF, XSD
 
 from kitpipe.errors import OntologyError
 from kitpipe.ontology.node import Node, Value
-from kitpipe.ontology.rdf_adapter import KIT, local, parse_graph
+from kitpipe.ontology.rdf_adapter import KIT, RDF_NS, XSD_NS, GraphStore, Term, local, parse_graph
 from kitpipe.ontology.schema import FieldDef, KittingSchema, load_schema
 
 INSTANCE_BASE = "https://kitpipe.dev/instances/"
 
 
-def _datatype(schema: KittingSchema, fdef: FieldDef) -> URIRef:
+def _datatype(schema: KittingSchema, fdef: FieldDef) -> str:
     if fdef.range in schema.datatypes:
-        return XSD[schema.datatypes[fdef.range].base]
-    return XSD[fdef.range]
+        return XSD_NS + schema.datatypes[fdef.range].base
+    return XSD_NS + fdef.range
 
 
 def render_owl_instances(
@@ -38,7 +36,7 @@ def render_owl_instances(
     schema = schema or load_schema()
     ns = base or f"{INSTANCE_BASE}{root.name}#"
     kit = str(KIT)
-    xsd = str(XSD)
+    xsd = XSD_NS
     out = [
         '<?xml version="1.0" encoding="utf-8"?>',
         "<rdf:RDF",
@@ -99,57 +97,25 @@ def parse_owl_instances(
     raw = data.encode("utf-8") if isinstance(data, str) else data
     store: _Store | None = _read_plain_rdfxml(raw, source)
     if store is None:
-        store = _GraphStore(parse_graph(source, data=raw.decode("utf-8")))
+        store = GraphStore(parse_graph(source, data=raw.decode("utf-8")))
     return _Builder(store, schema, source).root()
 
 
-# A value of a property: (True, IRI) for a resource, (False, lexical form) for a literal.
-Term = tuple[bool, str]
-
-
-class _Store:
+class _Store(Protocol):
     """The statements of an instance file, as plain strings."""
 
-    def types(self, subject: str) -> list[str]:
-        raise NotImplementedError
+    def types(self, subject: str) -> list[str]: ...
 
-    def objects(self, subject: str, predicate: str) -> list[Term]:
-        raise NotImplementedError
+    def objects(self, subject: str, predicate: str) -> list[Term]: ...
 
-    def predicates(self, subject: str) -> set[str]:
-        raise NotImplementedError
+    def predicates(self, subject: str) -> set[str]: ...
 
-    def subjects_of_type(self, cls: str) -> list[str]:
-        raise NotImplementedError
+    def subjects_of_type(self, cls: str) -> list[str]: ...
 
-    def line(self, subject: str) -> int | None:
-        return None
+    def line(self, subject: str) -> int | None: ...
 
 
-class _GraphStore(_Store):
-    """Any RDF/XML, through rdflib."""
-
-    def __init__(self, g: Graph) -> None:
-        self.g = g
-
-    def types(self, subject: str) -> list[str]:
-        return [str(o) for o in self.g.objects(URIRef(subject), RDF.type) if isinstance(o, URIRef)]
-
-    def objects(self, subject: str, predicate: str) -> list[Term]:
-        return [
-            (isinstance(o, URIRef), str(o))
-            for o in self.g.objects(URIRef(subject), URIRef(predicate))
-            if isinstance(o, URIRef | Literal)
-        ]
-
-    def predicates(self, subject: str) -> set[str]:
-        return {str(p) for p in self.g.predicates(URIRef(subject), None)}
-
-    def subjects_of_type(self, cls: str) -> list[str]:
-        return [str(s) for s in self.g.subjects(RDF.type, URIRef(cls)) if isinstance(s, URIRef)]
-
-
-_RDF = str(RDF)
+_RDF = RDF_NS
 _OWL = "http://www.w3.org/2002/07/owl#"
 _XML_BASE = "{http://www.w3.org/XML/1998/namespace}base"
 _ABOUT, _RESOURCE, _DATATYPE = f"{{{_RDF}}}about", f"{{{_RDF}}}resource", f"{{{_RDF}}}datatype"
@@ -159,7 +125,7 @@ _TYPE = f"{_RDF}type"
 _ABSOLUTE = re.compile(r"[A-Za-z][A-Za-z0-9+.-]*:")
 
 
-class _PlainStore(_Store):
+class _PlainStore:
     """The plain RDF/XML of kitpipe's writer, read with lxml."""
 
     def __init__(self) -> None:

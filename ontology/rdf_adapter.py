@@ -132,5 +132,47 @@ def schema_from_owl(path: str) -> KittingSchema:
     return KittingSchema(ordered, datatypes, roots[0][0], roots[0][1], path)
 
 
+# A value of a property: (True, IRI) for a resource, (False, lexical form) for a literal.
+Term = tuple[bool, str]
+
+
+class GraphStore:
+    """The statements of any RDF/XML instance file, read through rdflib, as plain strings."""
+
+    def __init__(self, g: Graph) -> None:
+        self.g = g
+
+    def types(self, subject: str) -> list[str]:
+        return [str(o) for o in self.g.objects(URIRef(subject), RDF.type) if isinstance(o, URIRef)]
+
+    def objects(self, subject: str, predicate: str) -> list[Term]:
+        return [
+            (isinstance(o, URIRef), str(o))
+            for o in self.g.objects(URIRef(subject), URIRef(predicate))
+            if isinstance(o, URIRef | Literal)
+        ]
+
+    def predicates(self, subject: str) -> set[str]:
+        return {str(p) for p in self.g.predicates(URIRef(subject), None)}
+
+    def subjects_of_type(self, cls: str) -> list[str]:
+        return [str(s) for s in self.g.subjects(RDF.type, URIRef(cls)) if isinstance(s, URIRef)]
+
+    def line(self, subject: str) -> int | None:
+        return None  # rdflib keeps no source lines
+
+
+RDF_NS = str(RDF)
+XSD_NS = str(XSD)
 XSD_LITERAL_TYPES = {"decimal": XSD.decimal, "boolean": XSD.boolean, "string": XSD.string}
-__all__ = ["KIT", "XSD_LITERAL_TYPES", "local", "parse_graph", "schema_from_owl"]
+__all__ = [
+    "KIT",
+    "RDF_NS",
+    "XSD_LITERAL_TYPES",
+    "XSD_NS",
+    "GraphStore",
+    "Term",
+    "local",
+    "parse_graph",
+    "schema_from_owl",
+]

@@ -91,14 +91,14 @@ SMALL_OWL = [p for p in EXAMPLE_FILES if p.suffix == ".owl" and p.stat().st_size
 @pytest.mark.parametrize("path", SMALL_OWL, ids=[f"{p.parent.name}/{p.name}" for p in SMALL_OWL])
 def test_plain_rdfxml_reader_agrees_with_rdflib(path: Path) -> None:
     """The lxml reader of kitpipe's plain RDF/XML and rdflib's generic reader give one tree."""
-    from kitpipe.ontology.owl_instances import _Builder, _GraphStore, _read_plain_rdfxml
-    from kitpipe.ontology.rdf_adapter import parse_graph
+    from kitpipe.ontology.owl_instances import _Builder, _read_plain_rdfxml
+    from kitpipe.ontology.rdf_adapter import GraphStore, parse_graph
     from kitpipe.ontology.schema import load_schema
 
     data = path.read_bytes()
     assert _read_plain_rdfxml(data, path) is not None  # the fast path applies to our files
     graph = parse_graph(path, data=data.decode("utf-8"))
-    assert _Builder(_GraphStore(graph), load_schema(), path).root() == parse_owl_instances(data)
+    assert _Builder(GraphStore(graph), load_schema(), path).root() == parse_owl_instances(data)
 
 
 def test_other_rdfxml_is_read_through_rdflib() -> None:
