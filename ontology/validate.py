@@ -128,13 +128,13 @@ def check_structure(root: Node, schema: KittingSchema, *, source: str | None = N
                     name=node.name,
                 )
         for element, value in node.fields:
-            fdef = cdef.field(element)
-            if fdef is None or fdef.kind != "data" or not isinstance(value, str):
+            field = cdef.field(element)
+            if field is None or field.kind != "data" or not isinstance(value, str):
                 continue
-            problem = _datatype_problem(schema, fdef.range, value)
+            problem = _datatype_problem(schema, field.range, value)
             if problem:
                 raise OntologyError(
-                    f"{fdef.prop} is {value!r}, {problem}",
+                    f"{field.prop} is {value!r}, {problem}",
                     path=source,
                     line=node.line,
                     name=node.name,

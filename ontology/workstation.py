@@ -70,17 +70,24 @@ class KitDesign:
         return counts
 
 
+def _number(value: str | Node | None) -> float:
+    """A coordinate's value (NaN when absent); ValueError when it is not a number."""
+    if isinstance(value, Node):
+        raise ValueError("a nested element, not a number")
+    return float(value or "nan")
+
+
 def _vec(node: Node | None, names: tuple[str, str, str], owner: str) -> Vec3:
     if node is None:
         raise OntologyError("missing point or axis", name=owner)
     values = dict(node.fields)
     try:
         return (
-            float(values.get(names[0]) or "nan"),
-            float(values.get(names[1]) or "nan"),
-            float(values.get(names[2]) or "nan"),
+            _number(values.get(names[0])),
+            _number(values.get(names[1])),
+            _number(values.get(names[2])),
         )
-    except (TypeError, ValueError):
+    except ValueError:
         raise OntologyError("a coordinate is not a number", name=node.name or owner) from None
 
 
