@@ -200,11 +200,11 @@ def parse_pddl(
         check_structure(problem_text, problem_path, "problem")
         problem = tidy(problem_text, problem_path)
         notes += problem.notes
-        names = _domain_names(domain_text, problem_text)
-        if names is not None and names[0] != names[1]:
+        domains = _domain_names(domain_text, problem_text)
+        if domains is not None and domains[0] != domains[1]:
             notes.append(
-                f"{problem_path}: the problem is for domain {names[1]!r}, the domain file "
-                f"defines {names[0]!r} (read anyway, as planners do)"
+                f"{problem_path}: the problem is for domain {domains[1]!r}, the domain file "
+                f"defines {domains[0]!r} (read anyway, as planners do)"
             )
         up_problem = up_adapter.parse(domain.text, problem.text, path=problem_path)
     else:
