@@ -57,8 +57,9 @@ def cost_model(structure: Structure) -> CostModel:
             path=structure.source,
             name=str(missing[0]),
         )
-    store = [p.storage for p in structure.pieces]
-    place = [p.position for p in structure.pieces]
+    # every piece has both (checked above): the filters only tell the type checker so
+    store = [p.storage for p in structure.pieces if p.storage is not None]
+    place = [p.position for p in structure.pieces if p.position is not None]
     legs = [math.dist(store[j], place[j]) for j in range(n)]
     arc = tuple(
         tuple(math.inf if i == j else math.dist(place[i], store[j]) + legs[j] for j in range(n))
