@@ -164,11 +164,9 @@ class GraphStore:
 
 RDF_NS = str(RDF)
 XSD_NS = str(XSD)
-XSD_LITERAL_TYPES = {"decimal": XSD.decimal, "boolean": XSD.boolean, "string": XSD.string}
 __all__ = [
     "KIT",
     "RDF_NS",
-    "XSD_LITERAL_TYPES",
     "XSD_NS",
     "GraphStore",
     "Term",
