@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 
 import pytest
@@ -9,13 +10,19 @@ import pytest
 from kitpipe.cli import main
 from kitpipe.examples import EXAMPLES, example_path
 from kitpipe.examples.generate import build_workstation, large_spec, three_designs_spec
-from kitpipe.ontology import load_goal, load_workstation, order_goal
+from kitpipe.ontology import Workstation, load_goal, load_workstation, order_goal
 from kitpipe.ontology.nist_xml import parse_kitting_xml, render_kitting_xml
+
+
+@functools.cache
+def _example(name: str) -> Workstation:
+    """An example's workstation, read once per module (the large one takes seconds to read)."""
+    return load_workstation(example_path(name))
 
 
 @pytest.mark.parametrize("name", EXAMPLES)
 def test_example_loads_and_is_valid_nist_xml(name: str) -> None:
-    ws = load_workstation(example_path(name))
+    ws = _example(name)
     parse_kitting_xml(render_kitting_xml(ws.root).encode())  # validates against kitting.xsd
     assert ws.kit_designs and ws.robot_end_effector is not None
 
@@ -25,7 +32,7 @@ def test_default_example_is_nists_workstation(nist_init_xml) -> None:  # type: i
 
 
 def test_three_designs_example_has_vacuum_and_finger_grippers() -> None:
-    ws = load_workstation(example_path("three_designs"))
+    ws = _example("three_designs")
     assert len(ws.kit_designs) == 3
     classes = {o.cls for o in ws.objects}
     assert "GripperEffector" in classes and "VacuumEffectorSingleCup" in classes
@@ -33,7 +40,7 @@ def test_three_designs_example_has_vacuum_and_finger_grippers() -> None:
 
 
 def test_large_example_supplies_at_least_100_kits() -> None:
-    ws = load_workstation(example_path("large"))
+    ws = _example("large")
     assert ws == build_workstation(large_spec())
     assert len(order_goal(ws, {"kit_design_a2b1c1": 100}).kits) == 100
 
@@ -68,7 +75,7 @@ def test_inspect_json_has_exactly_the_documented_keys(capsys: pytest.CaptureFixt
 
 @pytest.mark.parametrize("name", EXAMPLES)
 def test_every_example_has_a_goal_its_supplies_allow(name: str) -> None:
-    init = load_workstation(example_path(name))
+    init = _example(name)
     goal = load_goal(example_path(name, "goal"), init=init)
     assert goal.kits
     for kit in goal.kits:
