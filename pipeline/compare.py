@@ -564,6 +564,8 @@ def plot(rows: Sequence[Row], path: Path, *, size_label: str = "problem size") -
         ax.set_xticks(ticks, [str(t) for t in ticks])
         ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         ax.yaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
+        # labelled minor ticks at 2 and 5 of each decade only: more overlap over many decades
+        ax.yaxis.set_minor_locator(matplotlib.ticker.LogLocator(base=10.0, subs=(2.0, 5.0)))
         ax.yaxis.set_minor_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
         ax.set_xlabel(size_label)
         ax.set_ylabel(what)
