@@ -249,10 +249,21 @@ def validate(problem: UpProblem, plan: UpPlan) -> tuple[bool, str]:
 
 def solve_here(problem: UpProblem, engine: str, *, timeout_s: float = 60.0) -> UpPlan | None:
     """Solve in this process with a named unified-planning engine (tests and benchmarks only;
-    kitpipe's pipeline runs planners in their own processes)."""
+    kitpipe's pipeline runs planners in their own processes).
+
+    The engine runs in a private working directory: Fast Downward writes ``output.sas`` into the
+    current one, where two runs at once would read each other's task.
+    """
+    import tempfile
+
     from unified_planning.shortcuts import OneshotPlanner
 
-    with up_errors(f"planner {engine}"), OneshotPlanner(name=engine) as planner:
+    with (
+        tempfile.TemporaryDirectory(prefix="kitpipe-solve-") as workdir,
+        contextlib.chdir(workdir),
+        up_errors(f"planner {engine}"),
+        OneshotPlanner(name=engine) as planner,
+    ):
         out = io.StringIO()
         with contextlib.redirect_stdout(out):
             result = planner.solve(problem, timeout=timeout_s)
