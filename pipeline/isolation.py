@@ -4,7 +4,9 @@ The child (:mod:`kitpipe.pipeline.child`) runs in its own session, so that on a 
 whole process group (the Python child and the planner programs it started) is killed at
 once. Planners that ignore their time limit (pyperplan, tamer) are stopped the same way.
 Children are forked by a fork server (:mod:`kitpipe.pipeline.fork_server`) that has
-imported unified-planning once: a fresh interpreter per run costs seconds of imports.
+imported unified-planning once: a fresh interpreter per run costs seconds of imports. A
+single-threaded caller that has imported unified-planning itself (``kitpipe run``, after
+generating the PDDL) is forked directly, which spares even the server's imports.
 The parent only starts, watches and reads files, so several runs can be watched from
 threads at once.
 """
@@ -125,6 +127,43 @@ class _SpawnedChild:
         return self._proc.wait()
 
 
+class _LocalFork:
+    """A child forked from this very process, which has imported unified-planning already
+    (``kitpipe run`` after its PDDL stage): no second import, in a server or a fresh child."""
+
+    def __init__(self, workdir: Path, log_path: Path) -> None:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        pid = os.fork()
+        if pid == 0:  # the child
+            code = 0
+            try:
+                child.forked_main(str(workdir), str(log_path))
+            except BaseException:
+                code = 1
+            os._exit(code)
+        self.pid = pid
+        self._code: int | None = None
+
+    def poll(self) -> int | None:
+        if self._code is None:
+            pid, status = os.waitpid(self.pid, os.WNOHANG)
+            if pid != 0:
+                self._code = os.waitstatus_to_exitcode(status)
+        return self._code
+
+    def wait(self) -> int:
+        if self._code is None:
+            _, status = os.waitpid(self.pid, 0)
+            self._code = os.waitstatus_to_exitcode(status)
+        return self._code
+
+
+def _can_fork_here() -> bool:
+    """This process has unified-planning's engines imported and no other thread to fork."""
+    return "unified_planning.engines" in sys.modules and threading.active_count() == 1
+
+
 class _ForkedChild:
     """A child forked by the fork server; the server records its exit code in ``exit``."""
 
@@ -191,12 +230,6 @@ class _ForkServer:
             proc.kill()
             proc.wait()
 
-    def prestart(self) -> None:
-        """Start the server without waiting: it imports while the caller does other work."""
-        with self._lock:
-            if self._proc is None or self._proc.poll() is not None:
-                self._spawn()
-
     def fork(self, workdir: Path, log_path: Path) -> _ForkedChild:
         with self._lock:
             if self._proc is None or self._proc.poll() is not None:
@@ -216,18 +249,14 @@ class _ForkServer:
 _server = _ForkServer()
 
 
-def start_planner_server() -> None:
-    """Start the planner fork server now, so that its imports overlap the caller's work (one
-    planner run then waits for it less); nothing with ``KITPIPE_PLANNER_START=spawn``."""
-    if os.environ.get("KITPIPE_PLANNER_START") != "spawn":
-        with contextlib.suppress(OSError):
-            _server.prestart()
-
-
 def _launch(workdir: Path, log_path: Path) -> _Child:
-    """Fork from the fork server, or start a fresh interpreter if that fails (or is asked
-    for with ``KITPIPE_PLANNER_START=spawn``)."""
-    if os.environ.get("KITPIPE_PLANNER_START") != "spawn":
+    """Fork this process when it has unified-planning imported and no other thread; else fork
+    from the fork server, or start a fresh interpreter if that fails. ``KITPIPE_PLANNER_START``
+    ``server`` asks for the server, ``spawn`` for a fresh interpreter."""
+    start = os.environ.get("KITPIPE_PLANNER_START")
+    if start != "spawn" and start != "server" and _can_fork_here():
+        return _LocalFork(workdir, log_path)
+    if start != "spawn":
         try:
             return _server.fork(workdir, log_path)
         except OSError:

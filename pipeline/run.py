@@ -112,9 +112,6 @@ def run_job(
     on_stage: Callable[[Stage], None] | None = None,
 ) -> RunReport:
     """Run the whole pipeline on a workstation and a goal; write every file into ``out_dir``."""
-    from kitpipe.pipeline.isolation import start_planner_server
-
-    start_planner_server()  # its imports (seconds) overlap loading the workstation and the PDDL
     from kitpipe.examples import resolve_workstation
     from kitpipe.ontology import load_workstation, write_workstation
     from kitpipe.ontology.goal import load_goal, order_goal
