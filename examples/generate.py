@@ -81,6 +81,20 @@ def _loc(name: str, ref: str, pose: Pose, cls: str = "PoseOnlyLocation") -> tupl
     return ("PrimaryLocation", pose_location(cls, f"{name}_pose", ref, pose))
 
 
+def _large_container(name: str, owner: str, sku: str, serial: int) -> tuple[str, Value]:
+    """The LargeContainer field of a large box: the container itself, at the box's origin."""
+    node = Node(
+        "LargeContainer",
+        (
+            ("Name", name),
+            _loc(name, owner, IDENTITY),
+            ("SkuName", sku),
+            ("SerialNumber", str(serial)),
+        ),
+    )
+    return ("LargeContainer", node)
+
+
 def _at(x: float, y: float, z: float = 0.0) -> Pose:
     return Pose((x, y, z))
 
@@ -325,18 +339,7 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
                     (
                         ("Name", name),
                         _loc(name, ws, _at(1.5, spot(1.5, 1.0 - b * 1.0))),
-                        (
-                            "LargeContainer",
-                            Node(
-                                "LargeContainer",
-                                (
-                                    ("Name", box_name),
-                                    _loc(box_name, name, IDENTITY),
-                                    ("SkuName", box_sku),
-                                    ("SerialNumber", str(next(serial))),
-                                ),
-                            ),
-                        ),
+                        _large_container(box_name, name, box_sku, next(serial)),
                         *trays,
                     ),
                 ),
@@ -366,18 +369,7 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
                         (
                             ("Name", name),
                             _loc(name, ws, _at(2.5, spot(2.5, 1.0 - len(finished) * 1.0))),
-                            (
-                                "LargeContainer",
-                                Node(
-                                    "LargeContainer",
-                                    (
-                                        ("Name", box_name),
-                                        _loc(box_name, name, IDENTITY),
-                                        ("SkuName", box_sku),
-                                        ("SerialNumber", str(next(serial))),
-                                    ),
-                                ),
-                            ),
+                            _large_container(box_name, name, box_sku, next(serial)),
                             ("KitDesignName", d.name),
                             ("Capacity", str(d.box_capacity)),
                         ),
