@@ -34,20 +34,20 @@ def decimal_text(x: float) -> str:
 
 
 # ---- reading with locks ---------------------------------------------------------------------
-def _object_row(view: PoseView, name: str) -> Any:
-    obj = view.mapping.obj
-    row = view.conn.execute(sa.select(obj).where(obj.c.name == name).with_for_update()).first()
+def _locked_row(view: PoseView, table: sa.Table, name: str, missing: str) -> Any:
+    """The row of ``name`` in ``table``, locked for update; DatabaseError(missing) if none."""
+    row = view.conn.execute(sa.select(table).where(table.c.name == name).with_for_update()).first()
     if row is None:
-        raise DatabaseError("no such object in the database", name=name)
+        raise DatabaseError(missing, name=name)
     return row
+
+
+def _object_row(view: PoseView, name: str) -> Any:
+    return _locked_row(view, view.mapping.obj, name, "no such object in the database")
 
 
 def _node_row(view: PoseView, name: str) -> Any:
-    node = view.mapping.node
-    row = view.conn.execute(sa.select(node).where(node.c.name == name).with_for_update()).first()
-    if row is None:
-        raise DatabaseError("no such thing in the database", name=name)
-    return row
+    return _locked_row(view, view.mapping.node, name, "no such thing in the database")
 
 
 def _node_by_id(view: PoseView, node_id: int) -> Any:
