@@ -1,25 +1,32 @@
 """Evaluation speed: a generated CRCL program of many commands, streamed from disk.
 
-The program repeats a kitting cycle on NIST's example workstation (kittingInstancesInit1.xml):
-after switching to the part gripper, the robot picks part_b_1 out of its parts tray, lifts it,
-puts it back, dwells, prints a message and sets its speed (8 commands, 6 of them actions, with
-one two-pose MoveThroughTo over two lines). ``--distinct`` shifts the part's position slightly
-in every cycle (within the 1 mm the gripper allows), so that no line repeats: the reader's
-line cache cannot help then.
+The program repeats a kitting cycle on NIST's example workstation (kittingInstancesInit1.xml),
+written in the layout of NIST's commands1 (``{{x,y,z}, {Z axis}, {X axis}}``): after switching
+to the part gripper, the robot picks part_b_1 out of its parts tray, lifts it, puts it back,
+dwells, prints a message and sets its speed (8 commands, 6 of them actions, with one two-pose
+MoveThroughTo over two lines). Two programs are measured:
 
-Figures (medians over ``--repeat`` runs, in one process, in CPU time of the process so that
-other load on the machine does not distort them):
+* distinct (the headline figure): the part's position shifts by 3 nm in every cycle (staying
+  within the 1 mm the gripper allows), and the dwell time, message and speed differ too, so no
+  line with a number or a text repeats (only ``CloseGripper()`` and ``OpenGripper()`` do): the
+  reader's cache of parsed lines cannot help, as in a real program whose poses all differ;
+* repeating: every cycle is the same text.
+
+Each is measured in both the documented grammar and rules and ``--compat`` (the 2013 program).
+Figures are medians over ``--repeat`` runs in one process, each in wall time and in CPU time
+of the process (the machine's load average is printed before and after; CPU time is the
+figure to compare when other jobs share the cores):
 
 * read: iterating over the file's lines (the floor any reader pays);
 * parse: reading the commands (``iter_program``);
-* evaluate: reading, simulating and scoring (``evaluate``), in commands per second, and as a
-  ratio to read.
+* evaluate: end to end, reading from disk, parsing, simulating and scoring
+  (``evaluate(iter_program(...))``), in commands per second, and as a ratio to read.
 
-Peak memory (ru_maxrss) is measured in fresh child processes for a program a tenth as long and
-for the full program: streaming keeps it flat.
+Peak memory (ru_maxrss) is measured in fresh child processes evaluating the distinct program of
+a tenth of the length and of the full length: streaming keeps it flat.
 
-    python bench/evaluate.py                    # 1,000,000 commands, lines repeat
-    python bench/evaluate.py --distinct         # every line different
+    python bench/evaluate.py                       # 1,000,000 commands, both programs and modes
+    python bench/evaluate.py --programs distinct --modes compat
     python bench/evaluate.py --commands 200000 --repeat 5 --json
 """
 
@@ -27,7 +34,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import resource
+import os
 import statistics
 import subprocess
 import sys
@@ -35,40 +42,37 @@ import tempfile
 import time
 from pathlib import Path
 
-
-def _clock() -> float:
-    """CPU time of this process: robust when other processes share the machine."""
-    return time.process_time()
-
-
 NIST = Path("/work/shared/reference/nist/examples")
-DOWN = "{0,0,-1},{1,0,0}"
+DOWN = "{0,0,-1}, {1,0,0}"
 HEAD = (
     "InitCanon()\n",
     'SetLengthUnits("meter")\n',
     "SetAbsoluteSpeed(1.0)\n",
     "OpenGripper()\n",
-    f"MoveTo({{{{8.25,1,0.4}},{DOWN}}})\n",
+    f"MoveTo({{{{8.25,1,0.4}}, {DOWN}}})\n",
     "OpenToolChanger()\n",
-    f"MoveTo({{{{8.75,1,0.5}},{DOWN}}})\n",
+    f"MoveTo({{{{8.75,1,0.5}}, {DOWN}}})\n",
     "CloseToolChanger()\n",
 )
 CYCLE = 8
 
 
 def cycle(i: int, distinct: bool) -> list[str]:
-    # part_b_1's top is at (6.42, 1, 0.1501); shifting it stays within the gripper's 1 mm
-    x = f"{6.42 + (i % 1000) * 4e-7:.7f}" if distinct else "6.42"
+    """The lines of cycle ``i``."""
+    # part_b_1's top is at (6.42, 1, 0.1501); 125,000 cycles shift it by 0.375 mm at most
+    x = f"{6.42 + i * 3e-9:.10f}" if distinct else "6.42"
+    dwell = f"{0.05 + i * 1e-9:.9f}" if distinct else "0.05"
+    speed = f"{80 - i * 1e-7:.7f}" if distinct else "80"
     return [
-        f"MoveThroughTo({{ {{{{{x},1,0.5}},{DOWN}}},\n",
-        f"  {{{{{x},1,0.1501}},{DOWN}}} }}, 2)\n",
+        f"MoveThroughTo({{ {{{{{x},1,0.5}}, {DOWN}}},\n",
+        f"  {{{{{x},1,0.1501}}, {DOWN}}} }}, 2)\n",
         "CloseGripper()\n",
-        f"MoveTo({{{{{x},1,0.5}},{DOWN}}})\n",
-        f"MoveStraightTo({{{{{x},1,0.1501}},{DOWN}}})\n",
+        f"MoveTo({{{{{x},1,0.5}}, {DOWN}}})\n",
+        f"MoveStraightTo({{{{{x},1,0.1501}}, {DOWN}}})\n",
         "OpenGripper()\n",
-        f"Dwell({0.05 + (i % 1000) * 1e-6 if distinct else 0.05})\n",
+        f"Dwell({dwell})\n",
         f'Message("cycle {i if distinct else 0}")\n',
-        "SetRelativeSpeed(80)\n",
+        f"SetRelativeSpeed({speed})\n",
     ]
 
 
@@ -96,30 +100,42 @@ def _states():  # type: ignore[no-untyped-def]
     )
 
 
-def time_read(path: Path) -> float:
-    start = _clock()
+Times = tuple[float, float]  # wall and CPU seconds
+
+
+def _clocks() -> Times:
+    return time.perf_counter(), time.process_time()
+
+
+def _since(start: Times) -> Times:
+    wall, cpu = _clocks()
+    return wall - start[0], cpu - start[1]
+
+
+def time_read(path: Path) -> Times:
+    start = _clocks()
     with path.open(encoding="utf-8") as f:
         for _ in f:
             pass
-    return _clock() - start
+    return _since(start)
 
 
-def time_parse(path: Path, compat: bool) -> tuple[float, int]:
+def time_parse(path: Path, compat: bool) -> tuple[Times, int]:
     from kitpipe.viewer.crcl import iter_program
 
-    start = _clock()
+    start = _clocks()
     n = sum(1 for _ in iter_program(path, compat=compat))
-    return _clock() - start, n
+    return _since(start), n
 
 
-def time_evaluate(path: Path, compat: bool) -> tuple[float, int]:
+def time_evaluate(path: Path, compat: bool) -> tuple[Times, int]:
     from kitpipe.viewer.crcl import iter_program
     from kitpipe.viewer.evaluate import evaluate
 
     init, goal = _states()
-    start = _clock()
+    start = _clocks()
     result = evaluate(iter_program(path, compat=compat), init, goal, compat=compat)
-    elapsed = _clock() - start
+    elapsed = _since(start)
     m = result.metrics
     errors = m.total_errors - m.object_location_errors
     return elapsed, m.action_commands_executed + m.other_commands_executed + errors
@@ -139,61 +155,104 @@ def peak_rss_mb(path: Path, compat: bool) -> float:
     return int(out.stdout.split()[-1]) / 1024.0
 
 
+def _median(times: list[Times]) -> Times:
+    return statistics.median(t[0] for t in times), statistics.median(t[1] for t in times)
+
+
+def measure(path: Path, compat: bool, repeat: int) -> dict[str, float]:
+    """Median figures of one program in one mode."""
+    reads: list[Times] = []
+    parses: list[Times] = []
+    evals: list[Times] = []
+    count = checked = 0
+    for _ in range(repeat):
+        reads.append(time_read(path))
+        t, count = time_parse(path, compat)
+        parses.append(t)
+        t, checked = time_evaluate(path, compat)
+        evals.append(t)
+    if checked != count:
+        raise SystemExit(f"evaluated {checked} commands of {count}")
+    (_read_w, read_c), (parse_w, parse_c), (eval_w, eval_c) = map(_median, (reads, parses, evals))
+    return {
+        "commands": count,
+        "read_lines_per_s_cpu": count / read_c,
+        "parse_commands_per_s_cpu": count / parse_c,
+        "parse_commands_per_s_wall": count / parse_w,
+        "evaluate_commands_per_s_cpu": count / eval_c,
+        "evaluate_commands_per_s_wall": count / eval_w,
+        "evaluate_cpu_s": eval_c,
+        "evaluate_wall_s": eval_w,
+        "evaluate_vs_read_cpu": eval_c / read_c,
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--commands", type=int, default=1_000_000)
     parser.add_argument("--repeat", type=int, default=3)
-    parser.add_argument("--distinct", action="store_true", help="no line repeats")
-    parser.add_argument("--compat", action="store_true", help="the 2013 program's rules")
+    parser.add_argument(
+        "--programs", default="distinct,repeating", help="distinct and/or repeating (comma list)"
+    )
+    parser.add_argument("--modes", default="documented,compat", help="documented and/or compat")
+    parser.add_argument("--no-memory", action="store_true", help="skip the peak RSS runs")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
+    programs = [p for p in args.programs.split(",") if p]
+    modes = [m for m in args.modes.split(",") if m]
+    if not set(programs) <= {"distinct", "repeating"} or not set(modes) <= {"documented", "compat"}:
+        parser.error("--programs: distinct,repeating; --modes: documented,compat")
 
+    load_before = os.getloadavg()
+    runs: list[dict[str, object]] = []
     with tempfile.TemporaryDirectory() as tmp:
-        full = Path(tmp) / "program.crcl"
-        tenth = Path(tmp) / "program_tenth.crcl"
-        write_program(full, args.commands, args.distinct)
-        write_program(tenth, max(args.commands // 10, 20), args.distinct)
-        reads, parses, evals = [], [], []
-        count = 0
-        for _ in range(args.repeat):
-            reads.append(time_read(full))
-            t, count = time_parse(full, args.compat)
-            parses.append(t)
-            t, checked = time_evaluate(full, args.compat)
-            evals.append(t)
-        if checked != count:
-            raise SystemExit(f"evaluated {checked} commands of {count}")
-        read_s, parse_s, eval_s = (statistics.median(x) for x in (reads, parses, evals))
-        rss_tenth = peak_rss_mb(tenth, args.compat)
-        rss_full = peak_rss_mb(full, args.compat)
+        for program in programs:
+            full = Path(tmp) / f"{program}.crcl"
+            write_program(full, args.commands, program == "distinct")
+            tenth = Path(tmp) / f"{program}_tenth.crcl"
+            if program == "distinct" and not args.no_memory:
+                write_program(tenth, max(args.commands // 10, 20), True)
+            for mode in modes:
+                compat = mode == "compat"
+                run: dict[str, object] = {"program": program, "mode": mode}
+                run.update(measure(full, compat, args.repeat))
+                if program == "distinct" and not args.no_memory:
+                    run["peak_rss_mb_tenth"] = peak_rss_mb(tenth, compat)
+                    run["peak_rss_mb_full"] = peak_rss_mb(full, compat)
+                runs.append(run)
+    load_after = os.getloadavg()
     figures = {
-        "commands": count,
-        "distinct_lines": args.distinct,
-        "compat": args.compat,
+        "commands": args.commands,
         "repeat": args.repeat,
-        "read_lines_per_s": count / read_s,
-        "parse_commands_per_s": count / parse_s,
-        "evaluate_commands_per_s": count / eval_s,
-        "evaluate_seconds": eval_s,
-        "evaluate_vs_read": eval_s / read_s,
-        "peak_rss_mb_tenth": rss_tenth,
-        "peak_rss_mb_full": rss_full,
-        "own_peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+        "cpus": os.cpu_count(),
+        "load_average_before": load_before,
+        "load_average_after": load_after,
+        "runs": runs,
     }
     if args.json:
         print(json.dumps(figures, indent=2))
         return 0
-    print(f"program: {count:,} commands ({'distinct' if args.distinct else 'repeating'} lines)")
-    print(f"medians of {args.repeat} runs")
-    print(f"  read lines      {count / read_s:12,.0f} /s")
-    print(f"  parse           {count / parse_s:12,.0f} commands/s")
-    print(
-        f"  evaluate        {count / eval_s:12,.0f} commands/s   ({eval_s:.2f} s, "
-        f"{eval_s / read_s:.1f}x the time to read the lines)"
-    )
-    print(f"  peak RSS        {rss_tenth:8.1f} MB for {args.commands // 10:,} commands, "
-          f"{rss_full:.1f} MB for {count:,}")  # fmt: skip
+    print(f"program of {args.commands:,} commands; medians of {args.repeat} runs; "
+          f"{os.cpu_count()} CPUs, load average (1, 5, 15 min) "
+          f"{_load(load_before)} before, {_load(load_after)} after")  # fmt: skip
+    for run in runs:
+        n = run["commands"]
+        print(f"{run['program']} lines, {run['mode']} mode:")
+        print(f"  read lines   {run['read_lines_per_s_cpu']:12,.0f} /s (CPU)")
+        print(f"  parse        {run['parse_commands_per_s_cpu']:12,.0f} commands/s (CPU), "
+              f"{run['parse_commands_per_s_wall']:,.0f} (wall)")  # fmt: skip
+        print(f"  evaluate     {run['evaluate_commands_per_s_cpu']:12,.0f} commands/s (CPU), "
+              f"{run['evaluate_commands_per_s_wall']:,.0f} (wall); {run['evaluate_cpu_s']:.2f} s "
+              f"CPU, {run['evaluate_wall_s']:.2f} s wall, {run['evaluate_vs_read_cpu']:.1f}x "
+              f"the time to read the lines")  # fmt: skip
+        if "peak_rss_mb_full" in run:
+            print(f"  peak RSS     {run['peak_rss_mb_tenth']:8.1f} MB for {args.commands // 10:,} "
+                  f"commands, {run['peak_rss_mb_full']:.1f} MB for {n:,}")  # fmt: skip
     return 0
+
+
+def _load(load: tuple[float, float, float]) -> str:
+    return "/".join(f"{x:.1f}" for x in load)
 
 
 if __name__ == "__main__":
