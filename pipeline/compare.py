@@ -56,6 +56,31 @@ class KittingScoring:
     workstation: Any  # kitpipe.ontology.Workstation
     goal: Any  # kitpipe.ontology.goal.Goal
 
+    def __reduce__(self) -> tuple[Any, ...]:
+        # A Workstation refuses to be unpickled attribute by attribute: it travels to a
+        # worker as its node tree, schema and source, and is built again there.
+        ws, state = self.workstation, self.goal.state
+        return (
+            _rebuild_scoring,
+            (self.task, _workstation_parts(ws), _workstation_parts(state), self.goal.kits),
+        )
+
+
+def _workstation_parts(ws: Any) -> tuple[Any, Any, str | None]:
+    return (ws.root, ws.schema, ws.source)
+
+
+def _rebuild_scoring(
+    task: Any, init: tuple[Any, Any, str | None], state: tuple[Any, Any, str | None], kits: Any
+) -> KittingScoring:
+    from kitpipe.ontology import Workstation
+    from kitpipe.ontology.goal import Goal
+
+    def build(parts: tuple[Any, Any, str | None]) -> Workstation:
+        return Workstation(parts[0], schema=parts[1], source=parts[2])
+
+    return KittingScoring(task, build(init), Goal(build(state), kits))
+
 
 @dataclass(frozen=True)
 class CrclScore:

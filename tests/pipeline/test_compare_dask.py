@@ -75,3 +75,30 @@ def test_a_dead_worker_and_a_timeout_are_rows_and_the_rest_of_the_table_complete
     assert stubborn.status == "timeout" and stubborn.time_s >= 1.0
     assert solved.status == "solved" and solved.valid and solved.length >= 3
     assert unsolvable.status == "unsolvable"
+
+
+def test_kitting_plans_are_scored_on_the_workers_as_they_are_here() -> None:
+    from kitpipe.examples import resolve_workstation
+    from kitpipe.ontology import load_workstation
+    from kitpipe.ontology.goal import order_goal
+    from kitpipe.pipeline.compare import KittingScoring, LocalBackend
+    from kitpipe.pipeline.solve import kitting_problem
+
+    ws = load_workstation(resolve_workstation("a2b1c1"))
+    goal = order_goal(ws, {"kit_design_a2b1c1": 1})
+    kitting = kitting_problem(ws, goal, variant="classical", name="a2b1c1-1", size=1)
+    scoring = {"classical": KittingScoring(kitting.task, ws, goal)}
+    problems = [ProblemSet("a2b1c1-1", 1, {"classical": kitting.pddl}, scoring)]
+    jobs = make_jobs(["kitting", "fast-downward"], problems, timeout_s=30, memory_mb=4096)
+    local = compare(jobs, backend=LocalBackend(2))
+    with LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
+        remote = compare(jobs, backend=DaskBackend(cluster.scheduler_address))
+
+    def scores(rows: list) -> list[tuple[str, str, float | None, str]]:
+        return [(r.planner, r.score_status, r.score, r.goal_objects_ok) for r in rows]
+
+    assert scores(remote) == scores(local)
+    assert [s[1] for s in scores(local)] == ["scored", "scored"]
+    assert all(s[3] == "13/13" for s in scores(local))  # NIST's a2b1c1: 13 movable goal objects
