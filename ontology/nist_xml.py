@@ -86,11 +86,6 @@ def readable_path(doc: etree._ElementTree, xpath: str) -> str:
     return "/" + "/".join(reversed(steps))
 
 
-def is_kitting_xml(data: bytes) -> bool:
-    head = data[:4096]
-    return b"urn:kitting" in head and b"<" in head and b"KittingWorkstation" in data[:65536]
-
-
 def parse_kitting_xml(
     data: bytes, *, source: str | Path = "<string>", schema: KittingSchema | None = None
 ) -> Node:
