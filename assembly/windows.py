@@ -172,14 +172,6 @@ def level_lower_bound(graph: Graph, k: int, *, max_cells: int = 4_000_000) -> in
     return best
 
 
-def schedule_from_order(graph: Graph, order: Sequence[int], k: int) -> list[list[int]]:
-    """Windows of a list schedule whose priorities follow ``order`` (earlier = higher)."""
-    priority = [0.0] * graph.n
-    for rank, v in enumerate(order):
-        priority[v] = float(graph.n - rank)
-    return list_schedule(graph, k, priority)
-
-
 def best_heuristic(graph: Graph, k: int) -> tuple[list[list[int]], str]:
     """The shortest of several list schedules (Coffman–Graham, Hu, and tie-broken variants)."""
     reduced = transitive_reduction(graph) if graph.n <= REDUCTION_MAX_PIECES else graph
