@@ -137,12 +137,11 @@ def _safe(name: str) -> str:
 
 def render_structure_pddl(structure: Structure, *, robots: int = 1) -> tuple[str, str]:
     """PDDL domain and problem texts of a structure."""
-    from unified_planning.io import PDDLWriter
+    from kitpipe.pddl import up_adapter
 
-    writer = PDDLWriter(structure_problem(structure, robots=robots).problem)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        domain, problem = writer.get_domain(), writer.get_problem()
+        domain, problem = up_adapter.render(structure_problem(structure, robots=robots).problem)
     # one domain name per variant, so that every structure's problem shares the same domain file
     name = DOMAIN_WINDOWS if robots > 1 else DOMAIN_SINGLE
     domain = re.sub(r"\(domain [^)\s]+\)", f"(domain {name})", domain, count=1)
