@@ -16,7 +16,7 @@ from pathlib import Path
 
 from rdflib import Graph, Literal, Namespace, URIRef
 from rdflib.collection import Collection
-from rdflib.namespace import OWL, RDF
+from rdflib.namespace import OWL, RDF, RDFS
 from rdflib.term import Node as RdfNode
 
 from kitpipe.errors import OntologyError
@@ -315,8 +315,6 @@ class _Reader:
         return out
 
     def comment(self, node: RdfNode) -> str:
-        from rdflib.namespace import RDFS
-
         value = self.g.value(node, RDFS.comment)
         return str(value) if value is not None else ""
 
