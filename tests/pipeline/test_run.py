@@ -19,6 +19,7 @@ from kitpipe.examples import example_path
 from kitpipe.ontology import load_workstation, write_workstation
 from kitpipe.viewer.crcl import load_crcl_xml, load_text_crcl
 
+DATA = Path(__file__).resolve().parents[1] / "data"
 COMMANDS1_SCORE = 76.386926  # NIST's hand-written commands1, default scoring
 FILES = {
     "domain.pddl",
@@ -185,3 +186,25 @@ def test_view_on_a_port_in_use_fails_before_the_run(
         err = capsys.readouterr().err
     assert "already in use" in err
     assert not (out / "plan.txt").exists()
+
+
+def test_the_planner_child_gives_the_same_plan_however_it_starts(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # forked from this process (it has unified-planning imported), from the fork server, or a
+    # fresh interpreter: the same valid plan, as long as NIST's action sequence for a2b1c1
+    from kitpipe.ontology.goal import order_goal
+    from kitpipe.pipeline.solve import check_planner, kitting_problem_for, solve_pddl
+
+    nist_steps = (DATA / "interpreter" / "a2b1c1_plan.txt").read_text().split("\n")
+    ws = load_workstation(example_path())
+    goal = order_goal(ws, {"kit_design_a2b1c1": 1})
+    problem = kitting_problem_for(check_planner("kitting"), ws, goal).pddl
+    plans = {}
+    for start in ("", "server", "spawn"):
+        monkeypatch.setenv("KITPIPE_PLANNER_START", start)
+        result = solve_pddl(problem, planner="kitting", timeout_s=120)
+        assert result.status.has_plan and result.valid, (start, result.describe())
+        plans[start] = result.steps
+    assert plans[""] == plans["server"] == plans["spawn"]
+    assert len(plans[""]) == len([s for s in nist_steps if s.strip() and not s.startswith(";")])
