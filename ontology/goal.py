@@ -133,8 +133,11 @@ def _supplies(ws: Workstation) -> _Supplies:
         for part in ws.node(ptwp.name).all("Part"):
             if isinstance(part, Node) and part.name:
                 parts.setdefault(ws.object(part.name).sku or "", []).append(part.name)
-    for items in (*trays.values(), *parts.values()):
+    for items in parts.values():
         items.sort(key=_natural)
+    # kit trays stacked in a box are taken from the top of the stack down
+    for items in trays.values():
+        items.sort(key=lambda t: (-round(ws.world_pose(t).point[2], 6), _natural(t)))
     return _Supplies(trays, parts)
 
 

@@ -107,3 +107,12 @@ def test_goal_command_writes_a_valid_goal(
     assert main(["goal", "--order", "kit_design_a2b1c1=5"]) == 3
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "short by" in err and "Traceback" not in err
+
+
+def test_stacked_kit_trays_are_taken_from_the_top() -> None:
+    ws = build_workstation(large_spec(kits=12))  # 10 trays per box, 2 per layer, 5 layers
+    goal = order_goal(ws, {"kit_design_a2b1c1": 3})
+    heights = [ws.world_pose(k.kit_tray).point[2] for k in goal.kits]
+    top = max(ws.world_pose(t.name).point[2] for t in ws.of_class("KitTray"))
+    assert heights[0] == pytest.approx(top) and heights[1] == pytest.approx(top)
+    assert heights[2] < top
