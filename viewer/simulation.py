@@ -45,7 +45,17 @@ from kitpipe.viewer.crcl.model import (
     StopMotion,
     Unreadable,
 )
-from kitpipe.viewer.world import IDENTITY, TINYVAL, Frame, Thing, Vec3, World, compose, is_up
+from kitpipe.viewer.world import (
+    IDENTITY,
+    TINYVAL,
+    Frame,
+    Thing,
+    Vec3,
+    World,
+    compose,
+    is_up,
+    relative,
+)
 
 _X: Vec3 = (1.0, 0.0, 0.0)
 _ORIGIN: Vec3 = (0.0, 0.0, 0.0)
@@ -181,7 +191,7 @@ class Simulator:
         w = self.world
         robot = w.things[w.robot]
         effector = w.things.get(w.robot_effector) if w.robot_effector else None
-        if effector is not None and effector.vacuum:
+        if effector is not None and (effector.vacuum or not compat):
             pose = effector.world
             z = pose.z_axis
             length = effector.length
@@ -191,7 +201,11 @@ class Simulator:
                 pose.point[2] + length * z[2],
             )
         elif effector is not None:
-            raise EvaluationError("the robot holds an end effector that is not a vacuum gripper")
+            raise EvaluationError(
+                "the robot holds an end effector that is not a vacuum gripper "
+                "(the 2013 program simulates only vacuum grippers)",
+                name=effector.name,
+            )
         else:
             pose = robot.rel
             self.now = pose.point
@@ -240,7 +254,27 @@ class Simulator:
         if cmd is None:
             self.fresh()
             return
+        self._last = cmd
+        try:
+            self._run(cmd, it, get, after)
+        except RecursionError:
+            raise EvaluationError(
+                f"{self._last.name}: objects nested too deeply to simulate", line=self._last.line
+            ) from None
+        except EvaluationError as err:
+            if err.line is None:
+                err.line = self._last.line
+            raise
+
+    def _run(
+        self,
+        cmd: Command,
+        it: Iterator[Command],
+        get: Callable[[type], Callable[[Command], None] | None],
+        after: Callable[[Command], None] | None,
+    ) -> None:
         for nxt in it:
+            self._last = cmd
             handler = get(type(cmd))
             if handler is not None and self.state == READY:
                 self.message = ""
@@ -251,6 +285,7 @@ class Simulator:
             if after is not None:
                 after(cmd)
             cmd = nxt
+        self._last = cmd
         self.execute(cmd, last=True)
         if after is not None:
             after(cmd)
@@ -258,6 +293,18 @@ class Simulator:
 
     def execute(self, cmd: Command, *, last: bool = False) -> None:
         """Execute one command (``last``: it is the last command of the program)."""
+        try:
+            self._execute(cmd, last)
+        except RecursionError:
+            raise EvaluationError(
+                f"{cmd.name}: objects nested too deeply to simulate", line=cmd.line
+            ) from None
+        except EvaluationError as err:
+            if err.line is None:
+                err.line = cmd.line
+            raise
+
+    def _execute(self, cmd: Command, last: bool) -> None:
         self.message = ""
         first = self.index == 0
         self.index += 1
@@ -636,7 +683,7 @@ class Simulator:
             self.useless += 1
             return
         self.gripper_open = False
-        if effector.single_cup:
+        if effector.single_cup or not self.compat:  # the 2013 program grips with one cup only
             self._grip(effector)
 
     def _grip(self, gripper: Thing) -> None:
@@ -764,7 +811,7 @@ class Simulator:
         if self.gripper_open:
             self.useless += 1
             return
-        if effector.single_cup and effector.children:
+        if (effector.single_cup or not self.compat) and effector.children:
             self._release(effector.children[0])
         self.gripper_open = True
 
@@ -810,12 +857,24 @@ class Simulator:
             and parent.kind == "LargeBoxWithKits"
         ):
             w.reparent(name, parent.name)
+        elif solid.kind == "Kit" and target.kind == "KitTray" and not self.compat:
+            # on the rim of a kit tray: a kit in a layer of a large box with kits belongs to it
+            box = parent
+            while box.kind == "Kit":
+                box = w.things[box.ref]
+            if box.kind == "LargeBoxWithKits":
+                solid.rel = relative(box.world, solid.world)
+                w.reparent(name, box.name)
 
     def _find_surface(self, solid: Thing) -> tuple[Thing, Vec3] | None:
         """The upward-facing surface under the origin of ``solid`` (the viewer's findSurface)."""
         w = self.world
         x, y, z = solid.world.point
         tol = self.tolerance
+        # never the released object, what it contains or anything else the robot carries
+        carried = self._subtree(w.robot)
+        # documented mode: a kit or kit tray may rest on the rim of a kit tray (kits in layers)
+        stacking = not self.compat and solid.kind in ("Kit", "KitTray")
         found: Thing | None = None
         offsets: Vec3 = (0.0, 0.0, 0.0)
         for test, box, height, reach in w.surface_candidates():
@@ -827,7 +886,12 @@ class Simulator:
             vj = y - p[1]
             if vj > reach or vj < -reach:
                 continue
-            if abs(p[2] + height - z) > tol or test is solid:
+            level = height
+            if abs(p[2] + height - z) > tol:
+                if not (stacking and test.kind == "KitTray" and abs(p[2] + box.height - z) <= tol):
+                    continue
+                level = box.height
+            if test.name in carried:
                 continue
             up = pose.z_axis
             if abs(up[0]) > TINYVAL or abs(up[1]) > TINYVAL or abs(up[2] - 1.0) > TINYVAL:
@@ -847,8 +911,20 @@ class Simulator:
                 )
                 or (solid.kind == "Kit" and found.kind == "KitTray" and kind == "LargeContainer")
             ):
-                found, offsets = test, (x_off, y_off, height)
+                found, offsets = test, (x_off, y_off, level)
         return (found, offsets) if found is not None else None
+
+    def _subtree(self, name: str) -> set[str]:
+        """``name`` and every object located relative to it, directly or not."""
+        things = self.world.things
+        seen = {name}
+        stack = [name]
+        while stack:
+            for child in things[stack.pop()].children:
+                if child not in seen:
+                    seen.add(child)
+                    stack.append(child)
+        return seen
 
     def _create_kit(self, part: Thing, tray: Thing, parent: Thing) -> None:
         """A part was put into a kit tray that is not in a kit: the goal's kit comes to be."""
@@ -888,7 +964,7 @@ class Simulator:
         self.fresh()
         w = self.world
         effector = self._effector()
-        if effector is not None and effector.vacuum:
+        if effector is not None and (effector.vacuum or not self.compat):
             pose = effector.world
             holder = None
             if self.changer_open:
@@ -941,7 +1017,7 @@ class Simulator:
             if (
                 holder is not None
                 and effector is not None
-                and effector.vacuum
+                and (effector.vacuum or not self.compat)
                 and effector.rel.point == (0.0, 0.0, 0.0)
                 and effector.rel.z_axis == (0.0, 0.0, -1.0)
             ):

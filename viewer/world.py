@@ -118,6 +118,24 @@ def _compose(parent: Frame, child: Frame) -> Frame:
     ))  # fmt: skip
 
 
+def relative(parent: Frame, child: Frame) -> Frame:
+    """``child`` (in the workstation) expressed in ``parent``'s frame (inverse of compose)."""
+    xi, xj, xk = parent.x_axis
+    zi, zj, zk = parent.z_axis
+    yi, yj, yk = zj * xk - xj * zk, zk * xi - xk * zi, zi * xj - xi * zj
+
+    def local(v: Vec3) -> Vec3:
+        return (
+            xi * v[0] + xj * v[1] + xk * v[2],
+            yi * v[0] + yj * v[1] + yk * v[2],
+            zi * v[0] + zj * v[1] + zk * v[2],
+        )
+
+    p, c = parent.point, child.point
+    offset = (c[0] - p[0], c[1] - p[1], c[2] - p[2])
+    return _new(Frame, (local(offset), local(child.x_axis), local(child.z_axis)))
+
+
 def is_up(v: Vec3) -> bool:
     """The vector is (0,0,1) within TINYVAL."""
     return abs(v[0]) <= TINYVAL and abs(v[1]) <= TINYVAL and abs(v[2] - 1.0) <= TINYVAL
@@ -147,7 +165,7 @@ class Thing:
     relative_location: bool = False  # a Relative... location (no pose)
     design: str | None = None  # kits: DesignName
     tray: str | None = None  # kits: the KitTray; parts trays with parts: the PartsTray
-    length: float = 0.0  # vacuum effectors: length (mm)
+    length: float = 0.0  # end effectors: Length (mm), 0 if not given
     vacuum: bool = False
     single_cup: bool = False
     holds: str | None = None  # end effector holders: the end effector in them
@@ -322,6 +340,15 @@ class World:
     def reparent(self, name: str, new_ref: str) -> None:
         """Change the reference object of ``name`` (its ``rel`` is set by the caller)."""
         thing = self.things[name]
+        up = self.things[new_ref]
+        while True:  # an object cannot rest on itself or on something located relative to it
+            if up.name == name:
+                raise EvaluationError(
+                    f"{name} would be located relative to itself (through {new_ref})", name=name
+                )
+            if up.name == self.name:
+                break
+            up = self.things[up.ref]
         old = self.things.get(thing.ref)
         if old is not None and name in old.children:
             old.children.remove(name)
