@@ -54,7 +54,6 @@ from kitpipe.viewer.world import (
     World,
     compose,
     is_up,
-    relative,
 )
 
 _X: Vec3 = (1.0, 0.0, 0.0)
@@ -857,14 +856,6 @@ class Simulator:
             and parent.kind == "LargeBoxWithKits"
         ):
             w.reparent(name, parent.name)
-        elif solid.kind == "Kit" and target.kind == "KitTray" and not self.compat:
-            # on the rim of a kit tray: a kit in a layer of a large box with kits belongs to it
-            box = parent
-            while box.kind == "Kit":
-                box = w.things[box.ref]
-            if box.kind == "LargeBoxWithKits":
-                solid.rel = relative(box.world, solid.world)
-                w.reparent(name, box.name)
 
     def _find_surface(self, solid: Thing) -> tuple[Thing, Vec3] | None:
         """The upward-facing surface under the origin of ``solid`` (the viewer's findSurface)."""

@@ -75,3 +75,70 @@ def test_relative_is_the_inverse_of_compose() -> None:
     back = compose(parent, rel)
     for a, b in zip(back, child, strict=True):
         assert a == pytest.approx(b)
+
+
+def test_a_kit_tray_rests_on_the_rim_of_another(init, goal, tmp_path) -> None:
+    # kit_tray_2 (0.15 m high, like kit_tray_1) stacked on kit_tray_1's rim in the empty kit
+    # tray box: its bottom at 0.0001 + 0.15 m, i.e. at (1.5, 1, 0.1501) in the workstation
+    text = (NIST / "kittingInstancesInit1.xml").read_text()
+    start = text.index("    <KitTrays>\n      <Name>kit_tray_1</Name>")
+    end = text.index("    </KitTrays>", start) + len("    </KitTrays>\n")
+    second = text[start:end].replace("kit_tray_1", "kit_tray_2")
+    second = second.replace("<Z>0.000100</Z>", "<Z>0.150100</Z>")
+    path = tmp_path / "init.xml"
+    path.write_text(text[:end] + second + text[end:])
+    stacked = load_workstation(path)
+    program = "OpenGripper()\n" + move(1.5, 1, 0.1501) + "CloseGripper()\n"
+    program += move(1.5, 1, 0.3) + move(1.5, 1, 0.1502) + "OpenGripper()\n"
+    sim = simulate(stacked, goal, program)
+    tray = sim.world.things["kit_tray_2"]
+    # gripped (kit_tray_1's bottom is 0.15 m too low), then put back on kit_tray_1's rim
+    assert tray.ref == "kit_tray_1"
+    assert tray.rel.point == pytest.approx((0.0, 0.0, 150.0))
+    assert tray.world.point == pytest.approx((1500.0, 1000.0, 150.1))
+    # the 2013 program has no rim: the tray stays in mid-air, relative to the workstation
+    old = simulate(stacked, goal, program, compat=True).world.things["kit_tray_2"]
+    assert old.ref == "kitting_workstation_1"
+    assert old.world.point == pytest.approx((1500.0, 1000.0, 150.2))
+
+
+@pytest.fixture(scope="module")
+def finger_init(tmp_path_factory):
+    """NIST's workstation with the part gripper a two-finger GripperEffector (no Length)."""
+    text = (NIST / "kittingInstancesInit1.xml").read_text()
+    cup = '<EndEffector xsi:type="VacuumEffectorSingleCupType">\n        <Name>part_gripper</Name>'
+    assert cup in text
+    text = text.replace(cup, cup.replace("VacuumEffectorSingleCupType", "GripperEffectorType"))
+    size = "        <CupDiameter>0.040000</CupDiameter>\n        <Length>0.025000</Length>\n"
+    assert size in text
+    path = tmp_path_factory.mktemp("finger") / "init.xml"
+    path.write_text(text.replace(size, ""))
+    return load_workstation(path)
+
+
+# the finger gripper has no Length: its controlled point is the quill's end, at the part's top
+PICK_B_WITH_FINGERS = (
+    "OpenGripper()\n" + move(8.25, 1, 0.4) + "OpenToolChanger()\n" + move(8.75, 1, 0.5)
+    + "CloseToolChanger()\n" + move(6.42, 1, 0.1501) + "CloseGripper()\n" + move(6.42, 1, 0.4)
+)  # fmt: skip
+
+
+def test_a_finger_gripper_grips_by_the_same_rule(finger_init, goal) -> None:
+    sim = simulate(finger_init, goal, PICK_B_WITH_FINGERS)
+    assert sim.world.robot_effector == "part_gripper"
+    part = sim.world.things["part_b_1"]
+    assert part.ref == "part_gripper"
+    # hanging by its top from the controlled point at (6.42, 1, 0.4): origin 0.15 m lower
+    assert part.world.point == pytest.approx((6420.0, 1000.0, 250.0))
+    assert sim.tool_errors == 0 and sim.gripper_errors == 0
+    back = PICK_B_WITH_FINGERS + move(6.42, 1, 0.1501) + "OpenGripper()\n"
+    put = simulate(finger_init, goal, back).world.things
+    assert put["part_b_1"].ref == "part_b_tray"  # released back onto its tray's bottom
+    # released 0.1 mm above the tray's bottom (z 0, the tray is at (6.5, 1, 0)): it rests on it
+    assert put["part_b_1"].world.point == pytest.approx((6420.0, 1000.0, 0.0))
+    # the 2013 program takes up only vacuum grippers: the changer closes on nothing, and
+    # CloseGripper without an end effector is a gripper use error
+    old = simulate(finger_init, goal, PICK_B_WITH_FINGERS, compat=True)
+    assert old.world.robot_effector is None
+    assert old.world.things["part_b_1"].ref == "part_b_supply"
+    assert old.gripper_errors == 1
