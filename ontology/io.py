@@ -73,7 +73,10 @@ def collector_paused() -> Iterator[None]:
     """Pause Python's cyclic garbage collector while a large node tree is built.
 
     Trees hold no reference cycles (refcounting frees them), but their many small tuples make
-    the collector scan the growing heap again and again: about a third of a large load.
+    the collector scan the growing heap again and again: about a third of a large load. The
+    objects that exist when the load ends are moved to the collector's permanent generation, so
+    that the next collection does not scan the whole new tree once more (they are still freed by
+    reference counting when no longer used).
     """
     enabled = gc.isenabled()
     gc.disable()
@@ -81,6 +84,7 @@ def collector_paused() -> Iterator[None]:
         yield
     finally:
         if enabled:
+            gc.freeze()
             gc.enable()
 
 
