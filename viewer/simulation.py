@@ -54,6 +54,7 @@ from kitpipe.viewer.world import (
     World,
     compose,
     is_up,
+    relative,
 )
 
 _X: Vec3 = (1.0, 0.0, 0.0)
@@ -104,6 +105,10 @@ class PhaseOneMetrics:
             + self.tool_change_errors
             + self.motion_errors
         )
+
+
+def _fmt(v: Vec3) -> str:
+    return ",".join(f"{c:g}" for c in v)
 
 
 def _normalized(v: Vec3, what: str, cmd: Command) -> Vec3:
@@ -210,6 +215,12 @@ class Simulator:
             self.now = pose.point
         self.now_x: Vec3 = pose.x_axis
         self.now_z: Vec3 = pose.z_axis
+        # the axes of the end of the arm, which cannot turn (the init file's robot pose; the
+        # 2013 program assumes Z 0,0,-1 and X 1,0,0)
+        arm = robot.rel
+        self.arm_x: Vec3 = _X if compat else arm.x_axis
+        self.arm_z: Vec3 = _DOWN if compat else arm.z_axis
+        self._arm_down = arm.x_axis == _X and arm.z_axis == _DOWN
         self._dispatch: dict[type, Callable[[Command], None]] = {
             CloseGripper: self._close_gripper,
             CloseToolChanger: self._close_tool_changer,
@@ -557,13 +568,19 @@ class Simulator:
             dist = sqrt(dx * dx + dy * dy + dz * dz)
             leg_rot = 0.0
             if effector is None:
-                if bx != _X or bz != _DOWN:
+                arm_x, arm_z = self.arm_x, self.arm_z
+                if (bx != arm_x or bz != arm_z) and (
+                    self.compat
+                    or any(
+                        abs(c - e) > TINYVAL for c, e in zip(bx + bz, arm_x + arm_z, strict=True)
+                    )
+                ):
                     self.message = (
-                        "Error: attempt to reorient without a gripper; "
-                        "setting Z axis 0,0,-1, X axis 1,0,0"
+                        "Error: attempt to reorient without a gripper; setting Z axis "
+                        f"{_fmt(arm_z)}, X axis {_fmt(arm_x)}"
                     )
                     errors += 1
-                    bx, bz = (1.0, 0.0, 0.0), (0.0, 0.0, -1.0)
+                bx, bz = arm_x, arm_z
                 q_dist = dist
             elif az == bz:
                 q_dist = dist  # the quill moves as the controlled point does
@@ -590,16 +607,27 @@ class Simulator:
         if effector is not None:
             rel_x, rel_z = self._rel_axes
             if ax is not rel_x or az is not rel_z:
-                # the gripper's pose relative to the quill (whose Z axis is 0,0,-1)
-                effector.rel = _new_frame(
-                    Frame, (_ORIGIN, (ax[0], -ax[1], -ax[2]), (az[0], -az[1], -az[2]))
-                )
+                # the gripper's pose relative to the quill: the commanded axes in the frame of
+                # the robot, whose axes are the init file's (usually Z 0,0,-1, X 1,0,0)
+                if self._arm_down:
+                    effector.rel = _new_frame(
+                        Frame, (_ORIGIN, (ax[0], -ax[1], -ax[2]), (az[0], -az[1], -az[2]))
+                    )
+                else:
+                    effector.rel = self._in_robot_frame(ax, az)
                 self._rel_axes = (ax, az)
         self.robot_dirty = True  # the quill's pose follows in _refresh_robot
         if errors:
             self.motion_errors += 1
         else:
             self.action += 1
+
+    def _in_robot_frame(self, x: Vec3, z: Vec3) -> Frame:
+        """Axes given in the workstation, expressed in the robot's frame (origin at the quill)."""
+        robot = self.world.things[self.world.robot].rel
+        rel = relative(_new_frame(Frame, (_ORIGIN, robot.x_axis, robot.z_axis)),
+                       _new_frame(Frame, (_ORIGIN, x, z)))  # fmt: skip
+        return rel
 
     def _rotation_times(self, ax: Vec3, az: Vec3, bx: Vec3, bz: Vec3) -> tuple[float, float]:
         rate = self._rotation_rate()
@@ -978,8 +1006,14 @@ class Simulator:
                 return
             w.robot_effector = None
             self.now = pose.point
-            z = effector.rel.z_axis
-            effector.rel = Frame((0.0, 0.0, 0.0), effector.rel.x_axis, (z[0], z[1], -1.0))
+            if self.compat or self._arm_down:
+                z = effector.rel.z_axis
+                effector.rel = Frame((0.0, 0.0, 0.0), effector.rel.x_axis, (z[0], z[1], -1.0))
+            else:  # its axes relative to the holder, whatever the robot's frame
+                held = relative(holder.world, pose)
+                effector.rel = Frame((0.0, 0.0, 0.0), held.x_axis, held.z_axis)
+            # without a gripper the end of the arm has the robot's own axes
+            self.now_x, self.now_z = self.arm_x, self.arm_z
             w.reparent(effector.name, holder.name)
             holder.holds = effector.name
             self._rel_axes = (None, None)
@@ -1016,9 +1050,17 @@ class Simulator:
                 self._rel_axes = (None, None)
                 w.robot_effector = effector.name
                 w.reparent(effector.name, w.robot)
-                self.now = (self.now[0], self.now[1], self.now[2] - effector.length)
-                z = effector.rel.z_axis
-                effector.rel = Frame((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (z[0], z[1], 1.0))
+                if self.compat or self._arm_down:
+                    self.now = (self.now[0], self.now[1], self.now[2] - effector.length)
+                    z = effector.rel.z_axis
+                    effector.rel = Frame((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (z[0], z[1], 1.0))
+                else:  # the tip is Length along the gripper's Z axis, as it lies in the holder
+                    g = effector.world
+                    n, gz = self.now, g.z_axis
+                    length = effector.length
+                    self.now = (n[0] + length * gz[0], n[1] + length * gz[1], n[2] + length * gz[2])
+                    self.now_x, self.now_z = g.x_axis, gz
+                    effector.rel = self._in_robot_frame(g.x_axis, gz)
                 self._refresh_robot()
         if not self.changer_open:
             self.useless += 1
