@@ -142,3 +142,25 @@ def test_a_finger_gripper_grips_by_the_same_rule(finger_init, goal) -> None:
     assert old.world.robot_effector is None
     assert old.world.things["part_b_1"].ref == "part_b_supply"
     assert old.gripper_errors == 1
+
+
+def test_a_multi_cup_vacuum_gripper_grips_outside_compat(goal, tmp_path) -> None:
+    text = (NIST / "kittingInstancesInit1.xml").read_text()
+    cup = '<EndEffector xsi:type="VacuumEffectorSingleCupType">\n        <Name>part_gripper</Name>'
+    size = "        <Length>0.025000</Length>\n"
+    assert cup in text and text.count(size) == 1
+    text = text.replace(cup, cup.replace("SingleCup", "MultiCup"))
+    text = text.replace(size, size + "        <ArrayNumber>4</ArrayNumber>\n"
+                        "        <ArrayRadius>0.020000</ArrayRadius>\n")  # fmt: skip
+    path = tmp_path / "init.xml"
+    path.write_text(text)
+    multi = load_workstation(path)
+    # the same Length (0.025 m) as NIST's part gripper: the same program as for it
+    program = SWAP_TO_PART_GRIPPER + move(6.42, 1, 0.1501) + "CloseGripper()\n" + move(6.42, 1, 0.4)
+    part = simulate(multi, goal, program).world.things["part_b_1"]
+    assert part.ref == "part_gripper"
+    # its top at the controlled point (6.42, 1, 0.4), the cups' ends; its origin 0.15 m lower
+    assert part.world.point == pytest.approx((6420.0, 1000.0, 250.0))
+    old = simulate(multi, goal, program, compat=True)
+    assert old.world.robot_effector == "part_gripper"  # a vacuum gripper: the changer takes it
+    assert old.world.things["part_b_1"].ref == "part_b_supply"  # but only one cup grips
