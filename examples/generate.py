@@ -55,6 +55,7 @@ class WorkstationSpec:
     parts_per_tray: int = 2
     trays_per_box: int = 12
     extra_parts: dict[str, int] = field(default_factory=dict)
+    kit_box: tuple[float, float, float] = (0.9, 0.7, 0.8)  # length, width, height of the boxes
 
 
 def _f(x: float) -> str:
@@ -177,7 +178,7 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
             box_sku,
             "SKU for Boxes for Kits and KitTrays",
             _box_shape(
-                "shape_kit_box", "Shape of boxes to hold kits and kit trays", 0.9, 0.7, 0.8, False
+                "shape_kit_box", "Shape of boxes to hold kits and kit trays", *spec.kit_box, False
             ),
             1.2,
             (),
@@ -338,7 +339,14 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
                     "LargeBoxWithEmptyKitTrays",
                     (
                         ("Name", name),
-                        _loc(name, ws, _at(1.5, spot(1.5, 1.0 - b * 1.0))),
+                        _loc(
+                            name,
+                            ws,
+                            _at(
+                                1.5 - (spec.kit_box[0] - 0.9),
+                                spot(1.5, 1.0 - b * (spec.kit_box[1] + 0.3)),
+                            ),
+                        ),
                         _large_container(box_name, name, box_sku, next(serial)),
                         *trays,
                     ),
@@ -368,7 +376,14 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
                         "LargeBoxWithKits",
                         (
                             ("Name", name),
-                            _loc(name, ws, _at(2.5, spot(2.5, 1.0 - len(finished) * 1.0))),
+                            _loc(
+                                name,
+                                ws,
+                                _at(
+                                    2.5,
+                                    spot(2.5, 1.0 - (len(finished) - 1) * (spec.kit_box[1] + 0.3)),
+                                ),
+                            ),
                             _large_container(box_name, name, box_sku, next(serial)),
                             ("KitDesignName", d.name),
                             ("Capacity", str(d.box_capacity)),
@@ -615,10 +630,11 @@ def large_spec(kits: int = 120) -> WorkstationSpec:
                     ("stock_keeping_unit_part_c", 1),
                 ),
                 kits,
-                12,
+                6,
             ),
         ),
         tray_effector="tray_gripper",
         parts_per_tray=20,
         trays_per_box=10,
+        kit_box=(1.1, 1.0, 0.8),  # six kit trays side by side on its floor
     )

@@ -183,7 +183,7 @@ def _kit_offsets(
         shape = ws.skus[slot.sku].shape if slot.sku in ws.skus else None
         heights.append(shape.height or 0.0 if shape else 0.0)
     tallest = max(heights)
-    layer_height = th + tallest
+    layer_height = max(th, tallest)  # a kit tray rests on the rim (or the parts) of the one below
     poses = []
     for index in range(start, total):
         layer, cell = divmod(index, cols * rows)

@@ -54,7 +54,7 @@ def test_short_supplies_are_refused_with_each_reason(nist_init_xml: Path) -> Non
 
 
 def test_box_capacity_is_checked() -> None:
-    ws = build_workstation(large_spec(kits=120))  # ten boxes of 12
+    ws = build_workstation(large_spec(kits=120))  # twenty boxes of 6
     with pytest.raises(GoalError, match="room for 120 more kits, not 121"):
         order_goal(ws, {"kit_design_a2b1c1": 121})
 
@@ -64,7 +64,7 @@ def test_large_order_spreads_over_boxes_and_stays_valid() -> None:
     goal = order_goal(ws, {"kit_design_a2b1c1": 100})
     assert len(goal.kits) == 100
     boxes = {k.box for k in goal.kits}
-    assert len(boxes) == 9  # 8 full boxes of 12 and 4 kits in the ninth
+    assert len(boxes) == 17  # 16 full boxes of 6 and 4 kits in the 17th
     used = [p for k in goal.kits for _, p in k.parts] + [k.kit_tray for k in goal.kits]
     assert len(used) == len(set(used)) == 500
     check_workstation(goal.state)
