@@ -17,7 +17,7 @@ import dataclasses
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import cast
+from typing import Any, cast
 
 from kitpipe.errors import EvaluationError
 from kitpipe.ontology import Workstation, load_workstation
@@ -191,7 +191,7 @@ class Check:
         return values
 
 
-def _metrics_of(record: dict[str, object]) -> Metrics:
+def _metrics_of(record: dict[str, Any]) -> Metrics:
     return Metrics(**{name: record[name] for name in Metrics.__dataclass_fields__})
 
 
@@ -239,12 +239,9 @@ class Playback:
             if (
                 shape is not None
                 and shape.cls == "BoxyShape"
-                and None
-                not in (
-                    shape.length,
-                    shape.width,
-                    shape.height,
-                )
+                and shape.length is not None
+                and shape.width is not None
+                and shape.height is not None
             ):
                 self._shapes[obj.name] = Box(
                     shape.length * factor,

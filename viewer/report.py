@@ -14,6 +14,7 @@ import html
 import io
 from dataclasses import dataclass
 from pathlib import Path
+from typing import cast
 
 from kitpipe.errors import ViewerError
 from kitpipe.viewer.crcl import render_command
@@ -154,7 +155,7 @@ def render_report(
         "<h2>Metrics</h2>",
         _table(
             ("metric", "value"),
-            [(label, format_metric(key, float(data[key]))) for key, label in METRIC_LABELS],
+            [(label, format_metric(key, cast(float, data[key]))) for key, label in METRIC_LABELS],
             "metrics",
         ),
         "<h2>Score by factor</h2>",

@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
+from typing import Any
 
 from kitpipe.errors import EvaluationError
 from kitpipe.viewer.crcl.model import (
@@ -221,7 +222,7 @@ class Simulator:
         self.arm_x: Vec3 = _X if compat else arm.x_axis
         self.arm_z: Vec3 = _DOWN if compat else arm.z_axis
         self._arm_down = arm.x_axis == _X and arm.z_axis == _DOWN
-        self._dispatch: dict[type, Callable[[Command], None]] = {
+        self._dispatch: dict[type, Callable[[Any], None]] = {
             CloseGripper: self._close_gripper,
             CloseToolChanger: self._close_tool_changer,
             Dwell: self._dwell,
@@ -451,7 +452,9 @@ class Simulator:
         self.frame = cmd.frame
         self.other += 1
 
-    def _set_tolerance(self, cmd: Command) -> None:
+    def _set_tolerance(
+        self, cmd: SetEndAngleTolerance | SetEndPointTolerance | SetIntermediatePointTolerance
+    ) -> None:
         value: float = cmd.tolerance
         if value < 0:
             self.message = f"Error: negative tolerance ({value:.4f})"
@@ -497,7 +500,7 @@ class Simulator:
             self.rel_accel = self.accel / ROBOT_MAX_ACCEL * 100.0
             self.other += 1
 
-    def _set_rel(self, cmd: Command) -> None:
+    def _set_rel(self, cmd: SetRelativeSpeed | SetRelativeAcceleration) -> None:
         speed = isinstance(cmd, SetRelativeSpeed)
         percent: float = cmd.percent
         what = "relative speed" if speed else "relative acceleration"
