@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import os
 import sys
 from collections.abc import Sequence
 from typing import Any, Protocol, cast
@@ -100,5 +101,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
 
 
+def entry() -> None:
+    """The console script: run the command line and exit with its code."""
+    code = main()
+    if "kairos" in sys.modules:
+        # Kairos's compiled extension reports "leaked" objects on stderr when the interpreter
+        # tears it down; every file is closed and flushed here, so end without the teardown.
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -84,4 +84,9 @@ def serve() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(serve())
+    # End without the interpreter's shutdown: the planner packages imported for the children
+    # (Kairos's extension among them) report "leaked" objects on stderr when torn down.
+    code = serve()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
