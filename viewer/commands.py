@@ -9,8 +9,8 @@ from dataclasses import asdict
 from pathlib import Path
 
 
-def configure(parser: argparse.ArgumentParser) -> None:
-    """Arguments of ``kitpipe evaluate`` (NIST's kittingViewer -c -i -g -s -e -t)."""
+def add_evaluation_arguments(parser: argparse.ArgumentParser) -> None:
+    """The inputs and options shared with ``kitpipe evaluate`` (NIST's -c -i -g -s -e -t)."""
     parser.add_argument(
         "--commands",
         required=True,
@@ -20,9 +20,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--init", required=True, metavar="FILE", help="initial workstation state")
     parser.add_argument("--goal", required=True, metavar="FILE", help="goal workstation state")
     parser.add_argument(
-        "--scoring",
-        metavar="FILE",
-        help="scoring file (scoreKitting.xsd); default: NIST's built-in",
+        "--scoring", metavar="FILE", help="scoring file (scoreKitting.xsd); default: NIST's"
     )
     parser.add_argument(
         "--interchangeable",
@@ -47,6 +45,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
         default="nist",
         help="execution time model (default: NIST's constant speed)",
     )
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``kitpipe evaluate`` (NIST's kittingViewer -c -i -g -s -e -t)."""
+    add_evaluation_arguments(parser)
     parser.add_argument(
         "--trace", metavar="FILE", help="write one JSON line per command and per goal object"
     )

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from kitpipe.viewer.view_command import add_evaluation_arguments
+from kitpipe.viewer.commands import add_evaluation_arguments
 
 
 def configure(parser: argparse.ArgumentParser) -> None:

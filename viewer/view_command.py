@@ -5,46 +5,10 @@ from __future__ import annotations
 import argparse
 from typing import TYPE_CHECKING
 
+from kitpipe.viewer.commands import add_evaluation_arguments
+
 if TYPE_CHECKING:
     from kitpipe.viewer.playback import Playback
-
-
-def add_evaluation_arguments(parser: argparse.ArgumentParser) -> None:
-    """The inputs and options shared with ``kitpipe evaluate`` (NIST's -c -i -g -s -e -t)."""
-    parser.add_argument(
-        "--commands",
-        required=True,
-        metavar="FILE",
-        help="CRCL program: NIST text CRCL or CRCL XML (detected)",
-    )
-    parser.add_argument("--init", required=True, metavar="FILE", help="initial workstation state")
-    parser.add_argument("--goal", required=True, metavar="FILE", help="goal workstation state")
-    parser.add_argument(
-        "--scoring", metavar="FILE", help="scoring file (scoreKitting.xsd); default: NIST's"
-    )
-    parser.add_argument(
-        "--interchangeable",
-        action="store_true",
-        help="parts of one SKU and kits of one design may swap goal positions",
-    )
-    parser.add_argument(
-        "--tolerance-mm",
-        type=float,
-        default=0.2,
-        metavar="X",
-        help="location tolerance in millimeters (default 0.2)",
-    )
-    parser.add_argument(
-        "--compat",
-        choices=["kittingviewer-2013"],
-        help="reproduce the 2013 program where it departs from its documentation",
-    )
-    parser.add_argument(
-        "--timing",
-        choices=["nist", "trapezoid"],
-        default="nist",
-        help="execution time model (default: NIST's constant speed)",
-    )
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
