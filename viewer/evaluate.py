@@ -51,20 +51,10 @@ class Factors:
 
 
 @dataclass(frozen=True, slots=True)
-class Metrics:
-    """Every metric of the Kitting Viewer after both phases (SI units)."""
+class Metrics(PhaseOneMetrics):
+    """Every metric of the Kitting Viewer after both phases (SI units): the first phase's, then
+    those of the goal checks."""
 
-    action_commands_executed: int
-    other_commands_executed: int
-    total_robot_distance_m: float
-    total_execution_time_s: float
-    useless_commands: int
-    range_errors: int
-    parse_errors: int
-    command_sequence_errors: int
-    gripper_use_errors: int
-    tool_change_errors: int
-    motion_errors: int
     total_errors: int
     object_location_errors: int
     objects_located_correctly: int
@@ -296,18 +286,9 @@ class _GoalChecker:
 
 
 def _combine(one: PhaseOneMetrics, location_errors: int, goods: int, goal_m: float) -> Metrics:
+    first = {name: getattr(one, name) for name in PhaseOneMetrics.__dataclass_fields__}
     return Metrics(
-        action_commands_executed=one.action_commands_executed,
-        other_commands_executed=one.other_commands_executed,
-        total_robot_distance_m=one.total_robot_distance_m,
-        total_execution_time_s=one.total_execution_time_s,
-        useless_commands=one.useless_commands,
-        range_errors=one.range_errors,
-        parse_errors=one.parse_errors,
-        command_sequence_errors=one.command_sequence_errors,
-        gripper_use_errors=one.gripper_use_errors,
-        tool_change_errors=one.tool_change_errors,
-        motion_errors=one.motion_errors,
+        **first,
         total_errors=one.errors + location_errors,
         object_location_errors=location_errors,
         objects_located_correctly=goods,
