@@ -15,6 +15,7 @@ commands.
 
     python bench/scores.py
     python bench/scores.py --json
+    python bench/scores.py --examples /tmp/before/examples   # another layout of the examples
 """
 
 from __future__ import annotations
@@ -22,14 +23,22 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 from typing import Any
 
-#: (example, order); the finger-gripper designs of three_designs are left out (the evaluator
-#: grips with single-cup vacuum effectors only, as NIST's Kitting Viewer does)
+#: (example, order): one kit of every design of every example, every design of three_designs
+#: at once (as many kits as its supplies allow: two of each), and 100 kits on large
 CASES = (
     ("a2b1c1", {"kit_design_a2b1c1": 1}),
     ("three_designs", {"kit_design_a2b1": 1}),
+    ("three_designs", {"kit_design_peg2gear2": 1}),
+    ("three_designs", {"kit_design_a1peg1gear1": 1}),
+    (
+        "three_designs",
+        {"kit_design_a2b1": 2, "kit_design_peg2gear2": 2, "kit_design_a1peg1gear1": 2},
+    ),
     ("large", {"kit_design_a2b1c1": 1}),
+    ("large", {"kit_design_a2b1c1": 100}),
 )
 
 
@@ -47,8 +56,10 @@ def settings_pair() -> dict[str, Any]:
     }
 
 
-def score_case(example: str, order: dict[str, int], planner: str) -> dict[str, Any]:
-    """Both programs of one plan, evaluated."""
+def score_case(
+    example: str, order: dict[str, int], planner: str, examples: Path | None = None
+) -> dict[str, Any]:
+    """Both programs of one plan, evaluated; the example read from ``examples`` if given."""
     from kitpipe.examples import example_path
     from kitpipe.interpreter import MemoryStore, interpret
     from kitpipe.ontology import load_workstation
@@ -62,7 +73,7 @@ def score_case(example: str, order: dict[str, int], planner: str) -> dict[str, A
     )
     from kitpipe.viewer.evaluate import evaluate
 
-    ws = load_workstation(example_path(example))
+    ws = load_workstation(examples / example / "init.owl" if examples else example_path(example))
     goal = order_goal(ws, order)
     spec = check_planner(planner)
     problem = kitting_problem_for(spec, ws, goal)
@@ -92,18 +103,34 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--planner", default="kitting")
     parser.add_argument("--json", action="store_true")
+    parser.add_argument(
+        "--examples",
+        type=Path,
+        help="read the example workstations from DIR/<example>/init.owl (e.g. an earlier "
+        "commit's examples/, from `git archive`), not the installed ones",
+    )
+    parser.add_argument(
+        "--case",
+        action="append",
+        type=int,
+        help="only case N of CASES (0-based, repeatable)",
+    )
     args = parser.parse_args(argv)
-    results = [score_case(example, order, args.planner) for example, order in CASES]
+    chosen = [CASES[i] for i in args.case] if args.case else list(CASES)
+    results = [score_case(example, order, args.planner, args.examples) for example, order in chosen]
     if args.json:
         json.dump(results, sys.stdout, indent=2)
         print()
         return 0
-    print("| example, order | program | score | D | T | L (m) | H (s) | J (m) | located | errors |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print(
+        "| example, order | program | score | D | T | L (m) | H (s) | J (m) | located "
+        "| errors | useless |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for r in results:
         case = f"{r['example']}, " + ", ".join(f"{k}={v}" for k, v in r["order"].items())
         if "status" in r:
-            print(f"| {case} | {r['status']} | | | | | | | | |")
+            print(f"| {case} | {r['status']} | | | | | | | | | |")
             continue
         for label in ("as planned", "optimised"):
             m = r[label]
@@ -111,7 +138,8 @@ def main(argv: list[str] | None = None) -> int:
                 f"| {case} | {label} | {m['score']:.2f} | {m['distance_factor']:.4f} | "
                 f"{m['time_factor']:.4f} | {m['robot_distance_m']:.3f} | "
                 f"{m['execution_time_s']:.2f} | {m['goal_object_distance_m']:.4f} | "
-                f"{m['objects_located_correctly']} | {m['total_errors']} |"
+                f"{m['objects_located_correctly']} | {m['total_errors']} | "
+                f"{m['useless_commands']} |"
             )
     return 0
 

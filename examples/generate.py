@@ -56,6 +56,24 @@ class WorkstationSpec:
     trays_per_box: int = 12
     extra_parts: dict[str, int] = field(default_factory=dict)
     kit_box: tuple[float, float, float] = (0.9, 0.7, 0.8)  # length, width, height of the boxes
+    #: X of the changing station; None: beside the work table, between it and the parts trays
+    station_x: float | None = None
+
+
+#: the work table: its place and size (length along X, width along Y, height)
+TABLE_AT = (4.0, 1.0)
+TABLE_SIZE = (1.6, 0.8, 0.5)
+#: the kit tray's size (length, width, height)
+KIT_TRAY_SIZE = (0.5, 0.3, 0.15)
+#: the changing station stands this far beyond the table's +X edge, between the table and the
+#: parts trays, so that a tool change is a short step aside on the way from table to parts
+STATION_GAP = 0.2
+STATION_DEPTH = 0.1  # along X; its holders are lined up along Y
+HOLDER_PITCH = 0.2
+#: the first parts tray begins this far beyond the changing station
+PARTS_GAP = 0.2
+#: how high above the rim of the first box of kit trays the robot's tool changer starts
+ROBOT_HOME_ABOVE_BOX = 0.4
 
 
 def _f(x: float) -> str:
@@ -170,7 +188,7 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
         _sku(
             kit_tray_sku,
             "SKU for KitTrays",
-            _box_shape("shape_kit_tray", "Shape of KitTrays", 0.5, 0.3, 0.15, False),
+            _box_shape("shape_kit_tray", "Shape of KitTrays", *KIT_TRAY_SIZE, False),
             0.2,
             (spec.tray_effector,),
         ),
@@ -221,12 +239,21 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
         )
 
     # changing station: a holder for every effector; the one of the effector on the robot is
-    # empty (so that the robot can put its effector down and take another)
+    # empty (so that the robot can put its effector down and take another). It stands beside
+    # the table's +X edge, its holders in a row along Y.
     holders: list[tuple[str, Value]] = []
     spare = list(spec.effectors)
+    table_edge = TABLE_AT[0] + TABLE_SIZE[0] / 2
+    beside = spec.station_x is None
+    station_x = (
+        spec.station_x
+        if spec.station_x is not None
+        else table_edge + STATION_GAP + STATION_DEPTH / 2
+    )
+    station_y = TABLE_AT[1]
     for i, e in enumerate(spare):
         hname = f"{e.name}_holder"
-        x = (i - (len(spare) - 1) / 2) * 0.25
+        y = (i - (len(spare) - 1) / 2) * HOLDER_PITCH
         held: tuple[tuple[str, Value], ...] = (
             () if e.on_robot else (("EndEffector", _effector(e, hname)),)
         )
@@ -237,7 +264,7 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
                     "EndEffectorHolder",
                     (
                         ("Name", hname),
-                        _loc(hname, "changing_station_1", _at(x, 0.0, 0.49991)),
+                        _loc(hname, "changing_station_1", _at(0.0, y, 0.49991)),
                         (
                             "InternalShape",
                             _box_shape(
@@ -253,7 +280,7 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
         "EndEffectorChangingStation",
         (
             ("Name", "changing_station_1"),
-            _loc("changing_station", ws, _at(8.5, 1.0)),
+            _loc("changing_station", ws, _at(station_x, station_y)),
             (
                 "Base",
                 Node(
@@ -266,8 +293,8 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
                             _box_shape(
                                 "shape_changing_station_base",
                                 "Shape of base of changing station",
-                                max(0.42, 0.25 * len(spare) + 0.1),
-                                0.1,
+                                STATION_DEPTH,
+                                max(0.42, HOLDER_PITCH * len(spare) + 0.1),
                                 0.5,
                                 True,
                             ),
@@ -280,7 +307,7 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
     )
 
     objects: list[tuple[str, Value]] = []
-    spots: list[tuple[float, float]] = [(4.0, 1.0), (8.5, 1.0)]  # work table, changing station
+    spots: list[tuple[float, float]] = [TABLE_AT, (station_x, station_y)]
     finished: list[str] = []
 
     def spot(x: float, y: float) -> float:
@@ -291,7 +318,19 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
     # boxes of empty kit trays
     total_kits = sum(d.kits for d in spec.designs)
     n_boxes = max(1, math.ceil(total_kits / spec.trays_per_box))
+    # the empty kit trays lie in a grid of cells the size of a kit tray on the box floor, in
+    # layers; the stack must fit in the box
+    box_l, box_w, box_h = spec.kit_box
+    cols = max(1, math.floor(box_l / KIT_TRAY_SIZE[0] + 1e-9))
+    rows = max(1, math.floor(box_w / KIT_TRAY_SIZE[1] + 1e-9))
+    per_layer = cols * rows
+    layers = math.ceil(min(spec.trays_per_box, total_kits) / per_layer)
+    if layers * KIT_TRAY_SIZE[2] > box_h + 1e-9:
+        raise ValueError(
+            f"{spec.name}: {layers} layers of kit trays do not fit in a box {box_h} m high"
+        )
     tray_index = 0
+    home = (1.5, 1.0, box_h + ROBOT_HOME_ABOVE_BOX)
     for b in range(n_boxes):
         name = "empty_kit_tray_supply" if n_boxes == 1 else f"empty_kit_tray_supply_{b + 1}"
         box_name = "empty_kit_tray_box" if n_boxes == 1 else f"empty_kit_tray_box_{b + 1}"
@@ -300,8 +339,10 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
             if tray_index >= total_kits:
                 break
             tray_index += 1
-            layer, cell = divmod(k, 2)
-            y = 0.0 if spec.trays_per_box == 1 else (0.175 if cell == 0 else -0.175)
+            layer, cell = divmod(k, per_layer)
+            row, col = divmod(cell, cols)
+            x = 0.0 if spec.trays_per_box == 1 else (col - (cols - 1) / 2) * box_l / cols
+            y = 0.0 if spec.trays_per_box == 1 else (row - (rows - 1) / 2) * box_w / rows
             tname = f"kit_tray_{tray_index}"
             trays.append(
                 (
@@ -310,7 +351,11 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
                         "KitTray",
                         (
                             ("Name", tname),
-                            _loc(tname, box_name, _at(0.0, y, 0.0001 + layer * 0.15)),
+                            _loc(
+                                tname,
+                                box_name,
+                                _at(x, y, 0.0001 + layer * KIT_TRAY_SIZE[2]),
+                            ),
                             ("SkuName", kit_tray_sku),
                             ("SerialNumber", str(next(serial))),
                         ),
@@ -332,6 +377,10 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
                     ),
                 )
             ]
+        box_at = (1.5 - (box_l - 0.9), spot(1.5, 1.0 - b * (box_w + 0.3)))
+        if b == 0:
+            # the robot waits above the first box of kit trays, where its work begins
+            home = (box_at[0], box_at[1], box_h + ROBOT_HOME_ABOVE_BOX)
         objects.append(
             (
                 "Object",
@@ -339,14 +388,7 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
                     "LargeBoxWithEmptyKitTrays",
                     (
                         ("Name", name),
-                        _loc(
-                            name,
-                            ws,
-                            _at(
-                                1.5 - (spec.kit_box[0] - 0.9),
-                                spot(1.5, 1.0 - b * (spec.kit_box[1] + 0.3)),
-                            ),
-                        ),
+                        _loc(name, ws, _at(*box_at)),
                         _large_container(box_name, name, box_sku, next(serial)),
                         *trays,
                     ),
@@ -399,6 +441,9 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
     for sku, extra in spec.extra_parts.items():
         need[sku] = need.get(sku, 0) + extra
     tray_no = 0
+    # the first tray's middle: beyond the changing station when it stands beside the table
+    first_edge = station_x + STATION_DEPTH / 2 if beside else table_edge + STATION_GAP
+    parts_x = first_edge + PARTS_GAP + tray_l / 2
     for p in spec.parts:
         count = need.get(p.sku, 0)
         short = p.sku.removeprefix("stock_keeping_unit_").removeprefix("part_")
@@ -436,10 +481,10 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
                         ),
                     )
                 )
-            # a row of parts trays from x = 5.5 (NIST's first supply), more rows in front
+            # a row of parts trays beyond the changing station, more rows in front
             per_row = max(1, math.floor((2.4 - tray_l / 2) / (tray_l + 0.2)) + 1)
             column, row_no = (tray_no - 1) % per_row, (tray_no - 1) // per_row
-            px = 4.5 + column * (tray_l + 0.2)
+            px = parts_x + column * (tray_l + 0.2)
             py = 1.0 - row_no * (tray_w + 0.3)
             if row_no > 0:
                 py -= 0.6  # clear of the work table's row
@@ -450,7 +495,7 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
                         "PartsTrayWithParts",
                         (
                             ("Name", sname),
-                            _loc(sname, ws, _at(px + 1.0, spot(px + 1.0, py))),
+                            _loc(sname, ws, _at(px, spot(px, py))),
                             (
                                 "PartsTray",
                                 Node(
@@ -472,7 +517,7 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
     on_robot = [e for e in spec.effectors if e.on_robot]
     robot_fields: list[tuple[str, Value]] = [
         ("Name", "robot_1"),
-        _loc("robot", ws, Pose((0.25, 0.0, 2.0), (1.0, 0.0, 0.0), (0.0, 0.0, -1.0))),
+        _loc("robot", ws, Pose(home, (1.0, 0.0, 0.0), (0.0, 0.0, -1.0))),
         ("Description", "gantry robot"),
     ]
     if on_robot:
@@ -542,11 +587,11 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
                     "WorkTable",
                     (
                         ("Name", "work_table_1"),
-                        _loc("work_table", ws, _at(4.0, 1.0)),
+                        _loc("work_table", ws, _at(*TABLE_AT)),
                         (
                             "InternalShape",
                             _box_shape(
-                                "shape_work_table", "Shape of the work table", 1.6, 0.8, 0.5, True
+                                "shape_work_table", "Shape of the work table", *TABLE_SIZE, True
                             ),
                         ),
                     ),

@@ -110,9 +110,9 @@ def test_goal_command_writes_a_valid_goal(
 
 
 def test_stacked_kit_trays_are_taken_from_the_top() -> None:
-    ws = build_workstation(large_spec(kits=12))  # 10 trays per box, 2 per layer, 5 layers
-    goal = order_goal(ws, {"kit_design_a2b1c1": 3})
+    ws = build_workstation(large_spec(kits=12))  # 10 trays per box, 6 per layer: 6 + 4, 2
+    goal = order_goal(ws, {"kit_design_a2b1c1": 5})
     heights = [ws.world_pose(k.kit_tray).point[2] for k in goal.kits]
     top = max(ws.world_pose(t.name).point[2] for t in ws.of_class("KitTray"))
-    assert heights[0] == pytest.approx(top) and heights[1] == pytest.approx(top)
-    assert heights[2] < top
+    assert heights[:4] == pytest.approx([top] * 4)
+    assert heights[4] < top

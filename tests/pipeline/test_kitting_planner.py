@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 from functools import cache
@@ -202,7 +203,10 @@ def pick_travel(ws: Workstation, task: PlanningTask, steps: tuple[Step, ...]) ->
 
 
 def test_positions_shorten_travel_between_picks() -> None:
-    ws, goal = large(6)
+    # the changing station far beyond the parts (as in NIST's layout), where the order of the
+    # picks after a tool change matters; beside the table every order is about as short
+    ws = build_workstation(dataclasses.replace(large_spec(kits=6), station_x=8.5))
+    goal = order_goal(ws, {DESIGN: 6})
     task = build_task(ws, goal)
     blind, _, _ = plan_task(task)
     seeing, _, _ = plan_task(task, workstation=ws, goal=goal)
