@@ -27,9 +27,13 @@ def example_path(name: str = DEFAULT_EXAMPLE, kind: str = "init") -> Path:
 
 
 def resolve_workstation(argument: str | None) -> Path:
-    """A workstation argument: a file path, or the name of an embedded example."""
+    """A workstation argument: a file path, the name of an embedded example, or a folder
+    holding an ``init.owl`` (as each example's folder does: ``examples/three_designs``)."""
     if argument is None:
         return example_path(DEFAULT_EXAMPLE)
     if argument in EXAMPLES and not Path(argument).exists():
         return example_path(argument)
-    return Path(argument)
+    path = Path(argument)
+    if path.is_dir() and (path / "init.owl").is_file():
+        return path / "init.owl"
+    return path

@@ -1,8 +1,16 @@
 """Build kitting workstations from a compact description (for examples, tests and benchmarks).
 
 ``build_workstation(spec)`` lays out a NIST-style workstation: a changing station with one holder
-per spare end effector, a work table, a box of empty kit trays (or several), one box receiving
-the kits of each design, and parts trays holding the parts, all on a gantry's floor.
+per end effector (the holder of the effector on the robot empty), a work table, a box of empty
+kit trays (or several), one box receiving the kits of each design, and parts trays holding the
+parts, all on a gantry's floor.
+
+Along X: the boxes of empty kit trays, the boxes receiving kits, the work table, the changing
+station just beyond the table's edge, then the parts trays (more rows of them in front, -Y).
+The robot starts above the first box of kit trays. What the robot does between two places it
+must visit anyway is what costs in the Kitting Viewer's score (its way, not carrying a goal
+object): the tool changes are a short step aside on the way from the table to the parts, not a
+trip past the last parts tray as in NIST's example (changing station at x = 8.5 m).
 """
 
 from __future__ import annotations
