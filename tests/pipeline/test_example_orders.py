@@ -102,6 +102,27 @@ def plan_and_interpret(ws: Workstation, goal: Goal) -> tuple[Evaluation, tuple[s
     return evaluate(written.commands, ws, goal.state), interpretation.warnings
 
 
+@pytest.mark.parametrize(
+    ("example", "order"),
+    [
+        ("a2b1c1", {"kit_design_a2b1c1": 1}),  # NIST's example: supplies for one kit
+        ("three_designs", {"kit_design_a2b1": 2}),
+        ("three_designs", {"kit_design_peg2gear2": 2}),
+        ("three_designs", {"kit_design_a1peg1gear1": 2}),
+        ("three_designs", {"kit_design_a2b1": 1, "kit_design_peg2gear2": 1}),
+        ("large", {"kit_design_a2b1c1": 1}),
+    ],
+    ids=["a2b1c1-1", "a2b1-2", "peg2gear2-2", "a1peg1gear1-2", "a2b1-1+peg2gear2-1", "large-1"],
+)
+def test_smaller_orders_in_memory(example: str, order: dict[str, int]) -> None:
+    ws = load_workstation(example_path(example))
+    goal = order_goal(ws, order)
+    evaluation, warnings = plan_and_interpret(ws, goal)
+    assert_all_placed(evaluation, goal, kits=sum(order.values()))
+    if example != "a2b1c1":  # NIST's nominal work volume does not cover its own stations
+        assert warnings == ()
+
+
 def test_large_hundred_kits() -> None:
     started = time.perf_counter()
     ws = load_workstation(example_path("large"))
