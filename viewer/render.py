@@ -3,10 +3,19 @@
 ``render_image(scene)`` draws the workstation as the Kitting Viewer window shows it: flat-shaded
 coloured boxes in perspective over a floor covered with a grid. Images are written as binary
 PPM (``P6``, the format the Kitting Viewer saves with its d key) or PNG.
+
+The rasterizer works on whole arrays, not triangle by triangle: every visible box face (a
+convex quadrilateral on the screen) is cut into one span of pixels per row, the spans into
+pixel samples, and the z-buffer keeps the sample nearest the eye at each pixel. Each pixel of
+the supersampled image holds an index into a palette (background, floor, grid line, then one
+flat-shaded colour per face), and colours are looked up only for the output pixels an object
+touches; the rest come from the floor image, which depends only on the stage, the camera and
+the size, and is kept for the next image of the same view (a report's before and after).
 """
 
 from __future__ import annotations
 
+import functools
 import math
 import struct
 import zlib
@@ -17,7 +26,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from kitpipe.errors import ViewerError
-from kitpipe.viewer.scene import FLOOR_COLOR, GRID_COLOR, Scene, world_box_corners
+from kitpipe.viewer.scene import FLOOR_COLOR, GRID_COLOR, Matrix, Rgb, Scene, Stage
+from kitpipe.viewer.world import Vec3
 
 Image = NDArray[np.uint8]
 
@@ -26,17 +36,26 @@ LIGHT = np.array([-0.35, -0.55, 0.76])
 LIGHT = LIGHT / np.linalg.norm(LIGHT)
 AMBIENT = 0.45
 
-# the 12 triangles of a box, as indices into world_box_corners' order (x, then y, then z bits)
-_BOX_TRIANGLES = np.array(
+# the 6 faces of a box as quadrilaterals (corners in order around the face), as indices into
+# world_box_corners' order (x, then y, then z bits)
+_BOX_FACES = np.array(
     [
-        (0, 1, 3), (0, 3, 2),  # x-
-        (4, 6, 7), (4, 7, 5),  # x+
-        (0, 4, 5), (0, 5, 1),  # y-
-        (2, 3, 7), (2, 7, 6),  # y+
-        (0, 2, 6), (0, 6, 4),  # z-
-        (1, 5, 7), (1, 7, 3),  # z+
+        (0, 1, 3, 2),  # x-
+        (4, 6, 7, 5),  # x+
+        (0, 4, 5, 1),  # y-
+        (2, 3, 7, 6),  # y+
+        (0, 2, 6, 4),  # z-
+        (1, 5, 7, 3),  # z+
     ]
-)  # fmt: skip
+)
+# corner k of a box is at centre + _CORNER_SIGNS[k] * half size (world_box_corners' order)
+_CORNER_SIGNS = np.array(
+    [(sx, sy, sz) for sx in (-1.0, 1.0) for sy in (-1.0, 1.0) for sz in (-1.0, 1.0)]
+)
+# palette indices of what the floor image holds; faces follow from FIRST_FACE on
+SKY, FLOOR, GRID, FIRST_FACE = 0, 1, 2, 3
+NEAR = 1e-3  # m: faces with a corner nearer the eye than this are left out
+EDGE_TOLERANCE = 1e-9  # samples this close outside a face (relative to its area) are inside
 
 
 @dataclass(frozen=True, slots=True)
@@ -72,22 +91,30 @@ def _basis(camera: Camera) -> tuple[NDArray[np.float64], ...]:
     return eye, right, up, forward
 
 
-def _triangles(
-    scene: Scene,
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """Every triangle of the scene (n, 3, 3), its colour (n, 3) and its box's centre (n, 3)."""
-    tris: list[NDArray[np.float64]] = []
-    centres: list[NDArray[np.float64]] = []
-    colors: list[tuple[int, int, int]] = []
+def box_corners(scene: Scene) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Every piece's eight corners in the workstation frame (p, 8, 3) and its colour (p, 3).
+
+    The corners are world_box_corners', computed for all pieces at once.
+    """
+    rotations: list[Matrix] = []
+    positions: list[Vec3] = []
+    centres: list[Vec3] = []
+    sizes: list[Vec3] = []
+    colors: list[Rgb] = []
     for body in scene.bodies:
         for piece in body.pieces:
-            corners = np.array(world_box_corners(body, piece))
-            tris.append(corners[_BOX_TRIANGLES])
-            centres.append(np.repeat(corners.mean(axis=0)[None, :], len(_BOX_TRIANGLES), axis=0))
-            colors.extend([body.color] * len(_BOX_TRIANGLES))
-    if not tris:
-        return np.zeros((0, 3, 3)), np.zeros((0, 3)), np.zeros((0, 3))
-    return np.concatenate(tris), np.array(colors, dtype=float), np.concatenate(centres)
+            rotations.append(body.rotation)
+            positions.append(body.position)
+            centres.append(piece.center)
+            sizes.append(piece.size)
+            colors.append(body.color)
+    if not colors:
+        return np.zeros((0, 8, 3)), np.zeros((0, 3))
+    local = np.array(centres, dtype=float)[:, None, :] + _CORNER_SIGNS * (
+        np.array(sizes, dtype=float)[:, None, :] / 2
+    )
+    world = np.einsum("pij,pkj->pki", np.array(rotations, dtype=float), local)
+    return world + np.array(positions, dtype=float)[:, None, :], np.array(colors, dtype=float)
 
 
 def render_image(
@@ -103,118 +130,279 @@ def render_image(
         raise ViewerError(f"image size {width}x{height} is too small (at least 16x16)")
     camera = camera or default_camera(scene)
     ss = max(1, supersample)
-    w, h = width * ss, height * ss
+    floor_ids, floor_rgb = _floor(scene.stage, camera, width, height, ss)
+    faces = _visible_faces(scene, camera, width * ss, height * ss)
+    if faces is None:
+        return floor_rgb.copy()
+    quads, planes, shaded = faces
+    samples, face = _rasterize(quads, planes, width * ss, height * ss)
+    palette = np.concatenate([_FLOOR_PALETTE, shaded])
+    return _resolve(floor_ids, floor_rgb, samples, face, palette, ss)
+
+
+_FLOOR_PALETTE = np.array([BACKGROUND, FLOOR_COLOR, GRID_COLOR], dtype=float)
+
+
+@functools.lru_cache(maxsize=4)
+def _floor(
+    stage: Stage, camera: Camera, width: int, height: int, ss: int
+) -> tuple[NDArray[np.uint8], Image]:
+    """The floor of one view: palette indices per sample, and the image without any object.
+
+    Both are read-only: they are shared by every image of the same stage, camera and size.
+    """
+    h, w = height * ss, width * ss
     eye, right, up, forward = _basis(camera)
     focal = (h / 2) / math.tan(math.radians(camera.fov_deg) / 2)
+    ids = np.zeros((h, w), dtype=np.uint8)  # SKY
+    rgb = np.empty((height, width, 3), dtype=np.uint8)
+    rgb[:] = BACKGROUND
+    window = _floor_window(stage, eye, right, up, forward, focal, w, h, ss)
+    if window is not None:
+        r0, r1, c0, c1 = window
+        on, line = _trace_floor(stage, eye, right, up, forward, focal, w, h, ss, window)
+        ids[r0:r1, c0:c1] = on.view(np.uint8) + line.view(np.uint8)
+        # each pixel's colour from how many of its samples are floor and how many grid line
+        n = ss * ss
+        on_count, line_count = np.mgrid[0 : n + 1, 0 : n + 1]
+        mix = (n - on_count)[..., None] * _FLOOR_PALETTE[SKY]
+        mix += (on_count - line_count)[..., None] * _FLOOR_PALETTE[FLOOR]
+        mix += line_count[..., None] * _FLOOR_PALETTE[GRID]
+        table = np.clip(np.rint(mix / n), 0, 255).astype(np.uint8).reshape(-1, 3)
+        key = _block_sum(on, ss).astype(np.intp) * (n + 1) + _block_sum(line, ss)
+        rgb[r0 // ss : r1 // ss, c0 // ss : c1 // ss] = table.take(key, axis=0)
+    ids.setflags(write=False)
+    rgb.setflags(write=False)
+    return ids, rgb
 
-    color = np.empty((h, w, 3), dtype=float)
-    color[:] = BACKGROUND
-    inv_depth = np.zeros((h, w), dtype=float)  # 1/z of the nearest surface; 0 = nothing
 
-    _draw_floor(scene, color, inv_depth, eye, right, up, forward, focal, ss)
-    _draw_triangles(scene, color, inv_depth, eye, right, up, forward, focal)
+def _block_sum(mask: NDArray[np.bool_], ss: int) -> NDArray[np.uint8]:
+    """How many samples of each pixel's ss×ss block are set (ss is at most 15)."""
+    flags = mask.view(np.uint8)
+    total = flags[::ss, ::ss].copy()
+    for i in range(ss):
+        for j in range(ss):
+            if i or j:
+                total += flags[i::ss, j::ss]
+    return total
 
-    if ss > 1:
-        color = color.reshape(height, ss, width, ss, 3).mean(axis=(1, 3))
-    return np.clip(np.rint(color), 0, 255).astype(np.uint8)
 
-
-def _draw_floor(
-    scene: Scene,
-    color: NDArray[np.float64],
-    inv_depth: NDArray[np.float64],
+def _floor_window(
+    stage: Stage,
     eye: NDArray[np.float64],
     right: NDArray[np.float64],
     up: NDArray[np.float64],
     forward: NDArray[np.float64],
     focal: float,
+    w: int,
+    h: int,
     ss: int,
-) -> None:
-    """The floor (z = 0) over the stage, with grid lines, traced per pixel."""
-    h, w = inv_depth.shape
+) -> tuple[int, int, int, int] | None:
+    """Rows and columns (r0, r1, c0, c1) of samples that can show the floor; None: none can.
+
+    The stage's rectangle seen from in front of all its corners projects into the box of
+    its corners' projections; otherwise the whole image is traced. The bounds are multiples
+    of ``ss``: the window holds whole pixels.
+    """
+    corners = np.array(
+        [(x, y, 0.0) for x in (stage.x_min, stage.x_max) for y in (stage.y_min, stage.y_max)]
+    )
+    rel = corners - eye
+    depth = rel @ forward
+    if (depth <= NEAR).any():
+        return 0, h, 0, w
+    sx = w / 2 + focal * (rel @ right) / depth
+    sy = h / 2 - focal * (rel @ up) / depth
+    c0 = max((math.floor(sx.min()) - 1) // ss * ss, 0)
+    c1 = min(-(-(math.ceil(sx.max()) + 2) // ss) * ss, w)
+    r0 = max((math.floor(sy.min()) - 1) // ss * ss, 0)
+    r1 = min(-(-(math.ceil(sy.max()) + 2) // ss) * ss, h)
+    if c0 >= c1 or r0 >= r1:
+        return None
+    return r0, r1, c0, c1
+
+
+def _trace_floor(
+    stage: Stage,
+    eye: NDArray[np.float64],
+    right: NDArray[np.float64],
+    up: NDArray[np.float64],
+    forward: NDArray[np.float64],
+    focal: float,
+    w: int,
+    h: int,
+    ss: int,
+    window: tuple[int, int, int, int],
+) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+    """The floor (z = 0) over the stage and its grid lines, traced per sample of ``window``.
+
+    Returns where a sample's ray meets the stage's floor, and where it meets a grid line
+    there, for the samples of rows r0:r1 and columns c0:c1 of the h × w samples.
+    """
+    r0, r1, c0, c1 = window
     f32 = np.float32
     e, r, u, f = (v.astype(f32) for v in (eye, right, up, forward))
-    xs = ((np.arange(w) + 0.5 - w / 2) / focal).astype(f32)[None, :]
-    ys = ((h / 2 - (np.arange(h) + 0.5)) / focal).astype(f32)[:, None]
+    xs = ((np.arange(c0, c1) + 0.5 - w / 2) / focal).astype(f32)[None, :]
+    ys = ((h / 2 - (np.arange(r0, r1) + 0.5)) / focal).astype(f32)[:, None]
     # ray directions, one component at a time (forward component 1 along the view axis)
-    rz = f[2] + xs * r[2] + ys * u[2]
+    rz = (f[2] + ys * u[2]) + xs * r[2]
     down = rz < f32(-1e-9)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.where(down, -e[2] / rz, f32(0.0))
-    px = e[0] + t * (f[0] + xs * r[0] + ys * u[0])
-    py = e[1] + t * (f[1] + xs * r[1] + ys * u[1])
-    st = scene.stage
-    on = down & (px >= st.x_min) & (px <= st.x_max) & (py >= st.y_min) & (py <= st.y_max)
+    t = np.zeros_like(rz)
+    np.divide(-e[2], rz, out=t, where=down)
+    px = (f[0] + ys * u[0]) + xs * r[0]
+    px *= t
+    px += e[0]
+    py = (f[1] + ys * u[1]) + xs * r[1]
+    py *= t
+    py += e[1]
+    on = px >= stage.x_min
+    on &= px <= stage.x_max
+    on &= py >= stage.y_min
+    on &= py <= stage.y_max
+    on &= down
     # grid line half-width: about one output pixel at the hit distance (rays are ~unit length)
-    half = t * f32(0.6 * ss / focal)
-    inv_step = f32(1.0 / st.grid_step)
-    fx = np.abs(px * inv_step - np.rint(px * inv_step))
-    fy = np.abs(py * inv_step - np.rint(py * inv_step))
-    line = on & ((fx < half * inv_step) | (fy < half * inv_step))
-    color[on] = FLOOR_COLOR
-    color[line] = GRID_COLOR
-    inv_depth[on] = 1.0 / t[on]  # depth along the forward axis: rays have forward component 1
+    inv_step = f32(1.0 / stage.grid_step)
+    half = t
+    half *= f32(0.6 * ss / focal) * inv_step
+    line = np.zeros_like(on)
+    for p in (px, py):
+        p *= inv_step
+        nearest = np.rint(p)
+        nearest -= p
+        np.abs(nearest, out=nearest)
+        line |= nearest < half
+    line &= on
+    return on, line
 
 
-def _draw_triangles(
-    scene: Scene,
-    color: NDArray[np.float64],
-    inv_depth: NDArray[np.float64],
-    eye: NDArray[np.float64],
-    right: NDArray[np.float64],
-    up: NDArray[np.float64],
-    forward: NDArray[np.float64],
-    focal: float,
-) -> None:
-    tris, rgb, centres = _triangles(scene)
-    if len(tris) == 0:
-        return
-    h, w = inv_depth.shape
-    rel = tris - eye
-    cam = np.stack([rel @ right, rel @ up, rel @ forward], axis=-1)  # (n, 3, 3)
-    near = 1e-3
-    keep = (cam[..., 2] > near).all(axis=1)
+def _visible_faces(
+    scene: Scene, camera: Camera, w: int, h: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]] | None:
+    """The faces turned towards the eye, in front of it, with some area on the screen.
+
+    Returns their corners on the screen (m, 4, 2, in samples), the plane of the inverse depth
+    over the screen (m, 3: 1/z = a·x + b·y + c) and their shaded colours (m, 3); None if none.
+    """
+    corners, rgb = box_corners(scene)
+    if len(corners) == 0:
+        return None
+    eye, right, up, forward = _basis(camera)
+    focal = (h / 2) / math.tan(math.radians(camera.fov_deg) / 2)
+    quads = corners[:, _BOX_FACES]  # (p, 6, 4, 3)
+    middle = quads.mean(axis=2)
     # outward normals (every piece is a closed box); faces turned away are hidden: cull them
-    normals = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
-    lengths = np.linalg.norm(normals, axis=1)
-    keep &= lengths > 1e-12
-    normals = normals / np.where(lengths > 0, lengths, 1.0)[:, None]
-    middle = tris.mean(axis=1)
-    inward = np.einsum("ij,ij->i", normals, middle - centres) < 0
-    normals = np.where(inward[:, None], -normals, normals)
-    keep &= np.einsum("ij,ij->i", normals, eye - middle) > 0
-    shade = AMBIENT + (1 - AMBIENT) * np.clip(normals @ LIGHT, 0.0, 1.0)
-    shaded = rgb * shade[:, None]
+    normals = np.cross(quads[:, :, 1] - quads[:, :, 0], quads[:, :, 3] - quads[:, :, 0])
+    lengths = np.linalg.norm(normals, axis=2)
+    normals /= np.where(lengths > 0, lengths, 1.0)[..., None]
+    centres = corners.mean(axis=1)[:, None, :]
+    inward = np.einsum("pfj,pfj->pf", normals, middle - centres) < 0
+    normals[inward] *= -1
+    rel = corners - eye
+    depth = rel @ forward  # (p, 8)
+    keep = (lengths > 1e-12) & (np.einsum("pfj,pfj->pf", normals, eye - middle) > 0)
+    keep &= (depth[:, _BOX_FACES] > NEAR).all(axis=2)
+    if not keep.any():
+        return None
+    shade = AMBIENT + (1 - AMBIENT) * np.clip(normals[keep] @ LIGHT, 0.0, 1.0)
+    shaded = np.broadcast_to(rgb[:, None, :], (*keep.shape, 3))[keep] * shade[:, None]
+    sx = w / 2 + focal * (rel @ right) / depth
+    sy = h / 2 - focal * (rel @ up) / depth
+    screen = np.stack([sx, sy, 1.0 / depth], axis=-1)[:, _BOX_FACES][keep]  # (m, 4, 3)
+    # 1/z is affine over the screen on a flat face: its plane through three of the corners
+    (x0, y0, z0), (x1, y1, z1), (x2, y2, z2) = (screen[:, k].T for k in range(3))
+    area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
+    flat = np.abs(area) > 1e-12
+    area = np.where(flat, area, 1.0)
+    a = ((z1 - z0) * (y2 - y0) - (z2 - z0) * (y1 - y0)) / area
+    b = ((x1 - x0) * (z2 - z0) - (x2 - x0) * (z1 - z0)) / area
+    planes = np.stack([a, b, z0 - a * x0 - b * y0], axis=1)
+    return screen[flat, :, :2], planes[flat], shaded[flat]
 
-    sx = w / 2 + focal * cam[..., 0] / cam[..., 2]
-    sy = h / 2 - focal * cam[..., 1] / cam[..., 2]
-    iz = 1.0 / cam[..., 2]
-    for i in np.nonzero(keep)[0]:
-        x0, x1, x2 = sx[i]
-        y0, y1, y2 = sy[i]
-        area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
-        if abs(area) < 1e-12:
-            continue
-        left = max(math.floor(min(x0, x1, x2)), 0)
-        right_px = min(math.ceil(max(x0, x1, x2)), w - 1)
-        top = max(math.floor(min(y0, y1, y2)), 0)
-        bottom = min(math.ceil(max(y0, y1, y2)), h - 1)
-        if left > right_px or top > bottom:
-            continue
-        px = np.arange(left, right_px + 1) + 0.5
-        py = np.arange(top, bottom + 1)[:, None] + 0.5
-        w0 = ((x1 - px) * (y2 - py) - (x2 - px) * (y1 - py)) / area
-        w1 = ((x2 - px) * (y0 - py) - (x0 - px) * (y2 - py)) / area
-        w2 = 1.0 - w0 - w1
-        inside = (w0 >= -1e-9) & (w1 >= -1e-9) & (w2 >= -1e-9)
-        if not inside.any():
-            continue
-        a, b, c = iz[i]
-        depth = w0 * a + w1 * b + w2 * c
-        region = inv_depth[top : bottom + 1, left : right_px + 1]
-        closer = inside & (depth > region * (1 + 1e-7))
-        region[closer] = depth[closer]
-        color[top : bottom + 1, left : right_px + 1][closer] = shaded[i]
+
+def _rasterize(
+    quads: NDArray[np.float64], planes: NDArray[np.float64], w: int, h: int
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """The samples of a w × h grid some face covers, and the face nearest the eye at each.
+
+    Samples are at the centres of the pixels of the grid (x + 0.5, y + 0.5), numbered row by
+    row. Each convex face is cut into one span per row of samples, the spans into samples; the
+    z-buffer is the largest inverse depth per sample. Objects are always nearer than the floor
+    (they stand on it, seen from above it), so the floor takes no part in the depth test.
+    """
+    none = np.zeros(0, dtype=np.int64)
+    m = len(quads)
+    # rows of sample centres within each face's vertical extent, clipped to the image
+    top = np.clip(np.ceil(quads[:, :, 1].min(axis=1) - 0.5), 0, h)
+    bottom = np.clip(np.floor(quads[:, :, 1].max(axis=1) - 0.5), -1, h - 1)
+    rows = np.maximum(bottom - top + 1, 0).astype(np.int64)
+    face = np.repeat(np.arange(m), rows)
+    if len(face) == 0:
+        return none, none
+    first_row = np.cumsum(rows) - rows
+    y = np.repeat(top, rows) + (np.arange(len(face)) - np.repeat(first_row, rows))
+    # the edges' half-planes along each row: s·(dx·(y − y0) − dy·(x − x0)) ≥ −tolerance,
+    # with s the face's winding on the screen; a·x + b ≥ −tolerance, a lower or upper bound on x
+    x0, y0 = quads[:, :, 0], quads[:, :, 1]
+    dx = np.roll(x0, -1, axis=1) - x0
+    dy = np.roll(y0, -1, axis=1) - y0
+    twice_area = (x0 * np.roll(y0, -1, axis=1) - np.roll(x0, -1, axis=1) * y0).sum(axis=1)
+    s = np.where(twice_area < 0, -1.0, 1.0)[:, None]
+    tolerance = (EDGE_TOLERANCE * np.abs(twice_area))[face, None]
+    yc = (y + 0.5)[:, None]
+    a = (-s * dy)[face]
+    b = (s * dx)[face] * (yc - y0[face]) + a * -x0[face]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        bound = (-tolerance - b) / a
+    lo = np.where(a > 0, bound, -np.inf).max(axis=1)
+    hi = np.where(a < 0, bound, np.inf).min(axis=1)
+    blocked = ((a == 0) & (b < -tolerance)).any(axis=1)
+    left = np.clip(np.ceil(lo - 0.5), 0, w)
+    right = np.clip(np.floor(hi - 0.5), -1, w - 1)
+    counts = np.where(blocked, 0, np.maximum(right - left + 1, 0)).astype(np.int64)
+    total = int(counts.sum())
+    if total == 0:
+        return none, none
+    # the samples: span start plus an offset along the row
+    start = np.cumsum(counts) - counts
+    offset = np.arange(total) - np.repeat(start, counts)
+    pa, pb, pc = (planes[face, k] for k in range(3))
+    base = pa * (left + 0.5) + pb * (y + 0.5) + pc  # 1/z at each span's first sample
+    inv_depth = np.repeat(base, counts) + np.repeat(pa, counts) * offset
+    sample = np.repeat((y * w + left).astype(np.int64), counts) + offset
+    nearest = np.zeros(h * w)
+    np.maximum.at(nearest, sample, inv_depth)
+    win = inv_depth >= nearest[sample]
+    # (where faces meet at exactly the same depth, a sample is listed once for each)
+    return sample[win], np.repeat(face, counts)[win]
+
+
+def _resolve(
+    floor_ids: NDArray[np.uint8],
+    floor_rgb: Image,
+    samples: NDArray[np.int64],
+    face: NDArray[np.int64],
+    palette: NDArray[np.float64],
+    ss: int,
+) -> Image:
+    """The image: the floor's pixels, and those an object touches averaged from the palette."""
+    h, w = floor_rgb.shape[:2]
+    image = floor_rgb.copy()
+    if len(samples) == 0:
+        return image
+    ids: NDArray[np.signedinteger] = floor_ids.astype(
+        np.int16 if len(palette) <= np.iinfo(np.int16).max else np.int32
+    )
+    ids.reshape(-1)[samples] = FIRST_FACE + face
+    row, col = np.divmod(samples, w * ss)
+    touched = np.zeros(h * w, dtype=bool)
+    touched[(row // ss) * w + col // ss] = True
+    rows, cols = np.divmod(np.flatnonzero(touched), w)
+    total = np.zeros((len(rows), 3))
+    for i in range(ss):
+        for j in range(ss):
+            total += palette.take(ids[i::ss, j::ss][rows, cols], axis=0)
+    image[rows, cols] = np.clip(np.rint(total / (ss * ss)), 0, 255).astype(np.uint8)
+    return image
 
 
 PANEL_WIDTH = 440  # pixels of the text windows beside the scene
@@ -262,8 +450,8 @@ def encode_ppm(image: Image) -> bytes:
     return f"P6\n{w} {h}\n255\n".encode("ascii") + np.ascontiguousarray(image).tobytes()
 
 
-def encode_png(image: Image) -> bytes:
-    """PNG, 8-bit RGB, no interlacing."""
+def encode_png(image: Image, *, level: int = 6) -> bytes:
+    """PNG, 8-bit RGB, no interlacing; ``level`` is zlib's (1 fastest, 9 smallest)."""
     h, w, _ = image.shape
     raw = np.zeros((h, w * 3 + 1), dtype=np.uint8)  # filter byte 0 on every row
     raw[:, 1:] = image.reshape(h, w * 3)
@@ -276,7 +464,7 @@ def encode_png(image: Image) -> bytes:
     return (
         b"\x89PNG\r\n\x1a\n"
         + chunk(b"IHDR", header)
-        + chunk(b"IDAT", zlib.compress(raw.tobytes(), 6))
+        + chunk(b"IDAT", zlib.compress(raw.tobytes(), level))
         + chunk(b"IEND", b"")
     )
 
