@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import base64
 import io
+import itertools
+import math
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -13,7 +17,17 @@ from PIL import Image
 
 from kitpipe.errors import ViewerError
 from kitpipe.viewer.playback import Playback, load_inputs
-from kitpipe.viewer.report import factor_rows, render_report, write_report
+from kitpipe.viewer.report import (
+    MAX_PLOT_POINTS,
+    PLOT_HEIGHT,
+    PLOT_WIDTH,
+    decimate,
+    factor_rows,
+    nice_axis,
+    render_report,
+    svg_line_chart,
+    write_report,
+)
 from kitpipe.viewer.scoring import DEFAULT_SCORING, load_scoring
 from tests.conftest import NIST_EXAMPLES
 
@@ -23,8 +37,12 @@ GOAL = NIST_EXAMPLES / "kittingInstancesGoal1.xml"
 
 
 @pytest.fixture(scope="module")
-def page() -> lxml_html.HtmlElement:
-    text = render_report(Playback(load_inputs(COMMANDS, INIT, GOAL)))
+def text() -> str:
+    return render_report(Playback(load_inputs(COMMANDS, INIT, GOAL)))
+
+
+@pytest.fixture(scope="module")
+def page(text: str) -> lxml_html.HtmlElement:
     return lxml_html.fromstring(text)
 
 
@@ -82,12 +100,62 @@ def test_factor_rows_of_a_position_only_scoring() -> None:
     assert default[4].value == pytest.approx(1 - 2 / 3)  # taper 3 on the plus side
 
 
-def test_plots_and_scenes_are_inline(page: lxml_html.HtmlElement) -> None:
+def _svgs(text: str) -> dict[str, etree._Element]:
+    """Each plot's SVG, parsed with an XML parser (the page's inline SVG is well-formed XML)."""
+    out = {}
     for plot in ("plot-distance", "plot-time"):
-        svg = page.get_element_by_id(plot).find(".//svg")
-        assert svg is not None
-        # one point per command and the start: a path in the plot
-        assert len(svg.findall(".//path")) > 2
+        start = text.index("<svg", text.index(f'<figure id="{plot}">'))
+        end = text.index("</svg>", start) + len("</svg>")
+        out[plot] = etree.fromstring(text[start:end])
+    return out
+
+
+SVG = "{http://www.w3.org/2000/svg}"
+
+
+def _points(svg: etree._Element) -> list[tuple[float, float]]:
+    (line,) = svg.iter(f"{SVG}polyline")
+    return [tuple(float(v) for v in p.split(",")) for p in line.get("points").split()]
+
+
+def _axis(svg: etree._Element, which: str) -> list[tuple[float, float]]:
+    """(tick value, position in px) of each labelled tick of the x or y axis."""
+    (group,) = (g for g in svg.iter(f"{SVG}g") if g.get("class") == f"{which}-labels")
+    return [(float(t.text), float(t.get(which))) for t in group.iter(f"{SVG}text")]
+
+
+def _data(svg: etree._Element, point: tuple[float, float]) -> tuple[float, float]:
+    """A point of the plot in data units, read back through the tick labels' positions."""
+    out = []
+    for which, position in zip("xy", point, strict=True):
+        (v0, p0), (v1, p1) = _axis(svg, which)[0], _axis(svg, which)[-1]
+        out.append(v0 + (position - p0) * (v1 - v0) / (p1 - p0))
+    return out[0], out[1]
+
+
+def test_plots_are_svg_polylines_ending_at_the_metrics(text: str) -> None:
+    svgs = _svgs(text)
+    # NIST's commands1: 41 commands, a point for each and one for the start
+    for plot, final in (("plot-distance", 60.3060), ("plot-time", 63.71)):
+        svg = svgs[plot]
+        assert svg.get("viewBox") == f"0 0 {PLOT_WIDTH} {PLOT_HEIGHT}"
+        points = _points(svg)
+        assert len(points) == 42
+        assert _data(svg, points[0]) == pytest.approx((0.0, 0.0), abs=1e-9)
+        x, y = _data(svg, points[-1])
+        assert x == pytest.approx(41, abs=0.01)
+        assert y == pytest.approx(final, abs=0.01)  # points are written to 1/100 px
+        # axes from 0: x to the last command, y to the round tick above the largest value
+        assert [v for v, _ in _axis(svg, "x")] == [0, 10, 20, 30, 40]
+        assert [v for v, _ in _axis(svg, "y")] == [0, 10, 20, 30, 40, 50, 60, 70]
+        titles = [t.text for t in svg.iter(f"{SVG}text") if t.get("class") == "title"]
+        assert titles == ["Robot distance" if plot == "plot-distance" else "Execution time"]
+    # the distance is cumulative: it never goes down
+    ys = [p[1] for p in _points(svgs["plot-distance"])]
+    assert all(b <= a + 1e-9 for a, b in itertools.pairwise(ys))  # SVG y grows down
+
+
+def test_scenes_are_inline_pngs(page: lxml_html.HtmlElement) -> None:
     for image in ("scene-before", "scene-after"):
         src = page.get_element_by_id(image).get("src")
         assert src.startswith("data:image/png;base64,")
@@ -96,6 +164,92 @@ def test_plots_and_scenes_are_inline(page: lxml_html.HtmlElement) -> None:
     assert page.get_element_by_id("scene-before").get("src") != page.get_element_by_id(
         "scene-after"
     ).get("src")
+
+
+def test_line_chart_places_points_on_hand_computed_pixels() -> None:
+    svg = etree.fromstring(
+        svg_line_chart(
+            [0, 1, 2, 3, 4],
+            [0.0, 1.5, 2.0, 5.2, 8.3],
+            title="t",
+            xlabel="command",
+            ylabel="m",
+            color="#123456",
+        )
+    )
+    # plotting area: x from 64 to 620 px (556 wide), y from 216 (value 0) up to 30 (186 high);
+    # y axis: step 2 (step 1 would need 9 ticks), to 10; x axis: step 1, to the last x (4)
+    assert [v for v, _ in _axis(svg, "y")] == [0, 2, 4, 6, 8, 10]
+    assert [t.text for t in svg.iter(f"{SVG}text") if t.getparent().get("class") == "y-labels"][
+        -1
+    ] == "10"
+    assert [v for v, _ in _axis(svg, "x")] == [0, 1, 2, 3, 4]
+    assert _points(svg) == [
+        (64.0, 216.0),
+        (203.0, 188.1),  # 64 + 556/4, 216 − 186·1.5/10
+        (342.0, 178.8),
+        (481.0, 119.28),
+        (620.0, 61.62),  # 216 − 186·0.83
+    ]
+    (line,) = svg.iter(f"{SVG}polyline")
+    assert line.get("stroke") == "#123456"
+
+
+def test_line_chart_escapes_its_text() -> None:
+    title = 'a < b & "c" </svg><script>'
+    text = svg_line_chart([0, 1], [0.0, 1.0], title=title, xlabel="x & y", ylabel="<m>", color="k")
+    assert "<script>" not in text
+    svg = etree.fromstring(text)  # well-formed XML
+    assert svg.findtext(f"{SVG}title") == title
+    labels = {t.get("class"): t.text for t in svg.iter(f"{SVG}text") if t.get("class")}
+    assert labels == {"title": title, "x-label": "x & y", "y-label": "<m>"}
+    assert svg.get("aria-label") == title
+
+
+def test_line_chart_thins_long_series_to_max_points() -> None:
+    n = 12_001
+    xs = list(range(n))
+    ys = [0.5 * x for x in xs]
+    svg = etree.fromstring(svg_line_chart(xs, ys, title="t", xlabel="x", ylabel="y", color="k"))
+    points = _points(svg)
+    assert len(points) == MAX_PLOT_POINTS
+    assert _data(svg, points[0]) == pytest.approx((0.0, 0.0), abs=1e-6)
+    assert _data(svg, points[-1]) == pytest.approx((12_000, 6_000), abs=0.5)
+    picked_x, picked_y = decimate(xs, ys, 4)
+    assert picked_x == [0, 4000, 8000, 12000] and picked_y == [0, 2000, 4000, 6000]
+    assert decimate([1, 2], [3.0, 4.0], 4) == ([1, 2], [3.0, 4.0])
+
+
+def test_nice_axis_steps_are_round() -> None:
+    assert nice_axis(60.306) == (10.0, 7)  # 0, 10, ..., 70
+    assert nice_axis(70.0) == (10.0, 7)
+    assert nice_axis(70.1) == (20.0, 4)  # step 10 would need 8 intervals
+    assert nice_axis(16.3) == (2.5, 7)
+    assert nice_axis(0.0) == (0.2, 5)  # nothing to show: 0 to 1
+    step, count = nice_axis(0.003)
+    assert step == pytest.approx(0.0005) and count == 6
+    assert nice_axis(2.4, integer=True) == (1.0, 3)  # command numbers: whole steps
+    assert nice_axis(16.3, integer=True) == (5.0, 4)  # not 2.5
+    for high in (0.7, 3.0, 41.0, 999.0, 12345.0):
+        step, count = nice_axis(high)
+        mantissa = step / 10 ** math.floor(math.log10(step) + 1e-9)
+        assert round(mantissa, 6) in (1.0, 2.0, 2.5, 5.0)
+        assert (count - 1) * step < high <= count * step + 1e-9 and count <= 7
+
+
+def test_report_does_not_import_matplotlib(tmp_path: Path) -> None:
+    out = tmp_path / "report.html"
+    code = (
+        "import sys\n"
+        "from kitpipe.viewer.playback import Playback, load_inputs\n"
+        "from kitpipe.viewer.report import write_report\n"
+        f"write_report(Playback(load_inputs({str(COMMANDS)!r}, {str(INIT)!r}, {str(GOAL)!r})), "
+        f"{str(out)!r})\n"
+        "print(sorted(m for m in sys.modules if m.split('.')[0] == 'matplotlib'))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.strip() == "[]"
+    assert out.stat().st_size > 10_000
 
 
 def test_goal_checks_and_messages(page: lxml_html.HtmlElement, tmp_path: Path) -> None:
