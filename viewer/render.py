@@ -5,9 +5,9 @@ coloured boxes in perspective over a floor covered with a grid. Images are writt
 PPM (``P6``, the format the Kitting Viewer saves with its d key) or PNG.
 
 The rasterizer works on whole arrays, not triangle by triangle: every visible box face (a
-convex quadrilateral on the screen) is cut into one span of pixels per row, the spans into
-pixel samples, and the z-buffer keeps the sample nearest the eye at each pixel. Each pixel of
-the supersampled image holds an index into a palette (background, floor, grid line, then one
+convex quadrilateral on the screen) is cut into one span of samples per row, the spans into
+samples, and the z-buffer keeps the face nearest the eye at each sample. Each sample of the
+supersampled image holds an index into a palette (background, floor, grid line, then one
 flat-shaded colour per face), and colours are looked up only for the output pixels an object
 touches; the rest come from the floor image, which depends only on the stage, the camera and
 the size, and is kept for the next image of the same view (a report's before and after).
@@ -176,10 +176,10 @@ def _floor(
     return ids, rgb
 
 
-def _block_sum(mask: NDArray[np.bool_], ss: int) -> NDArray[np.uint8]:
-    """How many samples of each pixel's ss×ss block are set (ss is at most 15)."""
+def _block_sum(mask: NDArray[np.bool_], ss: int) -> NDArray[np.uint16]:
+    """How many samples of each pixel's ss×ss block are set."""
     flags = mask.view(np.uint8)
-    total = flags[::ss, ::ss].copy()
+    total = flags[::ss, ::ss].astype(np.uint16)
     for i in range(ss):
         for j in range(ss):
             if i or j:

@@ -349,3 +349,14 @@ def test_a_close_view_matches_the_former_rasterizer(playback: Playback) -> None:
     assert default_camera(scene) != camera
     _, right, up, forward = _basis(camera)
     assert abs(float(right @ forward)) < 1e-12 and abs(float(up @ forward)) < 1e-12
+
+
+@pytest.mark.parametrize("supersample", [1, 3])
+def test_other_sample_counts_match_the_former_rasterizer(
+    playback: Playback, supersample: int
+) -> None:
+    scene = build_scene(playback.jump(12), stage_of(playback.restart()))
+    size = {"width": 240, "height": 150, "supersample": supersample}
+    new = render_image(scene, **size).astype(int)
+    old = reference_image(scene, **size).astype(int)
+    assert (np.abs(new - old).max(axis=2) == 0).mean() >= 0.999
