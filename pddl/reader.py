@@ -15,7 +15,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from kitpipe.errors import PddlError
-from kitpipe.pddl import up_adapter
 from kitpipe.pddl.names import NameMap
 from kitpipe.pddl.task import FOREIGN, PlanningTask
 
@@ -192,6 +191,8 @@ def parse_pddl(
     problem_path: str = "problem.pddl",
 ) -> PlanningTask:
     """A task from PDDL texts (see the module docstring for what is tidied)."""
+    from kitpipe.pddl import up_adapter
+
     check_structure(domain_text, domain_path, "domain")
     domain = tidy(domain_text, domain_path)
     up_adapter.parse(domain.text, None, path=domain_path)  # errors in the domain name its file
@@ -212,7 +213,7 @@ def parse_pddl(
     names = NameMap.identity(up_adapter.object_symbols(up_problem))
     sources = (domain_path,) if problem_text is None else (domain_path, problem_path)
     return PlanningTask(
-        problem=up_problem, names=names, variant=FOREIGN, source=sources, notes=tuple(notes)
+        up_problem=up_problem, names=names, variant=FOREIGN, source=sources, notes=tuple(notes)
     )
 
 

@@ -1,4 +1,4 @@
-"""Planning tasks: a unified-planning problem with its name map, and plans in ontology names.
+"""Planning tasks: a problem with its name map, and plans in ontology names.
 
 ``build_task(ws, goal, variant=...)`` generates the problem of a workstation and a goal from
 the SOAP domain of that variant; ``write_pddl`` writes ``domain.pddl`` and ``problem.pddl``;
@@ -15,11 +15,10 @@ from typing import Any
 
 from kitpipe.errors import PddlError
 from kitpipe.ontology.goal import Goal
-from kitpipe.ontology.soap import VARIANTS, load_soap
+from kitpipe.ontology.soap import VARIANTS, Domain, load_soap
 from kitpipe.ontology.workstation import Workstation
-from kitpipe.pddl import up_adapter
-from kitpipe.pddl.names import NameMap
-from kitpipe.pddl.problem import CountedParts, diagnose, problem_facts
+from kitpipe.pddl.names import NameMap, pddl_symbol
+from kitpipe.pddl.problem import CountedParts, ProblemFacts, diagnose, problem_facts
 from kitpipe.pddl.steps import PlanStep
 
 FOREIGN = "pddl"
@@ -30,25 +29,59 @@ class PlanningTask:
     """A planning problem ready for a planner, and how to read its plans.
 
     ``variant`` is "classical", "numeric", "counted" (generated from soap.owl) or "pddl"
-    (read from files). ``problem`` is a unified-planning Problem. ``notes``: for a generated
-    task, reasons visible in the workstation why no plan can exist (empty if none); for a
-    read task, what the reader tidied.
+    (read from files). A generated task keeps its SOAP ``domain`` and its ``facts``, from which
+    its PDDL is written without unified-planning; ``problem``, the unified-planning Problem, is
+    built the first time it is asked for. ``notes``: for a generated task, reasons visible in
+    the workstation why no plan can exist (empty if none); for a read task, what the reader
+    tidied.
     """
 
-    problem: Any
     names: NameMap
     variant: str
     counted: CountedParts | None = None
     source: tuple[str, ...] = ()
     notes: tuple[str, ...] = field(default=())
+    domain: Domain | None = None
+    facts: ProblemFacts | None = None
+    up_problem: Any = field(default=None, repr=False)
+
+    @property
+    def problem(self) -> Any:
+        """The unified-planning Problem (built on first use for a generated task)."""
+        if self.up_problem is None:
+            if self.domain is None or self.facts is None:
+                raise PddlError("a planning task with neither a problem nor its facts")
+            from kitpipe.pddl import up_adapter
+
+            object.__setattr__(
+                self,
+                "up_problem",
+                up_adapter.domain_to_problem(self.domain, self.facts, self.names),
+            )
+        return self.up_problem
 
     @property
     def name(self) -> str:
-        return str(self.problem.name)
+        return self.facts.name if self.facts is not None else str(self.problem.name)
 
     @property
     def numeric(self) -> bool:
+        if self.domain is not None:
+            return self.domain.is_numeric
+        from kitpipe.pddl import up_adapter
+
         return up_adapter.has_numeric_fluents(self.problem)
+
+    def parameters(self, action: str) -> tuple[str, ...]:
+        """The parameter names of an action of the task."""
+        if self.domain is not None:
+            try:
+                return tuple(p.name for p in self.domain.action(action.lower()).parameters)
+            except KeyError:
+                raise PddlError(f"the problem has no action {action!r}", name=action) from None
+        from kitpipe.pddl import up_adapter
+
+        return up_adapter.action_parameter_names(self.problem, action)
 
 
 def build_task(
@@ -69,21 +102,38 @@ def build_task(
         classical = soap.domain("classical")
         signatures = tuple((a.name, tuple(p.name for p in a.parameters)) for a in classical.actions)
         counted = replace(counted, signatures=signatures)
+    if pddl_symbol(facts.name) != facts.name.lower():
+        raise PddlError(f"the problem name {facts.name!r} is not a valid PDDL symbol")
     taken = [t.name for t in domain.types] + [p.name for p in domain.predicates]
     taken += [f.name for f in domain.functions] + [a.name for a in domain.actions]
     names = NameMap.build((name for name, _ in facts.objects), taken=taken)
-    problem = up_adapter.domain_to_problem(domain, facts, names)
+    for pred_name, args in (*facts.init, *facts.goal):  # as unified-planning would refuse
+        for arg in args:
+            if not names.has_name(arg):
+                raise PddlError(
+                    f"({pred_name} {' '.join(args)}) names {arg!r}, which is no object of the "
+                    "problem",
+                    name=arg,
+                )
     return PlanningTask(
-        problem=problem,
         names=names,
         variant=variant,
         counted=counted,
         notes=diagnose(ws, goal),
+        domain=domain,
+        facts=facts,
     )
 
 
 def render_pddl(task: PlanningTask) -> tuple[str, str]:
-    """The texts of ``domain.pddl`` and ``problem.pddl``."""
+    """The texts of ``domain.pddl`` and ``problem.pddl`` (for a generated task, kitpipe's own
+    writer, which writes what unified-planning's writer does, in time linear in the task)."""
+    if task.domain is not None and task.facts is not None:
+        from kitpipe.pddl import plain
+
+        return plain.render(task.domain, task.facts, task.names)
+    from kitpipe.pddl import up_adapter
+
     return up_adapter.render(task.problem)
 
 
@@ -110,9 +160,23 @@ def read_pddl(domain_path: str | Path, problem_path: str | Path | None = None) -
 
 def plan_to_steps(task: PlanningTask, plan: Any) -> tuple[PlanStep, ...]:
     """The steps of a unified-planning plan, in ontology names."""
+    from kitpipe.pddl import up_adapter
+
+    return symbol_steps_to_steps(task, up_adapter.plan_tuples(plan))
+
+
+def symbol_steps_to_steps(
+    task: PlanningTask, plan: Sequence[tuple[str, Sequence[str]]]
+) -> tuple[PlanStep, ...]:
+    """Steps given as (action, argument symbols), in ontology names."""
     steps = []
-    for action, args in up_adapter.plan_tuples(plan):
-        params = up_adapter.action_parameter_names(task.problem, action)
+    for i, (action, args) in enumerate(plan, 1):
+        try:
+            params = task.parameters(action)
+        except PddlError as exc:
+            raise PddlError(f"step {i}: {exc.message}", name=action) from None
+        if len(params) != len(args):
+            raise PddlError(f"step {i}: {action} takes {len(params)} arguments, got {len(args)}")
         steps.append(PlanStep(action, tuple(task.names.name(a) for a in args), params))
     if task.variant == "counted":
         from kitpipe.pddl.counted import name_parts
@@ -125,6 +189,8 @@ def plan_to_steps(task: PlanningTask, plan: Any) -> tuple[PlanStep, ...]:
 
 def steps_to_plan(task: PlanningTask, steps: Sequence[PlanStep]) -> Any:
     """The unified-planning plan of steps in ontology names (the inverse of plan_to_steps)."""
+    from kitpipe.pddl import up_adapter
+
     return up_adapter.make_plan(
         task.problem, [(s.action, [task.names.symbol(a) for a in s.args]) for s in steps]
     )
@@ -132,4 +198,6 @@ def steps_to_plan(task: PlanningTask, steps: Sequence[PlanStep]) -> Any:
 
 def validate_plan(task: PlanningTask, plan: Any) -> tuple[bool, str]:
     """Whether ``plan`` (a unified-planning plan) solves the task, and why not."""
+    from kitpipe.pddl import up_adapter
+
     return up_adapter.validate(task.problem, plan)

@@ -51,7 +51,8 @@ def _shape(task):  # type: ignore[no-untyped-def]
         sorted(a.name for a in p.actions),
         sorted(f.name for f in p.fluents),
         sorted(o.name for o in p.all_objects),
-        sorted(str(k) for k, v in p.explicit_initial_values.items() if not v.is_false()),
+        # every grounding's value: a written problem states the functions' defaults (0)
+        sorted(f"{k}={v}" for k, v in p.initial_values.items() if not v.is_false()),
         _goals(p),
         # PDDL is case-insensitive and unified-planning's reader lower-cases everything
         sorted(_action(a) for a in p.actions),
