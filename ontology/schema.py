@@ -88,6 +88,10 @@ class KittingSchema:
     def is_a(self, name: str, ancestor: str) -> bool:
         return ancestor in self._ancestor_sets()[name] if name in self.classes else False
 
+    def ancestor_set(self, name: str) -> frozenset[str]:
+        """The class and its superclasses (empty for a name that is no class)."""
+        return self._ancestor_sets().get(name, frozenset())
+
     @cache  # noqa: B019 - schemas are few and live for the whole process
     def _ancestor_sets(self) -> dict[str, frozenset[str]]:
         return {n: frozenset(self.ancestors(n)) for n in self.classes}

@@ -241,7 +241,15 @@ class Workstation:
         return self.schema.is_a(self.node(name).cls, cls)
 
     def of_class(self, cls: str) -> tuple[SolidObject, ...]:
-        return tuple(o for o in self._objects.values() if self.schema.is_a(o.cls, cls))
+        found = self._of_class.get(cls)
+        if found is None:  # the tree never changes: each class is looked for once
+            found = tuple(o for o in self._objects.values() if self.schema.is_a(o.cls, cls))
+            self._of_class[cls] = found
+        return found
+
+    @cached_property
+    def _of_class(self) -> dict[str, tuple[SolidObject, ...]]:
+        return {}
 
     @cached_property
     def _children(self) -> dict[str, tuple[str, ...]]:

@@ -71,13 +71,16 @@ class _World:
     def __init__(self, ws: Workstation, goal: Goal) -> None:
         self.ws = ws
         self.goal = goal
-        self.names = [o.name for o in ws.objects]
+        objects = ws.objects
+        self.names = [o.name for o in objects]
         self.solid = set(self.names)
+        self._ancestors = {o.name: ws.schema.ancestor_set(o.cls) for o in objects}
         self._of: dict[str, list[str]] = {}
         self._container: dict[str, str | None] = {}
 
     def is_a(self, name: str, cls: str) -> bool:
-        return name in self.solid and self.ws.is_a(name, cls)
+        ancestors = self._ancestors.get(name)
+        return ancestors is not None and cls in ancestors
 
     def container(self, name: str) -> str | None:
         """The first object up the RefObject chain that holds ``name`` for planning."""
@@ -89,7 +92,7 @@ class _World:
         seen = {name}
         ref = self.ws.object(name).ref_object
         while ref is not None and ref not in seen and ref in self.solid:
-            if any(self.ws.is_a(ref, c) for c in _CONTAINERS):
+            if any(self.is_a(ref, c) for c in _CONTAINERS):
                 return ref
             seen.add(ref)
             ref = self.ws.object(ref).ref_object
@@ -105,7 +108,7 @@ class _World:
     def of(self, cls: str) -> list[str]:
         """The objects of a kitting class (and its subclasses), in workstation order."""
         if cls not in self._of:
-            self._of[cls] = [n for n in self.names if self.ws.is_a(n, cls)]
+            self._of[cls] = [n for n in self.names if self.is_a(n, cls)]
         return self._of[cls]
 
     def in_container(self, cls: str, container_cls: str) -> list[tuple[str, str]]:
@@ -118,27 +121,27 @@ class _World:
 
     def inner_tray(self, name: str) -> bool:
         """A PartsTray of a PartsTrayWithParts: a piece of that vessel, not a vessel itself."""
-        if not self.ws.is_a(name, "PartsTray"):
+        if not self.is_a(name, "PartsTray"):
             return False
         where = self.container(name)
-        return where is not None and self.ws.is_a(where, "PartsTrayWithParts")
+        return where is not None and self.is_a(where, "PartsTrayWithParts")
 
     def vessels(self) -> list[str]:
         return [
             n
             for n in self.names
-            if any(self.ws.is_a(n, c) for c in _VESSELS) and not self.inner_tray(n)
+            if any(self.is_a(n, c) for c in _VESSELS) and not self.inner_tray(n)
         ]
 
     def skus(self) -> list[str]:
         """The SKUs of the kit trays and parts (the others play no part in planning)."""
-        used = {self.ws.object(n).sku for n in self.names if self.ws.is_a(n, "KitTray")}
-        used |= {self.ws.object(n).sku for n in self.names if self.ws.is_a(n, "Part")}
+        used = {self.ws.object(n).sku for n in self.names if self.is_a(n, "KitTray")}
+        used |= {self.ws.object(n).sku for n in self.names if self.is_a(n, "Part")}
         return [s for s in self.ws.skus if s in used]
 
     def part_vessel(self, part: str) -> str | None:
         where = self.container(part)
-        if where is not None and any(self.ws.is_a(where, c) for c in _VESSELS):
+        if where is not None and any(self.is_a(where, c) for c in _VESSELS):
             return where
         return None
 
@@ -149,7 +152,7 @@ class _World:
         box = kit_goal.box
         if box not in self.solid:
             raise PddlError(f"the goal's box {box!r} is not in the workstation", name=kit_goal.kit)
-        while not self.ws.is_a(box, "LargeBoxWithKits"):
+        while not self.is_a(box, "LargeBoxWithKits"):
             ref = self.ws.object(box).ref_object
             if ref is None or ref == box or ref not in self.solid:
                 raise PddlError(f"{kit_goal.box!r} is in no LargeBoxWithKits", name=kit_goal.kit)
