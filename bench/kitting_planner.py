@@ -5,15 +5,16 @@ a2b1c1 of four parts, one work table, the robot holding the tray gripper) with a
 kits (``order_goal``); the classical PDDL variant.
 
 1. Lengths: every planner of ``--planners`` through the pipeline (``solve_pddl``: a child
-   process reads the PDDL, plans, and unified-planning's validator checks the plan), at
+   process reads the PDDL, plans, and the plan is validated: by unified-planning's validator
+   for unified-planning's engines, by kitpipe's plain validator for the kitting planner), at
    ``--kits`` sizes; optimal planners only up to ``--opt-max`` kits. Median planner time
    (inside the child), median wall time of the whole run, plan length.
-2. Scale: at ``--scale`` sizes, where the time goes: generating the workstation and goal,
-   building the unified-planning problem, writing and reading back its PDDL (up to
-   ``--pddl-max`` kits: unified-planning's writer and reader grow faster than linearly), the
-   kitting planner itself (from the problem alone, and with the workstation's positions and
-   precedences), unified-planning's validation of the plan (up to ``--validate-max``), and the
-   whole pipeline run (up to ``--e2e-max`` kits).
+2. Scale: at ``--scale`` sizes, where the time goes from a goal to a validated plan: the PDDL
+   (the task, its text by kitpipe's plain writer, the planner's hints: positions and
+   precedences), and the run through the pipeline (``solve_pddl``: a child process reads the
+   plain PDDL, plans and validates with kitpipe's plain validator), with the read, the planner
+   and the validation also timed alone in this process; and, up to ``--up-max`` kits, what
+   unified-planning's writer and validator take on the same task.
 
     python bench/kitting_planner.py
     python bench/kitting_planner.py --kits 1,2,5 --scale 10,100 --repeats 1
@@ -85,58 +86,67 @@ def lengths(
             )
 
 
-def scale(sizes: list[int], repeats: int, e2e_max: int, validate_max: int, pddl_max: int) -> None:
-    from kitpipe.pddl import build_task, parse_pddl, render_pddl
-    from kitpipe.pipeline.kitting_planner import plan_task
-    from kitpipe.pipeline.solve import pddl_problem, solve_pddl
+def scale(sizes: list[int], repeats: int, up_max: int) -> None:
+    from kitpipe.pddl import plain
+    from kitpipe.pddl.up_adapter import render
+    from kitpipe.pipeline.kitting_planner import KittingHints, kitting_output
+    from kitpipe.pipeline.solve import kitting_problem, solve_pddl
     from kitpipe.pipeline.up_engines import validate_steps
 
-    print("\n## Where the time goes (s; planner: median of repeats)\n")
+    print("\n## Where the time goes (s; medians of repeats)\n")
     print(
-        "| kits | steps | workstation+goal | UP problem | PDDL write | PDDL read | planner "
-        "(problem) | planner (+ws) | ms/kit | UP validation | pipeline run |"
+        "Goal to validated plan = PDDL (task, text, hints) + run (child process: plain read, "
+        "planner, plain validation). unified-planning's writer and validator on the same task, "
+        f"up to {up_max} kits, for comparison.\n"
     )
-    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    print(
+        "| kits | steps | workstation+goal | PDDL | read | planner | validation | run "
+        "| goal to plan | ms/kit | UP writer | UP validator |"
+    )
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for n in sizes:
         clock = time.perf_counter()
         ws, goal = _order(n)
         t_ws, clock = _lap(clock)
-        task = build_task(ws, goal, variant="classical")
-        t_task, clock = _lap(clock)
-        write_cell = read_cell = "-"
-        if n <= pddl_max:
-            domain, problem_text = render_pddl(task)
-            t_write, clock = _lap(clock)
-            parse_pddl(domain, problem_text)
-            t_read, clock = _lap(clock)
-            write_cell, read_cell = f"{t_write:.2f}", f"{t_read:.2f}"
-        plain, hinted, steps = [], [], ()
+        gen, reads, plans, checks, runs = [], [], [], [], []
+        steps: tuple[Any, ...] = ()
+        kp = None
         for _ in range(repeats):
-            out, planned, _ = plan_task(task, validate=False)  # from the problem alone
-            plain.append(planned)
+            clock = time.perf_counter()
+            kp = kitting_problem(ws, goal, variant="classical")
+            t, clock = _lap(clock)
+            gen.append(t)
+            task = plain.read(kp.pddl.domain_text, kp.pddl.problem_text)
+            t, clock = _lap(clock)
+            reads.append(t)
+            out = kitting_output(task, hints=KittingHints.from_json(kp.pddl.hints))
+            t, clock = _lap(clock)
+            plans.append(t)
             steps = out.steps
-            out2, planned2, _ = plan_task(task, workstation=ws, goal=goal, validate=False)
-            hinted.append(planned2)
-            if out.status.value != "solved" or out2.status.value != "solved":
-                print(f"{n} kits: {out.status.value} {out.message}", file=sys.stderr)
-        valid_cell = "-"
-        if n <= validate_max:
+            valid, reason = plain.validate(task, steps)
+            t, clock = _lap(clock)
+            checks.append(t)
+            if not valid:
+                print(f"{n} kits: invalid plan: {reason}", file=sys.stderr)
+            result = solve_pddl(kp.pddl, planner="kitting", timeout_s=600)
+            t, clock = _lap(clock)
+            runs.append(t)
+            if not result.valid:
+                print(f"{n} kits: {result.status.value} {result.message}", file=sys.stderr)
+        up_write = up_check = "-"
+        if n <= up_max and kp is not None:
             clock = time.perf_counter()
-            valid, reason = validate_steps(task.problem, steps)
-            t_valid, clock = _lap(clock)
-            valid_cell = f"{t_valid:.1f}" if valid else f"invalid: {reason}"
-        run_cell = "-"
-        if n <= min(e2e_max, pddl_max):
-            pddl = pddl_problem(domain, problem_text, name=f"large-{n}", size=n)
-            clock = time.perf_counter()
-            result = solve_pddl(pddl, planner="kitting", timeout_s=600)
-            t_run, clock = _lap(clock)
-            run_cell = f"{t_run:.1f}" if result.valid else result.status.value
-        p_plain, p_hint = _median(plain), _median(hinted)
+            render(kp.task.problem)
+            t, clock = _lap(clock)
+            up_write = f"{t:.2f}"
+            ok, why = validate_steps(kp.task.problem, steps)
+            t, clock = _lap(clock)
+            up_check = f"{t:.2f}" if ok else f"invalid: {why}"
+        total = _median(gen) + _median(runs)
         print(
-            f"| {n} | {len(steps)} | {t_ws:.2f} | {t_task:.2f} | {write_cell} | {read_cell} "
-            f"| {p_plain:.3f} | {p_hint:.3f} | {1000 * p_plain / n:.2f} | {valid_cell} "
-            f"| {run_cell} |",
+            f"| {n} | {len(steps)} | {t_ws:.2f} | {_median(gen):.3f} | {_median(reads):.3f} "
+            f"| {_median(plans):.3f} | {_median(checks):.3f} | {_median(runs):.3f} "
+            f"| {total:.3f} | {1000 * total / n:.2f} | {up_write} | {up_check} |",
             flush=True,
         )
 
@@ -153,9 +163,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--scale", default="10,100,300,1000", help="sizes of the scale part")
     parser.add_argument("--repeats", type=int, default=3, help="runs of each measurement")
     parser.add_argument("--timeout", type=float, default=120.0, help="limit per planner run (s)")
-    parser.add_argument("--e2e-max", type=int, default=100, help="largest pipeline run (kits)")
-    parser.add_argument("--pddl-max", type=int, default=100, help="largest PDDL write/read")
-    parser.add_argument("--validate-max", type=int, default=1000, help="largest UP validation")
+    parser.add_argument(
+        "--up-max", type=int, default=100, help="largest unified-planning writer and validator"
+    )
     args = parser.parse_args(argv)
     from unified_planning.shortcuts import get_environment
 
@@ -164,7 +174,7 @@ def main(argv: list[str] | None = None) -> int:
         planners = [p for p in args.planners.split(",") if p]
         lengths(_ints(args.kits), planners, args.repeats, args.timeout, args.opt_max)
     if args.scale:
-        scale(_ints(args.scale), args.repeats, args.e2e_max, args.validate_max, args.pddl_max)
+        scale(_ints(args.scale), args.repeats, args.up_max)
     return 0
 
 

@@ -4,8 +4,11 @@ WORKDIR holds ``request.json``, ``domain.pddl`` and ``problem.pddl``. The child 
 address space (inherited by the planner programs it starts), reads the problem, writes
 ``started`` just before the search, runs the planner, writes ``output.json`` (the raw
 outcome) and then ``result.json`` once the plan has been validated against a fresh reading
-of the problem. Its standard output and error (the planner's log) go to a file the parent
-chose. Anything that goes wrong becomes a status in ``result.json``.
+of the problem. A planner that reads kitpipe's plain form of PDDL (``"plain": true`` in the
+request) gets it, and its plan is validated by kitpipe's plain validator: such a child never
+imports unified-planning, unless the PDDL is outside the plain subset. Its standard output
+and error (the planner's log) go to a file the parent chose. Anything that goes wrong becomes a
+status in ``result.json``.
 """
 
 from __future__ import annotations
@@ -59,46 +62,74 @@ def _read(workdir: Path) -> Any:
     )
 
 
-def _solve(workdir: Path, request: dict[str, Any]) -> tuple[PlannerOutput, float]:
-    """Read the problem, run the planner; (raw outcome, search wall time)."""
-    from kitpipe.pipeline import up_engines
+def _read_plain(workdir: Path) -> Any:
+    """The files in kitpipe's plain form, or None when they are outside its subset."""
+    from kitpipe.pddl import plain
+
+    try:
+        return plain.read(
+            (workdir / DOMAIN).read_text(encoding="utf-8"),
+            (workdir / PROBLEM).read_text(encoding="utf-8"),
+            domain_path=str(workdir / DOMAIN),
+            problem_path=str(workdir / PROBLEM),
+        )
+    except plain.Unsupported:
+        return None
+
+
+def _solve(workdir: Path, request: dict[str, Any]) -> tuple[PlannerOutput, float, Any]:
+    """Read the problem, run the planner; (raw outcome, search wall time, plain task or None)."""
     from kitpipe.pipeline.registry import PlanRequest, load_planner
 
     domain, problem_path = workdir / DOMAIN, workdir / PROBLEM
-    task = _read(workdir)
     name, target = str(request["planner"]), str(request.get("target", ""))
     timeout_s = float(request["timeout_s"])
     planner = load_planner(target) if target else None
+    plain_task = _read_plain(workdir) if request.get("plain") else None
+    task = _read(workdir) if plain_task is None else None
     (workdir / STARTED).write_text(repr(time.time()), encoding="utf-8")
     start = time.perf_counter()
     if planner is None:
-        output = up_engines.run_engine(name, task.problem, timeout_s=timeout_s, log=sys.stdout)
+        from kitpipe.pipeline import up_engines
+
+        problem = (task or _read(workdir)).problem
+        output = up_engines.run_engine(name, problem, timeout_s=timeout_s, log=sys.stdout)
     else:
         plan_request = PlanRequest(
             domain_path=domain,
             problem_path=problem_path,
             timeout_s=timeout_s,
             memory_mb=request.get("memory_mb"),
-            problem=task.problem,
+            problem=task.problem if task is not None else None,
             task=task,
             log=sys.stdout,
+            plain=plain_task,
+            hints=request.get("hints"),
         )
         output = planner.solve(plan_request)
         if not isinstance(output, PlannerOutput):
             output = PlannerOutput(
                 Status.PLANNER_ERROR, message=f"returned a {type(output).__name__}"
             )
-    return output, time.perf_counter() - start
+    return output, time.perf_counter() - start, plain_task
 
 
-def _validate(workdir: Path, output: PlannerOutput) -> tuple[PlannerOutput, bool, str]:
-    """Check a plan against a fresh reading of the problem (one the planner never touched)."""
-    from kitpipe.pipeline import up_engines
-
+def _validate(
+    workdir: Path, output: PlannerOutput, plain_task: Any = None
+) -> tuple[PlannerOutput, bool, str]:
+    """Check a plan against a fresh reading of the problem (one the planner never touched):
+    with kitpipe's plain validator when the problem was read in plain form, else with
+    unified-planning's."""
     if not output.status.has_plan:
         return output, False, ""
-    problem = _read(workdir).problem
-    valid, reason = up_engines.validate_steps(problem, output.steps)
+    if plain_task is not None:
+        from kitpipe.pddl import plain
+
+        valid, reason = plain.validate(_read_plain(workdir), output.steps)
+    else:
+        from kitpipe.pipeline import up_engines
+
+        valid, reason = up_engines.validate_steps(_read(workdir).problem, output.steps)
     if valid:
         return output, True, ""
     message = f"the validator refused the plan: {reason}"
@@ -113,8 +144,9 @@ def main(argv: list[str]) -> int:
     if request.get("target"):  # make the parent's planner modules importable here
         sys.path[:0] = [p for p in request.get("sys_path", []) if p not in sys.path]
     time_s = 0.0
+    plain_task = None
     try:
-        output, time_s = _solve(workdir, request)
+        output, time_s, plain_task = _solve(workdir, request)
     except MemoryError:
         output = PlannerOutput(Status.MEMORY_LIMIT, message="ran out of memory")
     except OSError as exc:
@@ -127,7 +159,7 @@ def main(argv: list[str]) -> int:
     sys.stdout.flush()
     _write_json(workdir / OUTPUT, {"output": output.to_dict(), "time_s": time_s})
     try:
-        output, valid, reason = _validate(workdir, output)
+        output, valid, reason = _validate(workdir, output, plain_task)
     except MemoryError:
         reason = "the validator ran out of memory"
         output, valid = PlannerOutput(Status.PLANNER_ERROR, output.steps, reason), False

@@ -29,7 +29,7 @@ from typing import IO, Any, Protocol
 from kitpipe.errors import PlannerError
 from kitpipe.pipeline import registry
 from kitpipe.pipeline.results import PlanResult, Status
-from kitpipe.pipeline.solve import PddlProblem, run_spec, unsupported_result
+from kitpipe.pipeline.solve import PddlProblem, lacks, run_spec, unsupported_result
 
 
 @dataclass(frozen=True)
@@ -196,7 +196,7 @@ def choose_variant(spec: registry.PlannerSpec, variants: Mapping[str, PddlProble
     if not present:
         raise ValueError("a problem set without problems")
     for problem in present:
-        if not spec.missing(problem.features):
+        if not lacks(spec, problem):
             return problem
     return present[0]
 

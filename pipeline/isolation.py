@@ -57,11 +57,18 @@ def run_isolated(
     *,
     timeout_s: float,
     memory_mb: int | None,
+    plain: bool = False,
+    hints: Any = None,
 ) -> RunOutcome:
-    """Run ``planner`` (a unified-planning engine, or a ``module:attribute`` target) once."""
+    """Run ``planner`` (a unified-planning engine, or a ``module:attribute`` target) once.
+
+    ``plain``: the planner reads kitpipe's plain form of the PDDL, so its child needs no
+    unified-planning; ``hints``: JSON data passed on to the planner."""
     workdir = Path(tempfile.mkdtemp(prefix="kitpipe-plan-"))
     try:
-        return _run_in(workdir, planner, target, domain_text, problem_text, timeout_s, memory_mb)
+        return _run_in(
+            workdir, planner, target, domain_text, problem_text, timeout_s, memory_mb, plain, hints
+        )
     finally:
         shutil.rmtree(workdir, ignore_errors=True)
 
@@ -74,6 +81,8 @@ def _run_in(
     problem_text: str,
     timeout_s: float,
     memory_mb: int | None,
+    plain: bool = False,
+    hints: Any = None,
 ) -> RunOutcome:
     (workdir / child.DOMAIN).write_text(domain_text, encoding="utf-8")
     (workdir / child.PROBLEM).write_text(problem_text, encoding="utf-8")
@@ -83,11 +92,13 @@ def _run_in(
         "timeout_s": timeout_s,
         "memory_mb": memory_mb,
         "sys_path": [p for p in sys.path if p],
+        "plain": plain,
+        "hints": hints,
     }
     (workdir / child.REQUEST).write_text(json.dumps(request), encoding="utf-8")
     log_path = workdir / "planner.log"
     log_path.touch()
-    handle = _launch(workdir, log_path)
+    handle = _launch(workdir, log_path, needs_up=not plain)
     try:
         killed_in, waited_s = _watch(handle, workdir, timeout_s)
     finally:
@@ -159,9 +170,12 @@ class _LocalFork:
         return self._code
 
 
-def _can_fork_here() -> bool:
-    """This process has unified-planning's engines imported and no other thread to fork."""
-    return "unified_planning.engines" in sys.modules and threading.active_count() == 1
+def _can_fork_here(needs_up: bool = True) -> bool:
+    """No other thread to fork, and unified-planning's engines imported if the child needs
+    them (a child reading plain PDDL does not)."""
+    if threading.active_count() != 1:
+        return False
+    return not needs_up or "unified_planning.engines" in sys.modules
 
 
 class _ForkedChild:
@@ -249,12 +263,13 @@ class _ForkServer:
 _server = _ForkServer()
 
 
-def _launch(workdir: Path, log_path: Path) -> _Child:
-    """Fork this process when it has unified-planning imported and no other thread; else fork
-    from the fork server, or start a fresh interpreter if that fails. ``KITPIPE_PLANNER_START``
-    ``server`` asks for the server, ``spawn`` for a fresh interpreter."""
+def _launch(workdir: Path, log_path: Path, *, needs_up: bool = True) -> _Child:
+    """Fork this process when it has no other thread and has imported unified-planning (or
+    the child does not need it); else fork from the fork server, or start a fresh interpreter
+    if that fails. ``KITPIPE_PLANNER_START`` ``server`` asks for the server, ``spawn`` for a
+    fresh interpreter."""
     start = os.environ.get("KITPIPE_PLANNER_START")
-    if start != "spawn" and start != "server" and _can_fork_here():
+    if start != "spawn" and start != "server" and _can_fork_here(needs_up):
         return _LocalFork(workdir, log_path)
     if start != "spawn":
         try:

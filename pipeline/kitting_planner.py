@@ -82,6 +82,25 @@ class KittingHints:
     place_offsets: Mapping[tuple[str, str], Point] = field(default_factory=dict)
     precedences: tuple[tuple[str, str, str], ...] = ()
 
+    def to_json(self) -> dict[str, Any]:
+        """The hints as JSON data (they travel to the planner's process with its request)."""
+        return {
+            "positions": {k: list(v) for k, v in self.positions.items()},
+            "place_offsets": [[k, t, list(v)] for (k, t), v in self.place_offsets.items()],
+            "precedences": [list(p) for p in self.precedences],
+        }
+
+    @classmethod
+    def from_json(cls, data: Mapping[str, Any]) -> KittingHints:
+        def point(v: Any) -> Point:
+            return (float(v[0]), float(v[1]), float(v[2]))
+
+        return cls(
+            positions={str(k): point(v) for k, v in data.get("positions", {}).items()},
+            place_offsets={(str(k), str(t)): point(v) for k, t, v in data.get("place_offsets", [])},
+            precedences=tuple((str(k), str(b), str(a)) for k, b, a in data.get("precedences", [])),
+        )
+
 
 @dataclass(frozen=True)
 class KittingPlan:
@@ -97,12 +116,26 @@ class KittingPlan:
 # --- reading the problem ---------------------------------------------------------------------
 
 
-def problem_facts(problem: Any) -> tuple[set[Fact], list[Fact], dict[str, tuple[str, ...]]]:
-    """(true initial facts, goal facts, action -> parameter names) of a unified-planning problem.
+Facts = tuple[set[Fact], list[Fact], dict[str, tuple[str, ...]]]
+
+
+def plain_facts(task: Any) -> Facts:
+    """(true initial facts, goal facts, action -> parameter names) of a
+    :class:`kitpipe.pddl.plain.PlainTask`; refuses goals that are not positive facts."""
+    if task.goal_neg or task.goal_numeric:
+        raise _unsupported("the goal is not a conjunction of positive facts")
+    return set(task.init), list(task.goal_pos), task.parameters
+
+
+def problem_facts(problem: Any) -> Facts:
+    """(true initial facts, goal facts, action -> parameter names) of a unified-planning problem
+    (or, given a ``PlainTask``, of that).
 
     Facts are (predicate, argument symbols...). Refuses goals that are not a conjunction of
     positive facts.
     """
+    if hasattr(problem, "goal_pos"):
+        return plain_facts(problem)
     init: set[Fact] = set()
     for fluent, value in problem.explicit_initial_values.items():
         if value.is_true():
@@ -531,7 +564,8 @@ def _order(writer: _Writer, items: list[_Item], effector: str, done: set[int]) -
 
 
 def plan_problem(problem: Any, *, hints: KittingHints | None = None) -> KittingPlan:
-    """Plan a SOAP kitting problem (unified-planning Problem, classical or counted variant).
+    """Plan a SOAP kitting problem (classical or counted variant: a unified-planning Problem or
+    a :class:`kitpipe.pddl.plain.PlainTask`).
 
     Raises ``_Refusal`` (internal) for unsolvable or unsupported problems; use
     :func:`kitting_output` for a :class:`PlannerOutput`.
@@ -691,8 +725,15 @@ class KittingPlanner:
     def unavailable_reason() -> str:
         return ""
 
+    #: it reads kitpipe's plain form of the PDDL (kitpipe.pddl.plain), not unified-planning's
+    reads_plain: ClassVar[bool] = True
+
     def solve(self, request: Any) -> PlannerOutput:
-        output = kitting_output(request.problem)  # the PDDL alone: no positions, precedences
+        # positions and precedences when the caller sent them; else the PDDL alone
+        raw = getattr(request, "hints", None)
+        hints = KittingHints.from_json(raw) if raw else None
+        problem = request.plain if getattr(request, "plain", None) is not None else request.problem
+        output = kitting_output(problem, hints=hints)
         request.log.write(f"kitting: {output.status.value}: {output.message}\n")
         return output
 

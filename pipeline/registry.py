@@ -13,7 +13,8 @@ returns an object with ``solve(request: PlanRequest) -> PlannerOutput``; it may 
 itself with the attributes ``description`` (str), ``variant`` ("classical", "numeric" or
 "counted": the PDDL variant it wants), ``features`` (the unified-planning ProblemKind
 feature names it accepts, or None when it checks problems itself), ``optimal`` (bool) and
-a static ``unavailable_reason() -> str`` ("" when it can run).
+a static ``unavailable_reason() -> str`` ("" when it can run), and ``reads_plain`` (bool: it
+takes kitpipe's plain form of the PDDL, so that its process needs no unified-planning).
 """
 
 from __future__ import annotations
@@ -51,8 +52,11 @@ class PlanRequest:
 
     ``task`` is the files read as kitpipe reads any PDDL (a ``kitpipe.pddl.PlanningTask``)
     and ``problem`` its unified-planning Problem; a planner may use them or read the files
-    itself. ``log`` is where it should write its output. Plans are returned in the PDDL
-    symbols of the files.
+    itself. A planner declaring ``reads_plain = True`` gets ``plain`` instead (a
+    ``kitpipe.pddl.plain.PlainTask``; ``task`` and ``problem`` are then None), unless the PDDL
+    is outside the plain subset. ``hints`` is what the caller sent for this planner (JSON data,
+    for the kitting planner: positions and precedences), or None. ``log`` is where it should
+    write its output. Plans are returned in the PDDL symbols of the files.
     """
 
     domain_path: Path
@@ -62,6 +66,8 @@ class PlanRequest:
     problem: Any
     task: Any
     log: IO[str]
+    plain: Any = None
+    hints: Any = None
 
 
 class Planner(Protocol):
@@ -83,6 +89,9 @@ class PlannerSpec:
     optimal: bool
     available: bool
     reason: str  # why it is not available
+    #: it takes the problem in kitpipe's plain form (kitpipe.pddl.plain) and its child process
+    #: needs no unified-planning, unless the PDDL is outside the plain subset
+    reads_plain: bool = False
 
     @property
     def tags(self) -> tuple[str, ...]:
@@ -274,6 +283,7 @@ def _spec_from_target(name: str, target: str, origin: str) -> PlannerSpec:
         optimal=bool(getattr(obj, "optimal", False)),
         available=not reason,
         reason=reason,
+        reads_plain=bool(getattr(obj, "reads_plain", False)),
     )
 
 

@@ -24,6 +24,7 @@ from typing import Any
 from kitpipe.errors import UsageError
 
 DEFAULT_OUT = "kitpipe-out"
+DEFAULT_RUN_PLANNER = "kitting"  # kitpipe's kitting planner: no unified-planning on the way
 DEFAULT_ORDER = {"kit_design_a2b1c1": 1}  # with the default example: NIST's a2b1c1, one kit
 OUTPUT_FILES = (
     "goal.xml",
@@ -104,7 +105,7 @@ def run_job(
     *,
     order: Mapping[str, int] | None = None,
     goal_path: str | None = None,
-    planner: str = "fast-downward",
+    planner: str = DEFAULT_RUN_PLANNER,
     db_url: str | None = None,
     out_dir: str | Path = DEFAULT_OUT,
     program_format: str = "text",

@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import argparse
 
+from kitpipe.pipeline.run import DEFAULT_RUN_PLANNER
+
 
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
@@ -25,7 +27,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--order", action="append", metavar="DESIGN=N", help="N kits of DESIGN (repeatable)"
     )
     parser.add_argument("--goal", metavar="FILE", help="goal-state file (instead of --order)")
-    parser.add_argument("--planner", default="fast-downward", help="planner name (see `planners`)")
+    parser.add_argument(
+        "--planner",
+        default=DEFAULT_RUN_PLANNER,
+        help=f"planner name (see `planners`; default {DEFAULT_RUN_PLANNER}, kitpipe's own)",
+    )
     parser.add_argument(
         "--db", metavar="URL", help="pose database URL (default: kitpipe.db in the output folder)"
     )

@@ -7,7 +7,7 @@ syntax errors are reported with file and line before any planner starts.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -25,19 +25,43 @@ DEFAULT_MEMORY_MB = 4096
 class PddlProblem:
     """A PDDL domain and problem as text, with what the problem needs from a planner.
 
-    ``features`` are unified-planning's ProblemKind feature names; ``size`` is the number of
-    objects (the x axis of comparisons unless a caller gives a better one, such as kits).
+    ``features`` are unified-planning's ProblemKind feature names, worked out on first use
+    (from ``task`` when the problem was generated, else by reading the texts), since only the
+    planners that declare what they accept need them; ``size`` is the number of objects (the x
+    axis of comparisons unless a caller gives a better one, such as kits).
     """
 
     name: str
     domain_text: str
     problem_text: str
-    features: frozenset[str]
     size: int
     variant: str = ""
     domain_path: str = ""
     problem_path: str = ""
     notes: tuple[str, ...] = ()  # what the reader tidied (an unused requirement dropped, ...)
+    kind: frozenset[str] | None = None
+    task: Any = field(default=None, repr=False, compare=False)
+    #: JSON data for planners that take it (the kitting planner: world positions of objects
+    #: and placement precedences, which the PDDL does not state)
+    hints: Any = field(default=None, repr=False, compare=False)
+
+    @property
+    def features(self) -> frozenset[str]:
+        if self.kind is None:
+            from kitpipe.pipeline.up_engines import problem_features
+
+            task = self.task
+            if task is None:
+                from kitpipe.pddl import parse_pddl
+
+                task = parse_pddl(self.domain_text, self.problem_text)
+            object.__setattr__(self, "kind", problem_features(task.problem))
+        assert self.kind is not None
+        return self.kind
+
+    def __getstate__(self) -> dict[str, Any]:
+        # the task stays behind: a worker that needs the features reads the texts
+        return {**self.__dict__, "task": None}
 
 
 def load_pddl_problem(domain_path: Path, problem_path: Path, *, name: str = "") -> PddlProblem:
@@ -83,7 +107,7 @@ def pddl_problem(
         name=name,
         domain_text=domain_text,
         problem_text=problem_text,
-        features=problem_features(task.problem),
+        kind=problem_features(task.problem),
         size=size if size is not None else len(task.problem.all_objects),
         variant=variant,
         domain_path=domain_path,
@@ -100,9 +124,15 @@ def check_planner(name: str) -> registry.PlannerSpec:
     return spec
 
 
+def lacks(spec: registry.PlannerSpec, problem: PddlProblem) -> tuple[str, ...]:
+    """The features of the problem the planner declares it lacks (empty when it declares none:
+    then the problem's features are not even worked out)."""
+    return () if spec.features is None else spec.missing(problem.features)
+
+
 def unsupported_result(spec: registry.PlannerSpec, problem: PddlProblem) -> PlanResult | None:
     """The ``unsupported`` result if the planner declares it lacks a feature the problem needs."""
-    missing = spec.missing(problem.features)
+    missing = lacks(spec, problem)
     if not missing:
         return None
     return PlanResult(
@@ -144,6 +174,8 @@ def run_spec(
         problem.problem_text,
         timeout_s=timeout_s,
         memory_mb=memory_mb,
+        plain=spec.reads_plain,
+        hints=problem.hints,
     )
     output = outcome.output
     status = output.status
@@ -180,17 +212,19 @@ def kitting_problem(
 ) -> KittingProblem:
     """The planning task of a workstation and a goal in one PDDL variant, as PDDL text."""
     from kitpipe.pddl import build_task, render_pddl
-    from kitpipe.pipeline.up_engines import problem_features
+    from kitpipe.pipeline.kitting_planner import workstation_hints
 
     task = build_task(ws, goal, variant=variant)
     domain_text, problem_text = render_pddl(task)
+    hints = workstation_hints(task, ws, goal).to_json()
     pddl = PddlProblem(
         name=name or task.name,
         domain_text=domain_text,
         problem_text=problem_text,
-        features=problem_features(task.problem),
         size=size or len(goal.kits),
         variant=variant,
+        task=task,
+        hints=hints,
     )
     return KittingProblem(task, pddl)
 
@@ -203,20 +237,19 @@ def kitting_problem_for(
     if variant:
         return kitting_problem(ws, goal, variant=variant, name=name)
     first = kitting_problem(ws, goal, variant=spec.variant, name=name)
-    if not spec.missing(first.pddl.features):
+    if not lacks(spec, first.pddl):
         return first
     for other in ("classical", "numeric"):
         if other != spec.variant:
             second = kitting_problem(ws, goal, variant=other, name=name)
-            if not spec.missing(second.pddl.features):
+            if not lacks(spec, second.pddl):
                 return second
     return first
 
 
 def steps_in_ontology_names(task: Any, result: PlanResult) -> tuple[tuple[str, ...], ...]:
     """A kitting plan's steps with the workstation's object names instead of PDDL symbols."""
-    from kitpipe.pddl import plan_to_steps
-    from kitpipe.pddl.up_adapter import make_plan
+    from kitpipe.pddl.task import symbol_steps_to_steps
 
-    plan = make_plan(task.problem, [(s[0], s[1:]) for s in result.steps])
-    return tuple(tuple(step.as_list()) for step in plan_to_steps(task, plan))
+    plan = [(s[0], s[1:]) for s in result.steps]
+    return tuple(tuple(step.as_list()) for step in symbol_steps_to_steps(task, plan))

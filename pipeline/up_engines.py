@@ -303,6 +303,7 @@ def validate_steps(problem: Any, steps: tuple[Step, ...]) -> tuple[bool, str]:
     Returns (valid, reason); the reason names the first step that fails or the unmet goals.
     """
     from unified_planning.engines import ValidationResultStatus
+    from unified_planning.exceptions import UPTypeError
     from unified_planning.plans import ActionInstance, SequentialPlan
     from unified_planning.shortcuts import PlanValidator
 
@@ -322,7 +323,10 @@ def validate_steps(problem: Any, steps: tuple[Step, ...]) -> tuple[bool, str]:
             if obj is None:
                 return False, f"step {index}: no object named {arg!r}"
             args.append(obj)
-        instances.append(ActionInstance(action, tuple(args)))
+        try:
+            instances.append(ActionInstance(action, tuple(args)))
+        except UPTypeError as exc:  # an argument of the wrong type
+            return False, f"step {index}: {exc}"
     plan = SequentialPlan(instances, environment=env)
     with PlanValidator(name="sequential_plan_validator") as validator:
         validator.skip_checks = True  # it refuses problems with undefined numeric fluents

@@ -117,7 +117,9 @@ def test_no_plan_in_time_exits_1_with_a_report(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     (tmp_path / "program.crcl").write_text("stale")  # an earlier run's file is removed
-    code = main(["run", "--timeout", "0.01", "--out", str(tmp_path)])
+    # Fast Downward cannot even start in 10 ms (the default planner, kitting, plans in less)
+    argv = ["run", "--planner", "fast-downward", "--timeout", "0.01", "--out", str(tmp_path)]
+    code = main(argv)
     assert code == 1
     report = json.loads((tmp_path / "report.json").read_text())
     assert report["status"] == "no_plan" and "timeout" in report["message"]
@@ -208,3 +210,17 @@ def test_the_planner_child_gives_the_same_plan_however_it_starts(
         plans[start] = result.steps
     assert plans[""] == plans["server"] == plans["spawn"]
     assert len(plans[""]) == len([s for s in nist_steps if s.strip() and not s.startswith(";")])
+
+
+def test_the_default_run_needs_no_unified_planning(tmp_path: Path) -> None:
+    # the kitting planner reads plain PDDL and its plans are checked by the plain validator:
+    # nothing on the default run's way imports unified-planning (about two seconds of imports)
+    code = (
+        "import sys; from kitpipe.pipeline.run import run_job; r = run_job(out_dir=sys.argv[1]); "
+        "print(r.status, r.planner, any(m.startswith('unified_planning') for m in sys.modules))"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code, str(tmp_path)], capture_output=True, text=True, check=True
+    )
+    assert done.stdout.split() == ["ok", "kitting", "False"]
+    assert json.loads((tmp_path / "report.json").read_text())["objects_located_correctly"] == 13
