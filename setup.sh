@@ -36,6 +36,9 @@ fi
 .venv/bin/python -m pip install -q --upgrade pip
 echo "setup: installing kitpipe with all planners and the test tools"
 .venv/bin/python -m pip install -q -e ".[planners,cluster,dev]"
+# kitpipe's own modules compiled once (the installed packages are): an environment with
+# PYTHONDONTWRITEBYTECODE set would otherwise compile them again on every command
+PYTHONDONTWRITEBYTECODE= .venv/bin/python -m compileall -q -j 0 -x '/\.(venv|git)/' . >/dev/null
 
 if [ "$run_main" = yes ]; then
   echo "setup: running the main job on the embedded default example"

@@ -4,9 +4,8 @@
   times in fresh processes; the median wall time, the median CPU time of the run and the
   processes it starts (robust to other load on the machine) and, for the median run, each
   stage's share (from its report.json; the rest is Python starting and importing);
-* kits: ``kitpipe run`` with the default planner for N kits (``--kits 10 20``) on the large
-  example. The embedded large example has no empty end effector holder (no plan exists), so the
-  run uses it with one more, empty, holder and NIST's robot frame (the variant the tests use).
+* kits: ``kitpipe run`` with the default planner for N kits (``--kits 10 20``) on the embedded
+  large example.
 
 Wall times depend on the machine's load: the load average is printed with the figures.
 
@@ -89,20 +88,6 @@ def shares(run: dict[str, Any]) -> dict[str, float]:
     return out
 
 
-def large_variant(folder: Path) -> Path:
-    """The large example with a spare end effector holder and NIST's robot frame, as a file."""
-    sys.path.insert(0, str(ROOT / "tests" / "pipeline"))
-    from pipeline_run_variants import with_nist_robot_frame, with_spare_holder
-
-    from kitpipe.examples import example_path
-    from kitpipe.ontology import load_workstation, write_workstation
-
-    ws = with_nist_robot_frame(with_spare_holder(load_workstation(example_path("large"))))
-    path = folder / "large_spare_holder.owl"
-    write_workstation(ws, path)
-    return path
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5, help="default runs (median taken)")
@@ -127,27 +112,25 @@ def main(argv: list[str] | None = None) -> int:
             "stage_times_s": middle["report"].get("stage_times_s"),
             "shares": shares(middle),
         }
-        if args.kits:
-            variant = large_variant(folder)
-            for kits in args.kits:
-                run = timed_run(
-                    [str(variant), "--order", f"kit_design_a2b1c1={kits}", "--timeout", "600"],
-                    folder / f"kits_{kits}",
-                )
-                report = run["report"]
-                results[f"kits_{kits}"] = {
-                    "wall_s": run["wall_s"],
-                    "cpu_s": run["cpu_s"],
-                    "code": run["code"],
-                    "status": report.get("status"),
-                    "plan_steps": report.get("plan_steps"),
-                    "stage_times_s": report.get("stage_times_s"),
-                    "score": report.get("score"),
-                    "objects_located_correctly": report.get("objects_located_correctly"),
-                    "object_location_errors": report.get("object_location_errors"),
-                    "total_errors": report.get("total_errors"),
-                    "stderr": run["stderr"] if run["code"] else "",
-                }
+        for kits in args.kits:
+            run = timed_run(
+                ["large", "--order", f"kit_design_a2b1c1={kits}", "--timeout", "600"],
+                folder / f"kits_{kits}",
+            )
+            report = run["report"]
+            results[f"kits_{kits}"] = {
+                "wall_s": run["wall_s"],
+                "cpu_s": run["cpu_s"],
+                "code": run["code"],
+                "status": report.get("status"),
+                "plan_steps": report.get("plan_steps"),
+                "stage_times_s": report.get("stage_times_s"),
+                "score": report.get("score"),
+                "objects_located_correctly": report.get("objects_located_correctly"),
+                "object_location_errors": report.get("object_location_errors"),
+                "total_errors": report.get("total_errors"),
+                "stderr": run["stderr"] if run["code"] else "",
+            }
     results["load_average_after"] = os.getloadavg()
     if args.json:
         json.dump(results, sys.stdout, indent=2)

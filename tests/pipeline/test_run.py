@@ -12,11 +12,10 @@ import urllib.request
 from pathlib import Path
 
 import pytest
-from pipeline_run_variants import with_nist_robot_frame, with_spare_holder
 
 from kitpipe.cli import main
 from kitpipe.examples import example_path
-from kitpipe.ontology import load_workstation, write_workstation
+from kitpipe.ontology import load_workstation
 from kitpipe.viewer.crcl import load_crcl_xml, load_text_crcl
 
 DATA = Path(__file__).resolve().parents[1] / "data"
@@ -82,11 +81,8 @@ def test_xml_program_and_another_database_as_json(
 def test_three_designs_two_kits_every_goal_object_placed(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    ws = with_nist_robot_frame(with_spare_holder(load_workstation(example_path("three_designs"))))
-    path = tmp_path / "three_designs.owl"
-    write_workstation(ws, path)
     out = tmp_path / "out"
-    argv = ["run", str(path), "--order", "kit_design_a2b1=2", "--out", str(out), "--json"]
+    argv = ["run", "three_designs", "--order", "kit_design_a2b1=2", "--out", str(out), "--json"]
     assert main(argv) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["object_location_errors"] == 0 and data["total_errors"] == 0
