@@ -15,9 +15,8 @@ object the five factors and the score are recomputed, exactly as the 2013 viewer
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass
-from itertools import islice
 
 from kitpipe.errors import EvaluationError
 from kitpipe.ontology import Workstation
@@ -296,21 +295,6 @@ def _combine(one: PhaseOneMetrics, location_errors: int, goods: int, goal_m: flo
     )
 
 
-#: commands taken from the source at a time: reading a stretch of commands, then simulating it,
-#: is faster than alternating command by command (memory stays bounded)
-READ_AHEAD = 512
-
-
-def _read_ahead(commands: Iterable[Command]) -> Iterator[Command]:
-    """The commands in order, taken from ``commands`` up to READ_AHEAD at a time."""
-    if isinstance(commands, list | tuple):
-        yield from commands
-        return
-    it = iter(commands)
-    while batch := list(islice(it, READ_AHEAD)):
-        yield from batch
-
-
 def evaluate(
     commands: Iterable[Command],
     init: Workstation,
@@ -345,7 +329,7 @@ def evaluate(
             record.update(asdict(sim.metrics()))
             sink(record)
 
-    sim.run(_read_ahead(commands), after)
+    sim.run(commands, after)  # read ahead a few hundred commands at a time
     checker = _GoalChecker(sim, initial_points, initial_kinds, scoring, interchangeable)
     checks, factors, score = checker.run(trace)
     return Evaluation(checker.metrics(), factors, score, checks)

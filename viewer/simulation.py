@@ -14,8 +14,9 @@ vacuum gripper the quill holds (``length`` along the gripper's Z axis from the q
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
+from itertools import islice
 from typing import Any
 
 from kitpipe.errors import EvaluationError
@@ -54,7 +55,6 @@ from kitpipe.viewer.world import (
     Vec3,
     World,
     compose,
-    is_up,
     relative,
 )
 
@@ -77,6 +77,9 @@ LENGTH_FACTOR = {"meter": 1000.0, "millimeter": 1.0, "inch": 25.4}
 ANGLE_FACTOR = {"degree": 1.0, "radian": 57.2957795}
 
 UNREADY, READY, ENDED = 0, 1, 2
+
+#: commands taken from the source at a time by ``Simulator.run``
+READ_AHEAD = 512
 
 
 @dataclass(frozen=True, slots=True)
@@ -252,55 +255,114 @@ class Simulator:
     def run(
         self, commands: Iterable[Command], after: Callable[[Command], None] | None = None
     ) -> None:
-        """Execute every command in order; ``after`` is called after each one."""
-        it: Iterator[Command] = iter(commands)
+        """Execute every command in order; ``after`` is called after each one.
+
+        The commands are taken from ``commands`` up to READ_AHEAD at a time (a list or tuple
+        as it is): reading a stretch of commands, then simulating it, is faster than
+        alternating command by command, and memory stays bounded.
+        """
         # the common case, as execute() would do it: a command in sequence that is not the last
         in_sequence = {
             kind: handler
             for kind, handler in self._dispatch.items()
             if kind is not InitCanon and kind is not EndCanon
         }
-        get = in_sequence.get
-        cmd = next(it, None)
+        batches: Iterable[Sequence[Command]]
+        if isinstance(commands, list | tuple):
+            batches = (commands,)
+        else:
+            it = iter(commands)
+            batches = iter(lambda: list(islice(it, READ_AHEAD)), [])
+        cmd: Command | None = None
+        for batch in batches:
+            items = iter(batch)
+            if cmd is None:
+                cmd = next(items, None)
+                if cmd is None:
+                    continue
+            if after is None:
+                cmd = self._steps(cmd, items, in_sequence.get)
+            else:
+                cmd = self._traced_steps(cmd, items, in_sequence.get, after)
         if cmd is None:
             self.fresh()
             return
-        self._last = cmd
+        self._finish(cmd, after)
+
+    def _finish(self, cmd: Command, after: Callable[[Command], None] | None) -> None:
+        """Execute the program's last command ``cmd``."""
         try:
-            self._run(cmd, it, get, after)
+            self.execute(cmd, last=True)
+            if after is not None:
+                after(cmd)
+            self.fresh()
         except RecursionError:
             raise EvaluationError(
-                f"{self._last.name}: objects nested too deeply to simulate", line=self._last.line
+                f"{cmd.name}: objects nested too deeply to simulate", line=cmd.line
             ) from None
         except EvaluationError as err:
             if err.line is None:
-                err.line = self._last.line
+                err.line = cmd.line
             raise
 
-    def _run(
+    def _steps(
         self,
         cmd: Command,
-        it: Iterator[Command],
+        items: Iterator[Command],
         get: Callable[[type], Callable[[Command], None] | None],
-        after: Callable[[Command], None] | None,
-    ) -> None:
-        for nxt in it:
-            self._last = cmd
-            handler = get(type(cmd))
-            if handler is not None and self.state == READY:
-                self.message = ""
-                self.index += 1
-                handler(cmd)
-            else:
-                self.execute(cmd)
-            if after is not None:
+    ) -> Command:
+        """Execute ``cmd`` and every item but the last, which is returned (it may be the last
+        command of the program)."""
+        try:
+            ready = self.state == READY
+            for nxt in items:
+                handler = get(type(cmd)) if ready else None
+                if handler is not None:  # no such handler changes the state
+                    self.message = ""
+                    self.index += 1
+                    handler(cmd)
+                else:
+                    self.execute(cmd)
+                    ready = self.state == READY
+                cmd = nxt
+        except RecursionError:
+            raise EvaluationError(
+                f"{cmd.name}: objects nested too deeply to simulate", line=cmd.line
+            ) from None
+        except EvaluationError as err:
+            if err.line is None:
+                err.line = cmd.line
+            raise
+        return cmd
+
+    def _traced_steps(
+        self,
+        cmd: Command,
+        items: Iterator[Command],
+        get: Callable[[type], Callable[[Command], None] | None],
+        after: Callable[[Command], None],
+    ) -> Command:
+        """As _steps, calling ``after`` after each command."""
+        try:
+            for nxt in items:
+                handler = get(type(cmd))
+                if handler is not None and self.state == READY:
+                    self.message = ""
+                    self.index += 1
+                    handler(cmd)
+                else:
+                    self.execute(cmd)
                 after(cmd)
-            cmd = nxt
-        self._last = cmd
-        self.execute(cmd, last=True)
-        if after is not None:
-            after(cmd)
-        self.fresh()
+                cmd = nxt
+        except RecursionError:
+            raise EvaluationError(
+                f"{cmd.name}: objects nested too deeply to simulate", line=cmd.line
+            ) from None
+        except EvaluationError as err:
+            if err.line is None:
+                err.line = cmd.line
+            raise
+        return cmd
 
     def execute(self, cmd: Command, *, last: bool = False) -> None:
         """Execute one command (``last``: it is the last command of the program)."""
@@ -516,10 +578,77 @@ class Simulator:
 
     # ================================================================ motion
     def _move_one(self, cmd: MoveTo | MoveStraightTo) -> None:
-        self._move(cmd, (cmd.pose,))
+        pose = cmd.pose
+        if not self._plain_move((pose,)):
+            self._move(cmd, (pose,))
 
     def _move_through(self, cmd: MoveThroughTo) -> None:
-        self._move(cmd, cmd.poses)
+        if not self._plain_move(cmd.poses):
+            self._move(cmd, cmd.poses)
+
+    def _plain_move(self, poses: tuple[Pose, ...]) -> bool:
+        """The usual move, as _move does it, in fewer steps; False (nothing done) otherwise.
+
+        Usual: a gripper on the robot, a speed that is not zero, the NIST timing, and the
+        controlled point's axes and those of every pose exactly Z 0,0,-1 and X 1,0,0 (so no
+        leg turns the gripper, the quill moves as the controlled point does, and every leg
+        takes its distance over the speed).
+        """
+        speed = self.speed
+        w = self.world
+        name = w.robot_effector
+        if (
+            not poses
+            or speed == 0.0
+            or not name
+            or self.timing != "nist"
+            or self.now_z != _DOWN
+            or self.now_x != _X
+        ):
+            return False
+        for pose in poses:
+            if pose.z_axis != _DOWN or pose.x_axis != _X:
+                return False
+        effector = w.things.get(name)
+        if effector is None:
+            return False
+        factor = self.length_factor
+        sqrt = math.sqrt
+        a = self.now
+        total_dist = 0.0
+        total_time = 0.0
+        for pose in poses:
+            b = pose.point
+            if factor != 1.0:
+                b = (b[0] * factor, b[1] * factor, b[2] * factor)
+            dx, dy, dz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+            dist = sqrt(dx * dx + dy * dy + dz * dz)
+            q_time = dist / speed
+            total_dist += dist
+            total_time += q_time if q_time > 0.0 else 0.0
+            a = b
+        self.distance += total_dist
+        self.time += total_time
+        last = poses[-1]
+        ax, az = last.x_axis, last.z_axis
+        self.now, self.now_x, self.now_z = a, ax, az
+        rel_x, rel_z = self._rel_axes
+        if ax is not rel_x or az is not rel_z:
+            self._set_effector_axes(effector, ax, az)
+        self.robot_dirty = True  # the quill's pose follows in _refresh_robot
+        self.action += 1
+        return True
+
+    def _set_effector_axes(self, effector: Thing, ax: Vec3, az: Vec3) -> None:
+        """The gripper's pose relative to the quill: the commanded axes in the frame of the
+        robot, whose axes are the init file's (usually Z 0,0,-1, X 1,0,0)."""
+        if self._arm_down:
+            effector.rel = _new_frame(
+                Frame, (_ORIGIN, (ax[0], -ax[1], -ax[2]), (az[0], -az[1], -az[2]))
+            )
+        else:
+            effector.rel = self._in_robot_frame(ax, az)
+        self._rel_axes = (ax, az)
 
     def _target(self, cmd: Command, pose: Pose) -> tuple[Vec3, Vec3, Vec3]:
         """The commanded pose in millimeters with unit axes."""
@@ -610,15 +739,7 @@ class Simulator:
         if effector is not None:
             rel_x, rel_z = self._rel_axes
             if ax is not rel_x or az is not rel_z:
-                # the gripper's pose relative to the quill: the commanded axes in the frame of
-                # the robot, whose axes are the init file's (usually Z 0,0,-1, X 1,0,0)
-                if self._arm_down:
-                    effector.rel = _new_frame(
-                        Frame, (_ORIGIN, (ax[0], -ax[1], -ax[2]), (az[0], -az[1], -az[2]))
-                    )
-                else:
-                    effector.rel = self._in_robot_frame(ax, az)
-                self._rel_axes = (ax, az)
+                self._set_effector_axes(effector, ax, az)
         self.robot_dirty = True  # the quill's pose follows in _refresh_robot
         if errors:
             self.motion_errors += 1
@@ -698,7 +819,8 @@ class Simulator:
 
     def _close_gripper(self, cmd: Command) -> None:
         # no fresh(): the gripper is open, so the robot carries nothing that could be gripped
-        effector = self._effector()
+        w = self.world
+        effector = w.things.get(w.robot_effector) if w.robot_effector else None
         if effector is None:
             self.message = "Error: cannot close gripper when robot holds no end effector"
             self.gripper_errors += 1
@@ -727,7 +849,8 @@ class Simulator:
             sku = tray.sku if tray is not None else None
         else:
             sku = solid.sku
-        if not w.can_handle(gripper.name, sku):
+        info = w.skus.get(sku) if sku is not None else None
+        if info is None or gripper.name not in info.end_effectors:  # World.can_handle
             return
         if self.robot_dirty:  # the gripper's axes in the workstation, without the full update
             robot = w.things[w.robot].rel
@@ -751,7 +874,7 @@ class Simulator:
             return
         height = 0.0
         if solid.kind == "Part":
-            box = w.sku_box(solid)
+            box = info.shape  # World.sku_box: sku is the part's own
             if box is None:
                 raise EvaluationError("cannot handle a part without a boxy shape", name=solid.name)
             height = box.height
@@ -777,15 +900,23 @@ class Simulator:
         for thing, box in w.grip_candidates():
             pose = thing.world
             p = pose.point
-            if abs(x - p[0]) > 1.0 or abs(y - p[1]) > 1.0 or not is_up(pose.z_axis):
+            d = x - p[0]
+            if d > 1.0 or d < -1.0:  # abs(d) > 1.0
                 continue
-            kind = thing.kind
-            if kind == "Part":
+            d = y - p[1]
+            if d > 1.0 or d < -1.0:
+                continue
+            up = pose.z_axis
+            if not (
+                abs(up[0]) <= TINYVAL and abs(up[1]) <= TINYVAL and abs(up[2] - 1.0) <= TINYVAL
+            ):
+                continue
+            if thing.kind == "Part":
                 if box.has_top and abs(p[2] + box.height - z) < tol:
                     return thing
             elif not box.has_top and abs(p[2] - z) < tol:
                 parent = w.things[thing.ref]
-                composite = "PartsTrayWithParts" if kind == "PartsTray" else "Kit"
+                composite = "PartsTrayWithParts" if thing.kind == "PartsTray" else "Kit"
                 return parent if parent.kind == composite else thing
         return None
 
@@ -826,8 +957,10 @@ class Simulator:
         w.remove(supply.name)
 
     def _open_gripper(self, cmd: Command) -> None:
-        self.fresh()
-        effector = self._effector()
+        if self.robot_dirty:  # fresh()
+            self._refresh_robot()
+        w = self.world
+        effector = w.things.get(w.robot_effector) if w.robot_effector else None
         if effector is None:
             self.message = "Error: cannot open gripper when robot holds no end effector"
             self.gripper_errors += 1
@@ -894,7 +1027,7 @@ class Simulator:
         x, y, z = solid.world.point
         tol = self.tolerance
         # never the released object, what it contains or anything else the robot carries
-        carried = self._subtree(w.robot)
+        carried: set[str] | None = None  # (found when first needed)
         # documented mode: a kit or kit tray may rest on the rim of a kit tray (kits in layers)
         stacking = not self.compat and solid.kind in ("Kit", "KitTray")
         found: Thing | None = None
@@ -913,6 +1046,8 @@ class Simulator:
                 if not (stacking and test.kind == "KitTray" and abs(p[2] + box.height - z) <= tol):
                     continue
                 level = box.height
+            if carried is None:
+                carried = self._subtree(w.robot)
             if test.name in carried:
                 continue
             up = pose.z_axis

@@ -280,10 +280,20 @@ class World:
 
     def update_subtree(self, name: str, parent_world: Frame) -> None:
         """Recompute ``world`` of ``name`` and everything located relative to it."""
-        thing = self.things[name]
-        thing.world = compose(parent_world, thing.rel)
-        for child in thing.children:
-            self.update_subtree(child, thing.world)
+        things = self.things
+        thing = things[name]
+        world = thing.world = compose(parent_world, thing.rel)
+        children = thing.children
+        if not children:
+            return
+        # each object after its reference object (however deep the nesting)
+        stack = [(child, world) for child in reversed(children)]
+        while stack:
+            child_name, above = stack.pop()
+            child = things[child_name]
+            world = child.world = compose(above, child.rel)
+            if child.children:
+                stack.extend([(c, world) for c in reversed(child.children)])
 
     # ------------------------------------------------------------------ structure
     def sorted_things(self) -> list[Thing]:

@@ -225,3 +225,41 @@ def test_number_characters_that_are_no_number_are_unreadable(compat: bool, numbe
     # is Dwell(1.2)); "nan" and "inf" are no number in either grammar
     unreadable = not compat or number in (".", "+-1", "nan", "inf")
     assert (program[1].name == "Unreadable") == unreadable
+
+
+@pytest.mark.parametrize("compat", [False, True])
+@pytest.mark.parametrize(
+    ("tight", "loose", "point", "z_axis", "x_axis"),
+    [
+        # NIST's usual axes, written as in commands1
+        ("MoveTo({{1,2,3}, {0,0,-1}, {1,0,0}})", "MoveTo( {{1,2,3},{0,0,-1},{1,0,0}} )",
+         (1.0, 2.0, 3.0), (0.0, 0.0, -1.0), (1.0, 0.0, 0.0)),
+        # other axes, and the usual ones without the space
+        ("MoveStraightTo({{-1.5,0,2e3}, {0,0,1}, {0,1,0}})",
+         "MoveStraightTo( { {-1.5, 0, 2e3}, {0, 0, 1}, {0, 1, 0} } )",
+         (-1.5, 0.0, 2000.0), (0.0, 0.0, 1.0), (0.0, 1.0, 0.0)),
+        ("MoveTo({{.5,+1,-0}, {0,0,-1},{1,0,0}})", "MoveTo({ {.5,+1,-0} , {0,0,-1},{1,0,0}})",
+         (0.5, 1.0, -0.0), (0.0, 0.0, -1.0), (1.0, 0.0, 0.0)),
+    ],
+)  # fmt: skip
+def test_whole_line_pattern_and_full_grammar_read_poses_the_same(
+    compat: bool, tight: str, loose: str, point: tuple, z_axis: tuple, x_axis: tuple
+) -> None:
+    # the first line of each pair takes the whole-line fast pattern, the second the full grammar
+    a = parse_text_crcl(tight + "\n" + tight + "\n", compat=compat).commands
+    b = parse_text_crcl(loose + "\n", compat=compat).commands
+    assert a[0] == a[1] == b[0]
+    assert [c.line for c in a] == [1, 2]
+    pose = a[0].pose  # type: ignore[attr-defined]
+    assert (pose.point, pose.z_axis, pose.x_axis) == (point, z_axis, x_axis)
+    assert str(pose.point[2]) == str(point[2])  # the sign of a zero is kept
+
+
+@pytest.mark.parametrize("compat", [False, True])
+def test_an_unreadable_line_keeps_its_own_text(compat: bool) -> None:
+    # lines that differ only in white space are different lines: each is reported as written
+    text = "InitCanon()\nDwell(x)\n  Dwell(x)\nDwell(x)  \nDwell(x)\n"
+    program = parse_text_crcl(text, compat=compat).commands
+    unreadable = [c for c in program if isinstance(c, Unreadable)]
+    assert [c.text for c in unreadable] == ["Dwell(x)", "  Dwell(x)", "Dwell(x)  ", "Dwell(x)"]
+    assert [c.line for c in unreadable] == [2, 3, 4, 5]

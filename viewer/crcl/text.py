@@ -106,7 +106,6 @@ _F_THROUGH = re.compile(
     rf"\s*MoveThroughTo\s*\(\s*\{{\s*({_F_NOCAP_POSE}(?:\s*,\s*{_F_NOCAP_POSE})*)\s*\}}"
     rf"\s*,\s*([-+]?[0-9]+)\s*\)\s*\Z"
 )
-_F_POSE_RE = re.compile(_FPOSE)
 
 _new = object.__new__
 _set_line: Callable[[object, int], None] = vars(Command)["line"].__set__
@@ -122,6 +121,41 @@ def _fast_pose(groups: tuple[str | Any, ...]) -> Pose:
     _set_point(pose, v[0:3])
     _set_z(pose, v[3:6])
     _set_x(pose, v[6:9])
+    return pose
+
+
+# The axes of a pose, as written (``{0,0,-1}, {1,0,0}``), are nearly always the same few: their
+# values are remembered by text (a bounded table), so most poses convert only their point.
+# Poses read from the same text share the axis tuples (equal values, one object).
+_AXES_LIMIT = 256
+_F_AXES_FIELDS = re.compile(rf"{_FV}, *{_FV}")
+_axes_cache: dict[str, tuple[tuple[float, float, float], tuple[float, float, float]]] = {}
+
+
+def _axes(text: str) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """The Z and X axes of ``text`` (two vectors of number fields, as _F_AXES matched it);
+    raises ValueError for a field that is no number."""
+    found = _axes_cache.get(text)
+    if found is not None:
+        return found
+    m = _F_AXES_FIELDS.fullmatch(text)
+    if m is None:  # cannot happen for text that _F_AXES matched
+        raise ValueError(text)
+    v = tuple(map(float, m.groups()))
+    found = ((v[0], v[1], v[2]), (v[3], v[4], v[5]))
+    if len(_axes_cache) >= _AXES_LIMIT:
+        _axes_cache.clear()
+    _axes_cache[text] = found
+    return found
+
+
+def _point_axes_pose(x: str, y: str, z: str, axes: str) -> Pose:
+    """The pose of three point fields and the text of its axes (ValueError: no number)."""
+    zx = _axes_cache.get(axes) or _axes(axes)
+    pose = _new(Pose)
+    _set_point(pose, (float(x), float(y), float(z)))
+    _set_z(pose, zx[0])
+    _set_x(pose, zx[1])
     return pose
 
 
@@ -286,6 +320,83 @@ _FLOAT_ARG: dict[str, Callable[..., Command]] = {
 _EXACT = {f"{name}()": cls for name, cls in _NOARG.items()}
 _NOARG_NAMES = frozenset(_NOARG)
 
+# --------------------------------------------------------------------- whole-line fast pattern
+# One pattern for a whole line of the usual layout (the command name at the start of the line,
+# the narrow argument forms of the fast paths above, white space only at the end), with one
+# alternative per command name: the index of the last group it matched (``lastindex``) says
+# which, and _LINE_KINDS gives what to build. Both grammars read these lines the same way; a
+# line it does not match (or whose number fields are no numbers) takes the paths above.
+_FN0 = r"[-+.0-9eE]+"
+_F_AXES = rf"\{{{_FN0},{_FN0},{_FN0}\}}, *\{{{_FN0},{_FN0},{_FN0}\}}"
+#: a pose with its point's three number fields and the text of its axes captured
+_F_POSE4 = rf"\{{\{{{_FN},{_FN},{_FN}\}}, *({_F_AXES})\}}"
+_F_POSE4_RE = re.compile(_F_POSE4)
+_F_POSE4_AT = re.compile(rf"\s*{_F_POSE4}\s*")
+
+_POSE_LINE, _FLOAT_LINE, _STRING_LINE, _NOARG_LINE, _INT_LINE = range(5)
+_USUAL_AXES = "{0,0,-1}, {1,0,0}"
+
+
+def _line_pattern() -> tuple[re.Pattern[str], tuple[tuple[int, Any], ...]]:
+    """The whole-line pattern, and for each group index (``lastindex``) the form of its
+    alternative and what the form builds (a command class and its pose setter, or a maker)."""
+    parts: list[str] = []
+    kinds: list[tuple[int, Any]] = [(-1, None)]
+
+    def alternative(pattern: str, groups: int, form: int, what: object) -> None:
+        parts.append(pattern)
+        kinds.extend([(-1, None)] * (groups - 1))
+        kinds.append((form, what))
+
+    for name, cls in (("MoveTo", MoveTo), ("MoveStraightTo", MoveStraightTo)):
+        set_pose = vars(cls)["pose"].__set__
+        # NIST's usual axes written as in commands1 (gripper pointing down) first: their values
+        # are known, so only the point is captured
+        usual = rf"\{{\{{{_FN},{_FN},{_FN}\}}, {re.escape(_USUAL_AXES)}\}}"
+        alternative(rf"{name}\({usual}\)", 3, _POSE_LINE, (cls, set_pose, _axes(_USUAL_AXES)))
+        alternative(rf"{name}\({_F_POSE4}\)", 4, _POSE_LINE, (cls, set_pose, None))
+    for name, make in _FAST_FLOAT_KINDS.items():
+        alternative(rf"{name}\(([-+.0-9eE]+)\)", 1, _FLOAT_LINE, make)
+    alternative(r'Message\("([^"]+)"\)', 1, _STRING_LINE, _MAKE[Message])
+    for name, noarg in _NOARG.items():
+        alternative(rf"({name})\(\)", 1, _NOARG_LINE, _MAKE[noarg])
+    alternative(r"EndCanon\(([-+]?[0-9]+)\)", 1, _INT_LINE, _MAKE[EndCanon])
+    return re.compile("(?:" + "|".join(parts) + r")\s*"), tuple(kinds)
+
+
+_LINE, _LINE_TABLE = _line_pattern()
+
+
+def _line_command(m: re.Match[str], number: int) -> Command | None:
+    """The command of a line ``_LINE`` matched, or None if a number field is no number."""
+    k = m.lastindex or 0
+    form, what = _LINE_TABLE[k]
+    try:
+        if form == _POSE_LINE:
+            cls, set_pose, zx = what
+            if zx is None:
+                x, y, z, axes = m.group(k - 3, k - 2, k - 1, k)
+                zx = _axes_cache.get(axes) or _axes(axes)
+            else:
+                x, y, z = m.group(k - 2, k - 1, k)
+            pose = _new(Pose)
+            _set_point(pose, (float(x), float(y), float(z)))
+            _set_z(pose, zx[0])
+            _set_x(pose, zx[1])
+            cmd = _new(cls)
+            set_pose(cmd, pose)
+            _set_line(cmd, number)
+            return cmd
+        if form == _FLOAT_LINE:
+            return what(number, float(m.group(k)))
+    except ValueError:
+        return None
+    if form == _STRING_LINE:
+        return what(number, m.group(k))
+    if form == _NOARG_LINE:
+        return what(number)
+    return what(number, int(m.group(k)))
+
 
 class _Lines:
     """Numbered lines: the reader takes them from ``source`` and counts them in ``number``."""
@@ -365,7 +476,7 @@ def _strict_through(text: str, number: int) -> Command:
     m = _F_THROUGH.match(text)
     if m is not None:
         try:
-            poses = tuple(map(_fast_pose, _F_POSE_RE.findall(m.group(1))))
+            poses = tuple([_point_axes_pose(*p) for p in _F_POSE4_RE.findall(m.group(1))])
         except ValueError:
             pass
         else:
@@ -397,8 +508,9 @@ def _iter_strict(source: Iterable[str]) -> Iterator[Command]:
     clones = _CLONE
     exact = _EXACT
     fast = _fast_command
-    moves = _MOVES
-    pose_arg = _F_POSE_ARG.match
+    line_match = _LINE.fullmatch
+    table = _LINE_TABLE
+    axes_get = _axes_cache.get
     new, set_point, set_z, set_x, set_line = _new, _set_point, _set_z, _set_x, _set_line
     number = hits = resting = 0  # resting: lines still to read without the cache
     parts: list[str] | None = None  # the lines of an unfinished MoveThroughTo
@@ -418,56 +530,64 @@ def _iter_strict(source: Iterable[str]) -> Iterator[Command]:
                 continue
             yield _finish_through(parts, first, cache)  # this line is not part of it
             parts = None
-        stripped = raw.strip()
         if resting:
             resting -= 1
         else:
-            hit = get(stripped)
+            hit = get(raw)
             if hit is not None:
                 hits += 1
                 yield hit[0](hit[1], number)
                 continue
-        if not stripped:
-            continue
-        cls = exact.get(stripped)
-        if cls is not None:
-            yield _MAKE[cls](number)
-            continue
-        if stripped[0] == "M" and stripped.startswith("MoveThroughTo"):
-            body = raw.rstrip("\r\n")
-            depth = body.count("(") - body.count(")")
-            if depth > 0:
-                parts, first = [body], number
-                continue
         cmd: Command | None = None
-        at = stripped.find("(")
-        move = moves.get(stripped[:at])
-        if move is not None:  # the most frequent command, read here without further calls
-            m = pose_arg(stripped, at)
-            if m is not None:
+        m = line_match(raw)
+        if m is not None:
+            k = m.lastindex or 0
+            form, what = table[k]
+            if form == _POSE_LINE:  # the most frequent command, read here without further calls
+                cls, set_pose, zx = what
                 try:
-                    v = tuple(map(float, m.groups()))
+                    if zx is None:
+                        x, y, z, axes = m.group(k - 3, k - 2, k - 1, k)
+                        zx = axes_get(axes) or _axes(axes)
+                    else:
+                        x, y, z = m.group(k - 2, k - 1, k)
+                    point = (float(x), float(y), float(z))
                 except ValueError:  # number characters that are no number: the full path
                     pass
                 else:
                     pose = new(Pose)
-                    set_point(pose, v[0:3])
-                    set_z(pose, v[3:6])
-                    set_x(pose, v[6:9])
-                    cmd = new(move[0])
-                    move[1](cmd, pose)
+                    set_point(pose, point)
+                    set_z(pose, zx[0])
+                    set_x(pose, zx[1])
+                    cmd = new(cls)
+                    set_pose(cmd, pose)
                     set_line(cmd, number)
-        else:
-            cmd = fast(stripped, number, False)
+            else:
+                cmd = _line_command(m, number)
         if cmd is None:
-            cmd = _strict_command(raw.rstrip("\r\n"), number)
+            stripped = raw.strip()
+            if not stripped:
+                continue
+            noarg = exact.get(stripped)
+            if noarg is not None:
+                cmd = _MAKE[noarg](number)
+            else:
+                if stripped[0] == "M" and stripped.startswith("MoveThroughTo"):
+                    body = raw.rstrip("\r\n")
+                    depth = body.count("(") - body.count(")")
+                    if depth > 0:
+                        parts, first = [body], number
+                        continue
+                cmd = fast(stripped, number, False)
+                if cmd is None:
+                    cmd = _strict_command(raw.rstrip("\r\n"), number)
         if not resting:
             if len(cache) >= _CACHE_LIMIT:
                 cache.clear()
                 if hits < _CACHE_LIMIT // 8:  # lines hardly repeat: rest the cache a while
                     resting = _CACHE_REST
                 hits = 0
-            cache[stripped] = (clones[type(cmd)], cmd)
+            cache[raw] = (clones[type(cmd)], cmd)
         yield cmd
     if parts is not None:
         yield _finish_through(parts, first, cache)
@@ -558,11 +678,11 @@ def _pose_at(line: str, at: int, cache: _PoseCache) -> tuple[Pose, int] | None:
     found = cache.get(key, False)
     if found is not False:
         return found  # type: ignore[return-value]
-    m = _F_POSE_AT.match(line, at)
+    m = _F_POSE4_AT.match(line, at)
     found = None
     if m is not None:
         try:
-            found = (_fast_pose(m.groups()), m.end())
+            found = (_point_axes_pose(*m.groups()), m.end())
         except ValueError:
             m = None
     if m is None:
@@ -574,36 +694,36 @@ def _pose_at(line: str, at: int, cache: _PoseCache) -> tuple[Pose, int] | None:
     return found
 
 
+def _bad_through(consumed: list[str], reason: str, number: int) -> Unreadable:
+    return Unreadable("\n".join(consumed), reason, line=number)
+
+
 def _compat_through(first: str, at: int, number: int, lines: _Lines, cache: _PoseCache) -> Command:
     """``readMoveThroughTo``: one pose per line, each line but the last ending in a comma."""
     consumed = [first.rstrip("\r\n")]
-
-    def bad(reason: str) -> Unreadable:
-        return Unreadable("\n".join(consumed), reason, line=number)
-
     found = _pose_at(first, at, cache)
     if found is None:
-        return bad("MoveThroughTo: first pose unreadable")
+        return _bad_through(consumed, "MoveThroughTo: first pose unreadable", number)
     poses = [found[0]]
     line, here = first, found[1]
     while here < len(line) and line[here] == ",":
         if line[here + 1 : here + 2] not in ("\n", "\r"):
-            return bad("a newline must follow the comma after each pose")
+            return _bad_through(consumed, "a newline must follow the comma after each pose", number)
         nxt = lines.next()
         if nxt is None:
-            return bad("premature end of file in MoveThroughTo")
+            return _bad_through(consumed, "premature end of file in MoveThroughTo", number)
         consumed.append(nxt.rstrip("\r\n"))
         found = _pose_at(nxt, 0, cache)
         if found is None:
-            return bad("MoveThroughTo: pose unreadable")
+            return _bad_through(consumed, "MoveThroughTo: pose unreadable", number)
         poses.append(found[0])
         line, here = nxt, found[1]
     end = _C_THROUGH_END.match(line, here)
     if end is None:
-        return bad("bad end of MoveThroughTo command")
+        return _bad_through(consumed, "bad end of MoveThroughTo command", number)
     if int(end.group(1)) != len(poses):
-        return bad("bad pose count in MoveThroughTo command")
-    return MoveThroughTo(tuple(poses), line=number)
+        return _bad_through(consumed, "bad pose count in MoveThroughTo command", number)
+    return _MAKE_THROUGH(number, tuple(poses))
 
 
 def _iter_compat(lines: _Lines) -> Iterator[Command]:
@@ -613,8 +733,10 @@ def _iter_compat(lines: _Lines) -> Iterator[Command]:
     fast = _fast_command
     poses: _PoseCache = {}
     source = lines.source
-    moves = _MOVES
-    pose_arg = _F_POSE_ARG.match
+    line_match = _LINE.fullmatch
+    table = _LINE_TABLE
+    axes_get = _axes_cache.get
+    through_start = _C_THROUGH_START.match
     new, set_point, set_z, set_x, set_line = _new, _set_point, _set_z, _set_x, _set_line
     hits = resting = 0
     for raw in source:
@@ -631,31 +753,40 @@ def _iter_compat(lines: _Lines) -> Iterator[Command]:
                 yield hit[0](hit[1], lines.number)
                 continue
         number = lines.number
-        if body[0] != "M" or not body.startswith("MoveThroughTo"):
-            cmd: Command | None = None
-            at = body.find("(")
-            move = moves.get(body[:at])
-            if move is not None:  # as in _iter_strict
-                m = pose_arg(body, at)
-                if m is not None:
-                    try:
-                        v = tuple(map(float, m.groups()))
-                    except ValueError:
-                        pass
+        cmd: Command | None = None
+        m = line_match(body)
+        if m is not None:  # as in _iter_strict
+            k = m.lastindex or 0
+            form, what = table[k]
+            if form == _POSE_LINE:
+                cls, set_pose, zx = what
+                try:
+                    if zx is None:
+                        x, y, z, axes = m.group(k - 3, k - 2, k - 1, k)
+                        zx = axes_get(axes) or _axes(axes)
                     else:
-                        pose = new(Pose)
-                        set_point(pose, v[0:3])
-                        set_z(pose, v[3:6])
-                        set_x(pose, v[6:9])
-                        cmd = new(move[0])
-                        move[1](cmd, pose)
-                        set_line(cmd, number)
+                        x, y, z = m.group(k - 2, k - 1, k)
+                    point = (float(x), float(y), float(z))
+                except ValueError:
+                    pass
+                else:
+                    pose = new(Pose)
+                    set_point(pose, point)
+                    set_z(pose, zx[0])
+                    set_x(pose, zx[1])
+                    cmd = new(cls)
+                    set_pose(cmd, pose)
+                    set_line(cmd, number)
             else:
-                cmd = fast(body, number, True)
-            if cmd is None:
-                cmd = _compat_line(raw if raw.endswith("\n") else raw + "\n", number, lines, poses)
-        else:
-            cmd = _compat_line(raw if raw.endswith("\n") else raw + "\n", number, lines, poses)
+                cmd = _line_command(m, number)
+        if cmd is None:
+            text = raw if raw.endswith("\n") else raw + "\n"
+            if body[0] != "M" or not body.startswith("MoveThroughTo"):
+                cmd = fast(body, number, True) or _compat_line(text, number, lines, poses)
+            elif (start := through_start(text)) is not None:  # as _compat_line would read it
+                cmd = _compat_through(text, start.end(), number, lines, poses)
+            else:
+                cmd = _compat_line(text, number, lines, poses)
         if lines.number == number and not resting:  # one line: the same text reads the same
             if len(cache) >= _CACHE_LIMIT:
                 cache.clear()
