@@ -606,9 +606,6 @@ class Simulator:
             or self.now_x != _X
         ):
             return False
-        for pose in poses:
-            if pose.z_axis != _DOWN or pose.x_axis != _X:
-                return False
         effector = w.things.get(name)
         if effector is None:
             return False
@@ -617,7 +614,9 @@ class Simulator:
         a = self.now
         total_dist = 0.0
         total_time = 0.0
-        for pose in poses:
+        for pose in poses:  # (only local values change before every pose is known usual)
+            if pose.z_axis != _DOWN or pose.x_axis != _X:
+                return False
             b = pose.point
             if factor != 1.0:
                 b = (b[0] * factor, b[1] * factor, b[2] * factor)
@@ -1027,7 +1026,8 @@ class Simulator:
         x, y, z = solid.world.point
         tol = self.tolerance
         # never the released object, what it contains or anything else the robot carries
-        carried: set[str] | None = None  # (found when first needed)
+        things = w.things
+        robot, top = w.robot, w.name
         # documented mode: a kit or kit tray may rest on the rim of a kit tray (kits in layers)
         stacking = not self.compat and solid.kind in ("Kit", "KitTray")
         found: Thing | None = None
@@ -1046,9 +1046,11 @@ class Simulator:
                 if not (stacking and test.kind == "KitTray" and abs(p[2] + box.height - z) <= tol):
                     continue
                 level = box.height
-            if carried is None:
-                carried = self._subtree(w.robot)
-            if test.name in carried:
+            # carried: located relative to the robot, directly or not (in its subtree)
+            above: Thing | None = test
+            while above is not None and above.name != robot and above.name != top:
+                above = things.get(above.ref)
+            if above is not None and above.name == robot:
                 continue
             up = pose.z_axis
             if abs(up[0]) > TINYVAL or abs(up[1]) > TINYVAL or abs(up[2] - 1.0) > TINYVAL:
@@ -1070,18 +1072,6 @@ class Simulator:
             ):
                 found, offsets = test, (x_off, y_off, level)
         return (found, offsets) if found is not None else None
-
-    def _subtree(self, name: str) -> set[str]:
-        """``name`` and every object located relative to it, directly or not."""
-        things = self.world.things
-        seen = {name}
-        stack = [name]
-        while stack:
-            for child in things[stack.pop()].children:
-                if child not in seen:
-                    seen.add(child)
-                    stack.append(child)
-        return seen
 
     def _create_kit(self, part: Thing, tray: Thing, parent: Thing) -> None:
         """A part was put into a kit tray that is not in a kit: the goal's kit comes to be."""
