@@ -1032,7 +1032,7 @@ class Simulator:
         stacking = not self.compat and solid.kind in ("Kit", "KitTray")
         found: Thing | None = None
         offsets: Vec3 = (0.0, 0.0, 0.0)
-        for test, box, height, reach in w.surface_candidates():
+        for test, box, height, reach in w.surfaces_near(x, y):
             pose = test.world
             p = pose.point
             vi = x - p[0]

@@ -54,6 +54,13 @@ MOVABLE = frozenset(
         "LargeContainer",
     )
 )
+#: World.surfaces_near: how far (mm, in X and in Y) the points asked about may be from the point
+#: its list was made for, how many objects may have moved before the list is made anew, and the
+#: coordinates (mm) beyond which it takes every candidate (where rounding could matter)
+NEAR_MARGIN = 50.0
+NEAR_MOVED_LIMIT = 8
+NEAR_LIMIT = 1e9
+
 #: kinds that are not made of other solid objects ("basic" goal objects)
 BASIC = frozenset(("Part", "KitTray", "PartsTray", "LargeContainer"))
 
@@ -260,6 +267,11 @@ class World:
         self._sorted: list[Thing] | None = None
         self._grip: list[tuple[Thing, Box]] | None = None
         self._surfaces: list[tuple[Thing, Box, float, float]] | None = None
+        self._surface_index: dict[str, int] = {}
+        # surface candidates near a point (see surfaces_near), and the objects whose workstation
+        # pose has changed since that list was made
+        self._near: tuple[float, float, list[int]] | None = None
+        self._moved: set[str] = set()
 
     # ------------------------------------------------------------------ poses
     def chain_pose(self, name: str) -> Frame:
@@ -281,8 +293,10 @@ class World:
     def update_subtree(self, name: str, parent_world: Frame) -> None:
         """Recompute ``world`` of ``name`` and everything located relative to it."""
         things = self.things
+        moved = self._moved
         thing = things[name]
         world = thing.world = compose(parent_world, thing.rel)
+        moved.add(name)
         children = thing.children
         if not children:
             return
@@ -292,6 +306,7 @@ class World:
             child_name, above = stack.pop()
             child = things[child_name]
             world = child.world = compose(above, child.rel)
+            moved.add(child_name)
             if child.children:
                 stack.extend([(c, world) for c in reversed(child.children)])
 
@@ -335,17 +350,59 @@ class World:
                         self._surfaces.append((t, box, box.height, reach))
                 elif not box.has_top:
                     self._surfaces.append((t, box, 0.0, reach))
+            self._surface_index = {c[0].name: i for i, c in enumerate(self._surfaces)}
+            self._near = None
         return self._surfaces
+
+    def surfaces_near(self, x: float, y: float) -> list[tuple[Thing, Box, float, float]]:
+        """The surface candidates (in name order) that may reach the point (x, y): all those
+        whose rectangle's reach, in X and in Y, includes it, and possibly others.
+
+        The list is made for a point and kept while the points asked about stay within
+        NEAR_MARGIN of it in X and Y; the candidates that have moved since (whose workstation
+        pose update_subtree has changed) are added to it. A candidate at a position too large
+        or not finite is always in the list, as is every candidate for such a point.
+        """
+        candidates = self.surface_candidates()
+        if not (-NEAR_LIMIT < x < NEAR_LIMIT and -NEAR_LIMIT < y < NEAR_LIMIT):
+            return candidates
+        near = self._near
+        moved = self._moved
+        if (
+            near is None
+            or len(moved) > NEAR_MOVED_LIMIT
+            or abs(x - near[0]) > NEAR_MARGIN
+            or abs(y - near[1]) > NEAR_MARGIN
+        ):
+            moved.clear()
+            wide = 2.0 * NEAR_MARGIN
+            keep = []
+            for i, (test, _box, _height, reach) in enumerate(candidates):
+                p = test.world.point
+                if not (
+                    -NEAR_LIMIT < p[0] < NEAR_LIMIT
+                    and -NEAR_LIMIT < p[1] < NEAR_LIMIT
+                    and reach < NEAR_LIMIT
+                ) or (abs(x - p[0]) <= reach + wide and abs(y - p[1]) <= reach + wide):
+                    keep.append(i)
+            near = self._near = (x, y, keep)
+        indices = near[2]
+        if moved:
+            at = self._surface_index
+            extra = [at[n] for n in moved if n in at]
+            if extra:
+                indices = sorted(set(indices).union(extra))
+        return [candidates[i] for i in indices]
 
     def add(self, thing: Thing) -> None:
         """Bring an object into existence (a kit)."""
         self.things[thing.name] = thing
-        self._sorted = self._grip = self._surfaces = None
+        self._sorted = self._grip = self._surfaces = self._near = None
 
     def remove(self, name: str) -> None:
         """Take an object out of existence (an emptied parts tray with parts)."""
         del self.things[name]
-        self._sorted = self._grip = self._surfaces = None
+        self._sorted = self._grip = self._surfaces = self._near = None
 
     def reparent(self, name: str, new_ref: str) -> None:
         """Change the reference object of ``name`` (its ``rel`` is set by the caller)."""
