@@ -1,0 +1,205 @@
+"""The interpreter's programs, byte for byte, on fixed plans: a guard for its speed-ups.
+
+Each case interprets a stored plan (``data/*.plan``: the kitting planner's plans of the
+examples and of a generated workstation with supplies for 1,000 kits, and NIST's commands1
+as plan steps) and compares SHA-256 digests of the CRCL text, the CRCL XML, the warnings and
+the final state with digests recorded from the interpreter as it was before the spatial index
+of obstacles and the incrementally kept children map (``docs/benchmarks.md``, "Interpretation
+at scale"). A program that differs in one digit of one coordinate fails.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Callable
+from functools import cache
+from pathlib import Path
+
+import pytest
+
+from kitpipe.examples import example_path
+from kitpipe.examples.generate import build_workstation, large_spec
+from kitpipe.interpreter import MemoryStore, MotionSettings, interpret_plan
+from kitpipe.interpreter.db_store import DatabaseStore
+from kitpipe.interpreter.state import StateStore
+from kitpipe.ontology import load_goal, load_workstation
+from kitpipe.ontology.goal import Goal, order_goal
+from kitpipe.ontology.workstation import Workstation
+from kitpipe.pddl import PlanStep
+from kitpipe.viewer.crcl import render_crcl_xml, render_text_crcl
+
+HERE = Path(__file__).resolve().parent
+DATA = HERE / "data"
+NIST_PLAN = HERE.parent / "data" / "interpreter" / "a2b1c1_plan.txt"
+NIST_EXAMPLES = HERE.parents[1].parent / "shared" / "reference" / "nist" / "examples"
+
+#: the settings of test_interpret's hand-computed poses: plan order kept, tray at the origin
+AS_PLANNED = MotionSettings(
+    clearance_m=0.05,
+    intermediate_point_tolerance_m=0.01,
+    order_picks=False,
+    kit_tray_near_parts=False,
+)
+
+
+def read_plan(path: Path) -> list[PlanStep]:
+    steps = []
+    for line in path.read_text(encoding="utf-8").splitlines():
+        if line.strip() and not line.startswith(";"):
+            action, *args = line.split()
+            steps.append(PlanStep(action, tuple(args)))
+    return steps
+
+
+@cache
+def nist() -> tuple[Workstation, Goal]:
+    ws = load_workstation(NIST_EXAMPLES / "kittingInstancesInit1.xml")
+    return ws, load_goal(NIST_EXAMPLES / "kittingInstancesGoal1.xml", init=ws)
+
+
+@cache
+def example(name: str) -> tuple[Workstation, Goal]:
+    ws = load_workstation(example_path(name))
+    return ws, load_goal(example_path(name, "goal"), init=ws)
+
+
+@cache
+def generated() -> tuple[Workstation, Goal]:
+    ws = build_workstation(large_spec(kits=1000))
+    return ws, order_goal(ws, {"kit_design_a2b1c1": 10})
+
+
+def digests(
+    ws: Workstation,
+    goal: Goal | None,
+    plan: list[PlanStep],
+    settings: MotionSettings,
+    store: StateStore | None = None,
+) -> dict[str, str]:
+    """Digests of the program (text and XML), its warnings and, in memory, the final state."""
+    memory = MemoryStore(ws) if store is None else None
+    result = interpret_plan(plan, memory or store, workstation=ws, goal=goal, settings=settings)  # type: ignore[arg-type]
+
+    def sha(text: str) -> str:
+        return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+    out = {
+        "text": sha(render_text_crcl(result.program)),
+        "xml": sha(render_crcl_xml(result.program)),
+        "warnings": sha("\n".join(result.warnings)),
+    }
+    if memory is not None:
+        names = sorted({o.name for o in ws.objects} | {k.kit for k in (goal.kits if goal else ())})
+        lines = [f"{n} {memory.location(n)!r}" for n in names if memory.has(n)]
+        out["state"] = sha("\n".join(lines))
+    return out
+
+
+Case = Callable[[], tuple[Workstation, Goal | None, list[PlanStep], MotionSettings]]
+
+CASES: dict[str, Case] = {
+    "nist commands1, as planned": lambda: (*nist(), read_plan(NIST_PLAN), AS_PLANNED),
+    "nist commands1": lambda: (*nist(), read_plan(NIST_PLAN), MotionSettings()),
+    "a2b1c1": lambda: (*example("a2b1c1"), read_plan(DATA / "a2b1c1.plan"), MotionSettings()),
+    "three_designs": lambda: (
+        *example("three_designs"),
+        read_plan(DATA / "three_designs.plan"),
+        MotionSettings(),
+    ),
+    "a2b1c1, no goal": lambda: (
+        example("a2b1c1")[0],
+        None,
+        read_plan(DATA / "a2b1c1.plan"),
+        MotionSettings(),
+    ),
+    "large (100 kits)": lambda: (
+        *example("large"),
+        read_plan(DATA / "large.plan"),
+        MotionSettings(),
+    ),
+    "generated for 1000 kits, 10 kits": lambda: (
+        *generated(),
+        read_plan(DATA / "generated1000_10kits.plan"),
+        MotionSettings(),
+    ),
+    "generated for 1000 kits, 10 kits, as planned": lambda: (
+        *generated(),
+        read_plan(DATA / "generated1000_10kits.plan"),
+        AS_PLANNED,
+    ),
+}
+
+#: recorded from the interpreter before its spatial index (see the module's docstring)
+EXPECTED: dict[str, dict[str, str]] = {
+    "nist commands1, as planned": {
+        "text": "7efa9f50bfdc64d9d8b2f149b5cc81c0001fd8ca5c64fe804d86578e12d792d7",
+        "xml": "173a560c36974fb217e5daa9f114135977a72c06a86f9d75968157e3abcd6792",
+        "warnings": "569915843ac31512dd92cc268faf196dc0718d3d6acee0180fc76d71d966430a",
+        "state": "29ee340943bc44962a203cf1899d86f36a27c535a6c6a10f05680b639c5a594c",
+    },
+    "nist commands1": {
+        "text": "db9074f6e860e70b01b04f7ef8a6e2e05c3177f1eb014915042892e667a18f92",
+        "xml": "82db416207eb75347f04ac56fd5dc2d2e95926abd9c64cf20c072bc49426a445",
+        "warnings": "af2a4a769a2df6a22de8fdc383c80d492258e60f34ecca68d38da36648d00081",
+        "state": "1cf90954a11fa09bb35dba9acb5063bb4f85d7fe8bcac86f6bc2eba6845f23fb",
+    },
+    "a2b1c1": {
+        "text": "db9074f6e860e70b01b04f7ef8a6e2e05c3177f1eb014915042892e667a18f92",
+        "xml": "82db416207eb75347f04ac56fd5dc2d2e95926abd9c64cf20c072bc49426a445",
+        "warnings": "af2a4a769a2df6a22de8fdc383c80d492258e60f34ecca68d38da36648d00081",
+        "state": "1cf90954a11fa09bb35dba9acb5063bb4f85d7fe8bcac86f6bc2eba6845f23fb",
+    },
+    "three_designs": {
+        "text": "6f804798b284f2fe95bae0e66dfa2d5f851a90699b1846ab5885e04761cf2480",
+        "xml": "0b00d9265650be75b6933f9d2643e27847f7179122e768d1f6c15478e84a288e",
+        "warnings": "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855",
+        "state": "b30ff38c301c7d47de601c8572bff32209e1fb1d7f911ecdb502ecfa243f9f39",
+    },
+    "a2b1c1, no goal": {
+        "text": "09b971b32715c7a11f67da5f892aca49d75437afb9d15e9508c034424819c39e",
+        "xml": "2af1c6b0255770ba75fe81add7624bad31156efc5bdd301582999ff69e616935",
+        "warnings": "c0567b2ec6ec3470938c0b912db3b005d1fc3358e8c2f13e9d09a1b077ab40cd",
+        "state": "bcd83f4bfdc23cfafeb0ee0490e6806b8338188868f99bab96cf8dfd2573915b",
+    },
+    "large (100 kits)": {
+        "text": "91e4107940176d4146b1fa9ac807f8b0960bbd3dfda5643a4b056f5b8dc189a6",
+        "xml": "e30a966b3062af7af596cb806d4c065090f9139dac69fe6f85284b9ecdc276e5",
+        "warnings": "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855",
+        "state": "6301146f5e3b828d43afa9c5dc651cbad5ed6653f63a150e6fadfaf216c324c9",
+    },
+    "generated for 1000 kits, 10 kits": {
+        "text": "ef4cf617ad40294d97a6e7b2cd0d049aaff520a8ef0192532f6840a9b6fe87b1",
+        "xml": "e4cfcb5a8775bd79e56abb0301aa1131bb3ce2019fe11990542ec52de74327a1",
+        "warnings": "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855",
+        "state": "31ce376a93dd59cc7aac0b700319ae92825d7aa9f220edb724a0efc7d0f3ce76",
+    },
+    "generated for 1000 kits, 10 kits, as planned": {
+        "text": "c3b4e8a775bcbb7e40c7c13293d979c0be0fca772958484153fad4879197398f",
+        "xml": "af12a47dcbf8ba4c3235d90295f8d08ae4eef5def298878f74e83f55641d2431",
+        "warnings": "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855",
+        "state": "31ce376a93dd59cc7aac0b700319ae92825d7aa9f220edb724a0efc7d0f3ce76",
+    },
+}
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_the_program_is_byte_for_byte_the_recorded_one(name: str) -> None:
+    assert digests(*CASES[name]()) == EXPECTED[name]
+
+
+def test_the_database_store_gives_the_recorded_programs(tmp_path: Path) -> None:
+    from kitpipe.db import PoseDatabase
+
+    ws, goal, plan, settings = CASES["three_designs"]()
+    with PoseDatabase(f"sqlite:///{tmp_path / 'poses.db'}") as db:
+        db.load(ws)
+        got = digests(ws, goal, plan, settings, DatabaseStore(db))
+    want = dict(EXPECTED["three_designs"])
+    del want["state"]
+    assert got == want
+
+
+if __name__ == "__main__":  # print the digests of every case (to record them)
+    import json
+
+    print(json.dumps({name: digests(*case()) for name, case in CASES.items()}, indent=4))
