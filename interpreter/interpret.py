@@ -24,6 +24,8 @@ from typing import Protocol
 from kitpipe.errors import InterpretationError, KitpipeError
 from kitpipe.interpreter.geometry import (
     Box,
+    Excluding,
+    ObstacleIndex,
     bounding_box,
     merge,
     safe_path,
@@ -123,7 +125,7 @@ class _Interpreter:
                 self.shapes[obj.name] = shape
         self.volume = self._work_volume()
         self._boxes: dict[str, Box] | None = None
-        self._sorted_boxes: list[tuple[str, Box]] = []
+        self._index = ObstacleIndex(self._cell_size())
         # goal knowledge: each goal kit's design, tray, slot of each part and place in its box
         self.kit_design: dict[str, str] = {}
         self.kit_tray: dict[str, str] = {}
@@ -135,6 +137,13 @@ class _Interpreter:
                 self.kit_tray[kit.kit] = kit.kit_tray
                 for slot, part in kit.parts:
                     self.part_slot[(kit.kit, part)] = slot
+        # the same, by kit: (place in part_slot, part, slot), in part_slot's order
+        self.kit_parts: dict[str, list[tuple[int, str, str]]] = {}
+        for place, ((kit_name, part_name), slot_name) in enumerate(self.part_slot.items()):
+            self.kit_parts.setdefault(kit_name, []).append((place, part_name, slot_name))
+        self.tray_kits: dict[str, dict[str, None]] = {}  # kit tray -> kits made of it
+        for kit_name, tray_name in self.kit_tray.items():
+            self.tray_kits.setdefault(tray_name, {})[kit_name] = None
         robot = self.ws.robot.name
         effector = self.ws.robot_end_effector
 
@@ -149,6 +158,33 @@ class _Interpreter:
         self.start_effector = effector
 
     # ---- static knowledge --------------------------------------------------------------------
+    def _cell_size(self) -> float:
+        """The obstacle grid's cell: 16 times the median footprint side of the obstacles.
+
+        Larger cells mean fewer squares to visit along a way and more boxes to look at in
+        each; on the workstation generated for 1,000 kits (parts 0.1 m long, parts trays
+        1 m) interpreting 1,000 kits took 25 s with cells of 2 median sides, 16 s with 8,
+        13 s with 16, 12.6 s with 32.
+        """
+        sides = sorted(
+            max(shape.length or 0.0, shape.width or 0.0) for shape in self.shapes.values()
+        )
+        sides = [side for side in sides if side > 0.0]
+        return 16.0 * sides[len(sides) // 2] if sides else self.per_m
+
+    def _set_kit_tray(self, kit: str, tray: str) -> None:
+        old = self.kit_tray.get(kit)
+        if old is not None:
+            self.tray_kits.get(old, {}).pop(kit, None)
+        self.kit_tray[kit] = tray
+        self.tray_kits.setdefault(tray, {})[kit] = None
+
+    def _tray_parts(self, tray: str) -> list[str]:
+        """The goal's parts of the kits of a kit tray, in the goal's order."""
+        entries = [e for kit in self.tray_kits.get(tray, ()) for e in self.kit_parts.get(kit, ())]
+        entries.sort()
+        return [part for _, part, _ in entries]
+
     def _work_volume(self) -> tuple[Vec3, Vec3] | None:
         volume = self.ws.node(self.ws.robot.name).child("WorkVolume")
         if volume is None:
@@ -208,8 +244,8 @@ class _Interpreter:
                 name=name,
             ) from None
 
-    def _obstacles(self, view: StateView, exclude: set[str]) -> list[Box]:
-        """The obstacle boxes, highest first, but those of ``exclude``.
+    def _obstacles(self, view: StateView, exclude: set[str]) -> Excluding:
+        """The obstacle boxes but those of ``exclude``, as an index of where they are.
 
         Boxes are read from the state once and then kept up to date: only what the robot
         carries moves, and its boxes are read again when it is released.
@@ -217,7 +253,7 @@ class _Interpreter:
         if self._boxes is None:
             self._boxes = {}
             self._refresh_boxes(view, list(self.shapes))
-        return [box for name, box in self._sorted_boxes if name not in exclude]
+        return Excluding(self._index, exclude)
 
     def _refresh_boxes(self, view: StateView, names: Sequence[str]) -> None:
         assert self._boxes is not None
@@ -233,10 +269,12 @@ class _Interpreter:
                     continue  # an object without a pose is no obstacle
         for name in wanted:
             if name in poses:
-                self._boxes[name] = bounding_box(poses[name], self.shapes[name])
+                box = bounding_box(poses[name], self.shapes[name])
+                self._boxes[name] = box
+                self._index.put(name, box)
             else:
                 self._boxes.pop(name, None)
-        self._sorted_boxes = sorted(self._boxes.items(), key=lambda item: -item[1].top)
+                self._index.remove(name)
 
     def _carried_names(self) -> set[str]:
         carry = self.robot.carrying
@@ -435,7 +473,7 @@ class _Interpreter:
             return (0.0, 0.0)
         if any(child != tray for child in view.children(table)):
             return (0.0, 0.0)
-        parts = [p for (kit, p) in self.part_slot if self.kit_tray.get(kit) == tray]
+        parts = self._tray_parts(tray)
         try:
             worlds = view.world_poses(parts)
         except KitpipeError:
@@ -457,7 +495,7 @@ class _Interpreter:
         kit, tray = step.args[0], step.args[1]
         design = self.kit_design.get(kit) or self._design_for_tray(step, kit, tray)
         self.kit_design[kit] = design
-        self.kit_tray[kit] = tray
+        self._set_kit_tray(kit, tray)
         self._world(view, step, tray)
         view.create_kit(kit, design=design, tray=tray)
 
@@ -525,7 +563,7 @@ class _Interpreter:
         chosen = next((s for s in slots if s.name == wanted), None)
         if chosen is None:
             # the goal puts another part of the SKU there, or says nothing: first free slot
-            taken = {s for (k, _), s in self.part_slot.items() if k == kit}
+            taken = {s for _, _, s in self.kit_parts.get(kit, ())}
             free = [s for s in slots if s.name not in taken] or slots
             if not free:
                 raise InterpretationError(

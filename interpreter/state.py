@@ -65,37 +65,64 @@ class MemoryStore:
     """The state of a Workstation kept in memory: each object's reference object and pose.
 
     ``transact`` applies a unit of work all or nothing (changes are staged, then committed).
+    Each object's children are kept as the changes are committed, in the order the objects
+    were first recorded (the workstation's document order, then objects made on the way), so
+    that reading them costs what they are, not what the workstation holds.
     """
 
     def __init__(self, ws: Workstation) -> None:
         self.workstation = ws.name
         self._ref: dict[str, str] = {}
         self._pose: dict[str, Pose | None] = {}
+        self._rank: dict[str, int] = {}  # the order objects were recorded in
+        self._next_rank = 0
+        self._kids: dict[str, dict[str, None]] = {}
+        self._sorted_kids: dict[str, tuple[str, ...]] = {}
         for obj in ws.objects:
-            self._ref[obj.name] = obj.ref_object or ws.name
-            self._pose[obj.name] = obj.pose
-        self._kids: dict[str, list[str]] | None = None
+            self._record(obj.name, obj.ref_object or ws.name, obj.pose)
+
+    def _record(self, name: str, ref: str, pose: Pose | None) -> None:
+        old = self._ref.get(name)
+        if old is None:
+            self._rank[name] = self._next_rank
+            self._next_rank += 1
+        elif old != ref:
+            self._unlink(name, old)
+        if old != ref:
+            self._kids.setdefault(ref, {})[name] = None
+            self._sorted_kids.pop(ref, None)
+        self._ref[name] = ref
+        self._pose[name] = pose
+
+    def _unlink(self, name: str, ref: str) -> None:
+        kids = self._kids.get(ref)
+        if kids is not None:
+            kids.pop(name, None)
+            if not kids:
+                del self._kids[ref]
+        self._sorted_kids.pop(ref, None)
 
     # ---- the transaction --------------------------------------------------------------------
     def transact(self, work: Callable[[StateView], T]) -> T:
         view = _MemoryView(self)
         result = work(view)
-        self._ref.update(view.staged_ref)
-        self._pose.update(view.staged_pose)
+        for name, ref in view.staged_ref.items():
+            self._record(name, ref, view.staged_pose[name])
         for name in view.removed:
-            self._ref.pop(name, None)
+            if name in self._ref:
+                self._unlink(name, self._ref.pop(name))
             self._pose.pop(name, None)
-        if view.staged_ref or view.removed:
-            self._kids = None
+            self._rank.pop(name, None)
         return result
 
-    def children_map(self) -> dict[str, list[str]]:
-        if self._kids is None:
-            kids: dict[str, list[str]] = {}
-            for name, ref in self._ref.items():
-                kids.setdefault(ref, []).append(name)
-            self._kids = kids
-        return self._kids
+    def children_of(self, name: str) -> tuple[str, ...]:
+        """The objects located relative to ``name``, in the order they were recorded."""
+        found = self._sorted_kids.get(name)
+        if found is None:
+            kids = self._kids.get(name, ())
+            found = tuple(sorted(kids, key=self._rank.__getitem__))
+            self._sorted_kids[name] = found
+        return found
 
     def has(self, name: str) -> bool:
         return name in self._ref
@@ -151,7 +178,7 @@ class _MemoryView:
     def children(self, name: str) -> tuple[str, ...]:
         out = [
             n
-            for n in self.store.children_map().get(name, ())
+            for n in self.store.children_of(name)
             if n not in self.staged_ref and n not in self.removed
         ]
         out += [n for n, ref in self.staged_ref.items() if ref == name]
