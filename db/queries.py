@@ -6,7 +6,10 @@ transaction). World poses are read from ``kp_object``, where they are kept up to
 
 from __future__ import annotations
 
+from collections import namedtuple
+from collections.abc import Iterator
 from dataclasses import dataclass
+from functools import cache
 from typing import Any
 
 import sqlalchemy as sa
@@ -36,6 +39,69 @@ class ObjectPose:
     sku: str | None
     parent: str | None  # the solid object it is nested in
     version: int
+
+
+@cache
+def _row_type(names: tuple[str, ...]) -> type[tuple[Any, ...]]:
+    """A row class for these column names: attributes, indexes and ``_mapping`` by name."""
+    base = namedtuple("Row", names, rename=True)  # type: ignore[misc]
+
+    class Row(base):
+        __slots__ = ()
+
+        @property
+        def _mapping(self) -> dict[str, Any]:
+            return dict(zip(names, self, strict=True))
+
+    return Row
+
+
+class DriverRows:
+    """The rows of a statement run on the driver's cursor, all fetched."""
+
+    __slots__ = ("rows",)
+
+    def __init__(self, rows: list[Any]) -> None:
+        self.rows = rows
+
+    def __iter__(self) -> Iterator[Any]:
+        return iter(self.rows)
+
+    def all(self) -> list[Any]:
+        return self.rows
+
+    def first(self) -> Any:
+        return self.rows[0] if self.rows else None
+
+    def scalar(self) -> Any:
+        return self.rows[0][0] if self.rows else None
+
+    def scalars(self) -> list[Any]:
+        return [row[0] for row in self.rows]
+
+
+def run_driver_sql(view: PoseView, sql: str, params: Any) -> DriverRows:
+    """Run parameterised SQL on the view's driver cursor; a list of tuples is an executemany.
+
+    Errors become SQLAlchemy's DBAPIError (as ``Connection.execute`` raises them), so that the
+    transaction's retry on deadlock and its error messages work as for any statement.
+    """
+    cursor = view._driver_cursor()
+    dbapi_error = view.conn.dialect.loaded_dbapi.Error
+    try:
+        if isinstance(params, list):
+            cursor.executemany(sql, params)
+        else:
+            cursor.execute(sql, params)
+        description = cursor.description
+        if description is None:
+            return DriverRows([])
+        row_type = _row_type(tuple(d[0] for d in description))
+        return DriverRows([row_type(*row) for row in cursor.fetchall()])
+    except dbapi_error as error:
+        raise sa.exc.DBAPIError.instance(
+            sql, params, error, dbapi_error, dialect=view.conn.dialect
+        ) from error
 
 
 def pose_from(values: Any, columns: tuple[str, ...]) -> Pose | None:
@@ -89,6 +155,53 @@ def shape_of_node(node: Node | None) -> Shape | None:
     )
 
 
+class _ViewSql:
+    """The SQL text of PoseView's frequent reads, for one mapping on one dialect."""
+
+    def __init__(self, mapping: Mapping, dialect: Any) -> None:
+        self.mapping = mapping
+        preparer = dialect.identifier_preparer
+        q = preparer.quote
+        self.mark = m = "?" if dialect.paramstyle == "qmark" else "%s"
+        table = preparer.format_table(mapping.obj)
+        node = preparer.format_table(mapping.node)
+        self._world_select = "SELECT " + ", ".join(q(c) for c in WORLD_COLUMNS)
+        self._many_head = f"{self._world_select}, {q('name')} FROM {table} WHERE {q('name')} IN "
+        self._many: dict[int, str] = {}
+        self.world = f"{self._world_select} FROM {table} WHERE {q('name')} = {m}"
+        obj_cols = ", ".join(q(c.name) for c in mapping.obj.columns)
+        self.object = f"SELECT {obj_cols} FROM {table} WHERE {q('name')} = {m}"
+        self.node_id = f"SELECT {q('id')} FROM {node} WHERE {q('name')} = {m}"
+        self.children = (
+            f"SELECT {q('name')} FROM {table} WHERE {q('ref_object')} = {m} ORDER BY {q('node_id')}"
+        )
+        self.contents = (
+            f"WITH RECURSIVE inside(name, node_id) AS ("
+            f"SELECT {q('name')}, {q('node_id')} FROM {table}"
+            f" WHERE {q('ref_object')} = {m} AND {q('name')} != {m}"
+            f" UNION ALL SELECT o.{q('name')}, o.{q('node_id')} FROM {table} o"
+            f" JOIN inside ON o.{q('ref_object')} = inside.name)"
+            f" SELECT name FROM inside ORDER BY node_id"
+        )
+
+    def many(self, count: int) -> str:
+        sql = self._many.get(count)
+        if sql is None:
+            sql = self._many[count] = f"{self._many_head}({', '.join([self.mark] * count)})"
+        return sql
+
+
+_VIEW_SQL: dict[tuple[int, str, str], _ViewSql] = {}
+
+
+def _view_sql(mapping: Mapping, dialect: Any) -> _ViewSql:
+    key = (id(mapping), dialect.name, str(dialect.paramstyle))
+    found = _VIEW_SQL.get(key)
+    if found is None or found.mapping is not mapping:
+        found = _VIEW_SQL[key] = _ViewSql(mapping, dialect)
+    return found
+
+
 class PoseView:
     """Queries on one connection."""
 
@@ -97,23 +210,21 @@ class PoseView:
         self.mapping = mapping
         self.workstation = workstation
         self.root_id = root_id
-        # the hot path: parameterised statements given to the driver as they are
-        preparer = conn.dialect.identifier_preparer
-        self._quote = preparer.quote
-        self._mark = "?" if conn.dialect.paramstyle == "qmark" else "%s"
-        self._table = preparer.format_table(mapping.obj)
-        self._world_select = "SELECT " + ", ".join(preparer.quote(c) for c in WORLD_COLUMNS)
-        self._world_sql = (
-            f"{self._world_select} FROM {self._table} WHERE {preparer.quote('name')} = {self._mark}"
-        )
-        self._many: dict[int, str] = {}
+        # the hot path: parameterised statements given to the driver as they are, written
+        # once per mapping and dialect
+        self._sql = _view_sql(mapping, conn.dialect)
+        self._mark = self._sql.mark
+        self._world_sql = self._sql.world
+        self._object_sql = self._sql.object
+        self._node_id_sql = self._sql.node_id
+        self._children_sql = self._sql.children
+        self._contents_sql = self._sql.contents
         self._cursor: Any = None
 
     # ---- poses ---------------------------------------------------------------------------
     def object_pose(self, name: str) -> ObjectPose:
         """The object's pose relative to its reference object and in the workstation frame."""
-        obj = self.mapping.obj
-        row = self.conn.execute(sa.select(obj).where(obj.c.name == name)).first()
+        row = run_driver_sql(self, self._object_sql, (name,)).first()
         if row is None:
             if name == self.workstation:
                 return ObjectPose(
@@ -166,35 +277,19 @@ class PoseView:
         return self._cursor
 
     def _many_sql(self, count: int) -> str:
-        sql = self._many.get(count)
-        if sql is None:
-            sql = self._many[count] = (
-                f"{self._world_select}, {self._quote('name')} FROM {self._table} "
-                f"WHERE {self._quote('name')} IN ({', '.join([self._mark] * count)})"
-            )
-        return sql
+        return self._sql.many(count)
 
     # ---- containment ---------------------------------------------------------------------
     def children(self, name: str) -> tuple[str, ...]:
         """The objects located relative to ``name`` (their RefObject is ``name``)."""
         self._require(name)
-        obj = self.mapping.obj
-        query = sa.select(obj.c.name).where(obj.c.ref_object == name).order_by(obj.c.node_id)
-        return tuple(n for n in self.conn.execute(query).scalars() if n != name)
+        found = run_driver_sql(self, self._children_sql, (name,)).scalars()
+        return tuple(n for n in found if n != name)
 
     def contents(self, name: str) -> tuple[str, ...]:
         """Every object inside ``name``: located relative to it, directly or through others."""
         self._require(name)
-        obj = self.mapping.obj
-        start = (
-            sa.select(obj.c.name, obj.c.node_id)
-            .where(obj.c.ref_object == name, obj.c.name != name)
-            .cte("inside", recursive=True)
-        )
-        step = sa.select(obj.c.name, obj.c.node_id).where(obj.c.ref_object == start.c.name)
-        inside = start.union_all(step)
-        query = sa.select(inside.c.name).order_by(inside.c.node_id)
-        return tuple(self.conn.execute(query).scalars())
+        return tuple(run_driver_sql(self, self._contents_sql, (name, name)).scalars())
 
     def holder_of(self, end_effector: str) -> str | None:
         """The end effector holder the end effector rests in, or None (the robot has it)."""
@@ -275,8 +370,7 @@ class PoseView:
         return self.conn.execute(sa.select(node.c.cls).where(node.c.name == name)).scalar()
 
     def _node_id(self, name: str) -> int:
-        node = self.mapping.node
-        found = self.conn.execute(sa.select(node.c.id).where(node.c.name == name)).scalar()
+        found = run_driver_sql(self, self._node_id_sql, (name,)).scalar()
         if found is None:
             raise self._missing(name)
         return int(found)

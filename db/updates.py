@@ -8,19 +8,34 @@ version it read (``expected_version``) gets a ConflictError if another writer ca
 The node tree follows the change: a moved object's node is put into the nearest thing around
 its new reference object with a field that takes it (a Part into a Kit's ``Part``, anything into
 a gripper's ``HeldObject``, a Kit into a LargeBoxWithKits' ``Kit``), as in NIST's goal files.
+
+The statements run while a plan is interpreted (a few per ``move``, thousands per plan) are
+written once per mapping and dialect as parameterised SQL and given to the driver through
+``Connection.exec_driver_sql`` (no statement to build and compile each time; errors still
+become SQLAlchemy's, so deadlocks are retried and messages scrubbed). A ``move`` reads the
+object and its reference object in one statement, and its location node with its point and
+axes in another, and does not read back what it has just written.
 """
 
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from decimal import Decimal
 from typing import Any
 
 import sqlalchemy as sa
 
 from kitpipe.db.engine import ConflictError
-from kitpipe.db.mapping import POSE_COLUMNS, WORLD_COLUMNS
-from kitpipe.db.queries import ObjectPose, PoseView, pose_from, pose_values
+from kitpipe.db.mapping import POSE_COLUMNS, WORLD_COLUMNS, Mapping
+from kitpipe.db.queries import (
+    DriverRows,
+    ObjectPose,
+    PoseView,
+    pose_from,
+    pose_values,
+    run_driver_sql,
+)
 from kitpipe.db.store import Rows, tree_rows
 from kitpipe.errors import DatabaseError
 from kitpipe.ontology.node import Node, Value
@@ -33,36 +48,160 @@ def decimal_text(x: float) -> str:
     return "0" if text in ("-0", "-0.0") else text
 
 
+# ---- the statements of the hot path ---------------------------------------------------------
+class Statements:
+    """The SQL text of the frequent statements, for one mapping on one dialect.
+
+    Rows come back with the tables' own column names (``row.parent_id``, ``row._mapping``), as
+    from ``sa.select(table)``. ``FOR UPDATE`` where the dialect has it (not SQLite, whose
+    writers hold the whole file from ``BEGIN IMMEDIATE``).
+    """
+
+    def __init__(self, mapping: Mapping, dialect: sa.engine.Dialect) -> None:
+        self.mapping = mapping
+        preparer = dialect.identifier_preparer
+        q = preparer.quote
+        self.mark = m = "?" if dialect.paramstyle == "qmark" else "%s"
+        self.lock = lock = "" if dialect.name == "sqlite" else " FOR UPDATE"
+        obj, node = preparer.format_table(mapping.obj), preparer.format_table(mapping.node)
+        self._q, self._format_table, self._obj = q, preparer.format_table, obj
+        self.obj_columns = tuple(c.name for c in mapping.obj.columns)
+        self.node_columns = tuple(c.name for c in mapping.node.columns)
+        obj_cols = ", ".join(q(c) for c in self.obj_columns)
+        node_cols = ", ".join(q(c) for c in self.node_columns)
+        self._obj_select = f"SELECT {obj_cols} FROM {obj}"
+        self._moving_select = (
+            "SELECT "
+            + ", ".join(f"o.{q(c)}" for c in self.obj_columns)
+            + f", n.{q('parent_id')} AS n_parent_id, n.{q('field')} AS n_field,"
+            + f" n.{q('position')} AS n_position"
+            + f" FROM {obj} o JOIN {node} n ON n.{q('id')} = o.{q('node_id')}"
+            + f" WHERE o.{q('name')} IN "
+        )
+        self.object_by_name = f"{self._obj_select} WHERE {q('name')} = {m}{lock}"
+        self.node_by_name = f"SELECT {node_cols} FROM {node} WHERE {q('name')} = {m}{lock}"
+        self.node_by_id = f"SELECT {node_cols} FROM {node} WHERE {q('id')} = {m}"
+        self.first_child = (
+            f"SELECT {node_cols} FROM {node} WHERE {q('parent_id')} = {m} AND {q('field')} = {m}"
+            f" ORDER BY {q('position')} LIMIT 1"
+        )
+        self.location = (
+            f"SELECT l.{q('id')} AS id, l.{q('cls')} AS cls, l.{q('name')} AS name,"
+            f" l.{q('position')} AS position, c.{q('id')} AS c_id, c.{q('cls')} AS c_cls,"
+            f" c.{q('name')} AS c_name, c.{q('field')} AS c_field,"
+            f" c.{q('position')} AS c_position"
+            f" FROM {node} l LEFT JOIN {node} c ON c.{q('parent_id')} = l.{q('id')}"
+            f" WHERE l.{q('parent_id')} = {m} AND l.{q('field')} = {m}"
+        )
+        self.count_in_field = (
+            f"SELECT count(*) FROM {node} WHERE {q('parent_id')} = {m} AND {q('field')} = {m}"
+            f" AND {q('id')} != {m}"
+        )
+        self.last_position = (
+            f"SELECT max({q('position')}) FROM {node}"
+            f" WHERE {q('parent_id')} = {m} AND {q('field')} = {m}"
+        )
+        self.reparent = (
+            f"UPDATE {node} SET {q('parent_id')} = {m}, {q('field')} = {m},"
+            f" {q('position')} = {m} WHERE {q('id')} = {m}"
+        )
+        self.set_field_order = f"UPDATE {node} SET {q('field_order')} = {m} WHERE {q('id')} = {m}"
+        self.located_through = (
+            f"SELECT {q('node_id')}, {q('name')}, {q('ref_object')}, "
+            + ", ".join(q(c) for c in POSE_COLUMNS)
+            + f" FROM {obj} WHERE {q('ref_object')} IN "
+        )
+        self.set_world = (
+            f"UPDATE {obj} SET "
+            + ", ".join(f"{q(c)} = {m}" for c in WORLD_COLUMNS)
+            + f" WHERE {q('node_id')} = {m}"
+        )
+        self._set_data: dict[tuple[str, tuple[str, ...]], str] = {}
+        self._update_object: dict[tuple[str, ...], str] = {}
+
+    def marks(self, count: int) -> str:
+        return "(" + ", ".join([self.mark] * count) + ")"
+
+    def moving(self, count: int) -> str:
+        """The rows of ``count`` objects by name, with their node's place, locked."""
+        return f"{self._moving_select}{self.marks(count)}{self.lock}"
+
+    def through(self, count: int) -> str:
+        """The objects located relative to ``count`` named objects, locked."""
+        return f"{self.located_through}{self.marks(count)}{self.lock}"
+
+    def set_data(self, cls: str, elements: tuple[str, ...]) -> str:
+        """UPDATE of single-valued data fields of a class's table, by node id."""
+        key = (cls, elements)
+        sql = self._set_data.get(key)
+        if sql is None:
+            ct = self.mapping.class_table(cls)
+            q, m = self._q, self.mark
+            assignments = ", ".join(f"{q(ct.columns[e].name)} = {m}" for e in elements)
+            sql = self._set_data[key] = (
+                f"UPDATE {self._format_table(ct.table)} SET {assignments}"
+                f" WHERE {q('node_id')} = {m}"
+            )
+        return sql
+
+    def update_object_of(self, columns: tuple[str, ...]) -> str:
+        """UPDATE of some columns of kp_object, by node id."""
+        sql = self._update_object.get(columns)
+        if sql is None:
+            q, m = self._q, self.mark
+            sql = self._update_object[columns] = (
+                f"UPDATE {self._obj} SET "
+                + ", ".join(f"{q(c)} = {m}" for c in columns)
+                + f" WHERE {q('node_id')} = {m}"
+            )
+        return sql
+
+
+_STATEMENTS: dict[tuple[int, str, str], Statements] = {}
+_IN_BATCH = 500  # names per IN (...) list
+
+
+def statements(view: PoseView) -> Statements:
+    """The statements for the view's mapping and dialect (written once)."""
+    dialect = view.conn.dialect
+    key = (id(view.mapping), dialect.name, str(dialect.paramstyle))
+    found = _STATEMENTS.get(key)
+    if found is None or found.mapping is not view.mapping:
+        found = _STATEMENTS[key] = Statements(view.mapping, dialect)
+    return found
+
+
+def _run(view: PoseView, sql: str, params: Any) -> DriverRows:
+    """Run a statement on the view's driver cursor (a list of parameter tuples: executemany).
+
+    The driver's errors become SQLAlchemy's DBAPIError, as from ``Connection.execute``, so
+    that a deadlock is retried and a message shown without parameters.
+    """
+    return run_driver_sql(view, sql, params)
+
+
 # ---- reading with locks ---------------------------------------------------------------------
-def _locked_row(view: PoseView, table: sa.Table, name: str, missing: str) -> Any:
-    """The row of ``name`` in ``table``, locked for update; DatabaseError(missing) if none."""
-    row = view.conn.execute(sa.select(table).where(table.c.name == name).with_for_update()).first()
+def _object_row(view: PoseView, name: str) -> Any:
+    """The object's row, locked for update; DatabaseError if there is none."""
+    row = _run(view, statements(view).object_by_name, (name,)).first()
     if row is None:
-        raise DatabaseError(missing, name=name)
+        raise DatabaseError("no such object in the database", name=name)
     return row
 
 
-def _object_row(view: PoseView, name: str) -> Any:
-    return _locked_row(view, view.mapping.obj, name, "no such object in the database")
-
-
 def _node_row(view: PoseView, name: str) -> Any:
-    return _locked_row(view, view.mapping.node, name, "no such thing in the database")
+    row = _run(view, statements(view).node_by_name, (name,)).first()
+    if row is None:
+        raise DatabaseError("no such thing in the database", name=name)
+    return row
 
 
 def _node_by_id(view: PoseView, node_id: int) -> Any:
-    node = view.mapping.node
-    return view.conn.execute(sa.select(node).where(node.c.id == node_id)).first()
+    return _run(view, statements(view).node_by_id, (node_id,)).first()
 
 
 def _child(view: PoseView, parent_id: int, element: str) -> Any:
-    node = view.mapping.node
-    query = (
-        sa.select(node)
-        .where(node.c.parent_id == parent_id, node.c.field == element)
-        .order_by(node.c.position)
-    )
-    return view.conn.execute(query).first()
+    return _run(view, statements(view).first_child, (parent_id, element)).first()
 
 
 def _check_version(row: Any, expected: int | None) -> None:
@@ -145,9 +284,35 @@ def _delete_nodes(view: PoseView, nodes: list[tuple[int, str]]) -> None:
 
 
 def _set_data(view: PoseView, node_id: int, cls: str, values: dict[str, str]) -> None:
-    ct = view.mapping.class_table(cls)
-    columns = {ct.columns[e].name: v for e, v in values.items()}
-    view.conn.execute(ct.table.update().where(ct.table.c.node_id == node_id).values(**columns))
+    sql = statements(view).set_data(cls, tuple(values))
+    _run(view, sql, (*values.values(), node_id))
+
+
+@dataclass(frozen=True, slots=True)
+class _Place:
+    """A node's id, class, name and position (what a location update needs of it)."""
+
+    id: int
+    cls: str
+    name: str | None
+    position: int
+
+
+def _location_nodes(view: PoseView, obj_id: int) -> tuple[_Place | None, dict[str, _Place]]:
+    """The object's (first) PrimaryLocation and its first Point, XAxis and ZAxis: one query."""
+    rows = _run(view, statements(view).location, (obj_id, "PrimaryLocation")).all()
+    if not rows:
+        return None, {}
+    first = min(rows, key=lambda r: r.position)
+    loc = _Place(first.id, first.cls, first.name, first.position)
+    best: dict[str, Any] = {}
+    for r in rows:
+        if r.id != loc.id or r.c_id is None or r.c_field not in ("Point", "XAxis", "ZAxis"):
+            continue
+        if r.c_field not in best or r.c_position < best[r.c_field].c_position:
+            best[r.c_field] = r
+    parts = {e: _Place(r.c_id, r.c_cls, r.c_name, r.c_position) for e, r in best.items()}
+    return loc, parts
 
 
 def _vector_node(cls: str, name: str, keys: tuple[str, str, str], v: tuple[float, ...]) -> Node:
@@ -157,34 +322,38 @@ def _vector_node(cls: str, name: str, keys: tuple[str, str, str], v: tuple[float
 
 
 def _set_location(
-    view: PoseView, obj_id: int, owner: str, ref: str, pose: Pose, cls: str | None
+    view: PoseView,
+    obj_id: int,
+    owner: str,
+    ref: str,
+    pose: Pose,
+    cls: str | None,
+    *,
+    same_ref: bool = False,
 ) -> str:
-    """Give an object a new PrimaryLocation (ref + pose); in place when possible. Its class."""
+    """Give an object a new PrimaryLocation (ref + pose); in place when possible. Its class.
+
+    ``same_ref``: the location's RefObject already is ``ref`` (not written again).
+    """
     schema = view.mapping.schema
-    loc = _child(view, obj_id, "PrimaryLocation")
-    parts = {}
-    if loc is not None:
-        for element in ("Point", "XAxis", "ZAxis"):
-            parts[element] = _child(view, loc.id, element)
-    has_pose = loc is not None and all(parts.values())
-    if has_pose and (cls is None or cls == loc.cls):
-        _set_data(view, loc.id, loc.cls, {"RefObject": ref})
-        point, x_axis, z_axis = parts["Point"], parts["XAxis"], parts["ZAxis"]
-        _set_data(
-            view, point.id, point.cls, dict(zip("XYZ", map(decimal_text, pose.point), strict=True))
-        )
-        _set_data(
-            view,
-            x_axis.id,
-            x_axis.cls,
-            dict(zip("IJK", map(decimal_text, pose.x_axis), strict=True)),
-        )
-        _set_data(
-            view,
-            z_axis.id,
-            z_axis.cls,
-            dict(zip("IJK", map(decimal_text, pose.z_axis), strict=True)),
-        )
+    loc, parts = _location_nodes(view, obj_id)
+    has_pose = loc is not None and len(parts) == 3
+    if loc is not None and has_pose and (cls is None or cls == loc.cls):
+        st = statements(view)
+        if not same_ref:
+            _set_data(view, loc.id, loc.cls, {"RefObject": ref})
+        # the point, then both axes (one executemany when they share a class)
+        writes: dict[str, list[tuple[str | int, ...]]] = {}
+        for element, keys, values in (
+            ("Point", ("X", "Y", "Z"), pose.point),
+            ("XAxis", ("I", "J", "K"), pose.x_axis),
+            ("ZAxis", ("I", "J", "K"), pose.z_axis),
+        ):
+            place = parts[element]
+            sql = st.set_data(place.cls, keys)
+            writes.setdefault(sql, []).append((*map(decimal_text, values), place.id))
+        for sql, rows in writes.items():
+            _run(view, sql, rows if len(rows) > 1 else rows[0])
         return str(loc.cls)
     # replace the location by a new PoseLocation, keeping the names it had
     if cls is None:
@@ -196,7 +365,7 @@ def _set_location(
     if not schema.is_a(cls, "PoseLocation") or schema.cls(cls).abstract:
         raise DatabaseError(f"{cls!r} is not a kind of PoseLocation", name=owner)
     loc_name = loc.name if loc is not None and loc.name else f"{owner}_pose"
-    names = {e: (r.name if r is not None and r.name else None) for e, r in parts.items()}
+    names = {e: (r.name if r.name else None) for e, r in parts.items()}
     node = Node(
         cls,
         (
@@ -242,7 +411,6 @@ def _container(
     """The nearest node at or around ``start`` with a field taking a ``cls``: (node row, field)."""
     schema = view.mapping.schema
     current = _node_row(view, start)
-    node = view.mapping.node
     while current is not None:
         if moving_id is not None and current.id == moving_id:
             raise DatabaseError(f"{start} is inside the object being moved", name=start)
@@ -250,12 +418,10 @@ def _container(
             if fdef.kind != "object" or not schema.is_a(cls, fdef.range):
                 continue
             if not fdef.multiple:
-                taken = view.conn.execute(
-                    sa.select(sa.func.count()).where(
-                        node.c.parent_id == current.id,
-                        node.c.field == fdef.element,
-                        node.c.id != (moving_id or -1),
-                    )
+                taken = _run(
+                    view,
+                    statements(view).count_in_field,
+                    (current.id, fdef.element, moving_id or -1),
                 ).scalar()
                 if taken:
                     continue
@@ -276,25 +442,32 @@ def _enclosing_object(view: PoseView, node_row: Any) -> str | None:
 
 
 def _reparent(
-    view: PoseView, node_id: int, container: Any, element: str, position: int | None = None
+    view: PoseView,
+    node_id: int,
+    container: Any,
+    element: str,
+    position: int | None = None,
+    *,
+    old: tuple[int | None, str | None, int] | None = None,
 ) -> None:
-    node = view.mapping.node
-    old = _node_by_id(view, node_id)
+    """Put a node into ``container``'s field ``element`` (last unless ``position``).
+
+    ``old``: the node's (parent id, field, position) when the caller has just read them.
+    ``container`` is a kp_node row (its ``field_order`` as read).
+    """
+    st = statements(view)
+    if old is None:
+        row = _node_by_id(view, node_id)
+        old = (row.parent_id, row.field, row.position)
     if position is None:
-        last = view.conn.execute(
-            sa.select(sa.func.max(node.c.position)).where(
-                node.c.parent_id == container.id, node.c.field == element
-            )
-        ).scalar()
+        last = _run(view, st.last_position, (container.id, element)).scalar()
         position = 0 if last is None else int(last) + 1
-    view.conn.execute(
-        node.update()
-        .where(node.c.id == node_id)
-        .values(parent_id=container.id, field=element, position=position)
-    )
-    if old.parent_id is not None:
-        _order_remove(view, old.parent_id, old.field, old.position)
-    _order_add(view, container.id, element)
+    _run(view, st.reparent, (container.id, element, position, node_id))
+    old_parent, old_field, old_position = old
+    if old_parent is not None and old_field is not None:
+        _order_remove(view, old_parent, old_field, old_position)
+    if container.field_order is not None:
+        _order_add(view, container.id, element)
 
 
 def _order_remove(view: PoseView, parent_id: int, element: str, position: int) -> None:
@@ -338,20 +511,22 @@ def _order_add(view: PoseView, parent_id: int, element: str) -> None:
 
 
 def _update_object(view: PoseView, node_id: int, **values: Any) -> None:
-    obj = view.mapping.obj
-    view.conn.execute(obj.update().where(obj.c.node_id == node_id).values(**values))
+    sql = statements(view).update_object_of(tuple(values))
+    _run(view, sql, (*values.values(), node_id))
 
 
 def _refresh_world(view: PoseView, name: str, world: Pose, *, forbid: str | None = None) -> None:
-    """Recompute the world poses of everything located through ``name``."""
-    obj = view.mapping.obj
+    """Recompute the world poses of everything located through ``name`` (one query a level)."""
+    st = statements(view)
     level: dict[str, Pose] = {name: world}
     seen = {name}
+    updates: list[tuple[Any, ...]] = []  # written at the end, every level in one executemany
     while level:
-        rows = view.conn.execute(
-            sa.select(obj).where(obj.c.ref_object.in_(list(level))).with_for_update()
-        ).all()
-        updates = []
+        names = list(level)
+        rows = []
+        for start in range(0, len(names), _IN_BATCH):
+            chunk = tuple(names[start : start + _IN_BATCH])
+            rows += _run(view, st.through(len(chunk)), chunk).all()
         next_level: dict[str, Pose] = {}
         for row in rows:
             if row.name in seen:
@@ -366,15 +541,10 @@ def _refresh_world(view: PoseView, name: str, world: Pose, *, forbid: str | None
             local = pose_from(row._mapping, POSE_COLUMNS)
             new = base.compose(local) if local is not None else base
             next_level[row.name] = new
-            updates.append({"b_id": row.node_id, **pose_values(new, WORLD_COLUMNS)})
-        if updates:
-            statement = (
-                obj.update()
-                .where(obj.c.node_id == sa.bindparam("b_id"))
-                .values({c: sa.bindparam(c) for c in WORLD_COLUMNS})
-            )
-            view.conn.execute(statement, updates)
+            updates.append((*new.point, *new.x_axis, *new.z_axis, row.node_id))
         level = next_level
+    if updates:
+        _run(view, st.set_world, updates if len(updates) > 1 else updates[0])
 
 
 # ---- the three updates ------------------------------------------------------------------------
@@ -387,22 +557,45 @@ def move(
     location_cls: str | None = None,
     expected_version: int | None = None,
 ) -> ObjectPose:
-    """Locate ``name`` relative to ``ref_object`` at ``pose``; world poses follow."""
-    row = _object_row(view, name)
+    """Locate ``name`` relative to ``ref_object`` at ``pose``; world poses follow.
+
+    The object and its reference object are read (and locked) in one statement, with the
+    place of the object's node; the answer is made of what was written, not read back.
+    """
+    st = statements(view)
+    wanted = (name,) if ref_object in (name, view.workstation) else (name, ref_object)
+    rows = {r.name: r for r in _run(view, st.moving(len(wanted)), wanted)}
+    row = rows.get(name)
+    if row is None:
+        raise DatabaseError("no such object in the database", name=name)
     _check_version(row, expected_version)
     if ref_object == name:
         raise DatabaseError("an object cannot be located relative to itself", name=name)
-    ref_world, _ = _ref_world(view, ref_object)
+    if ref_object == view.workstation:
+        ref_world = IDENTITY
+    else:
+        ref_row = rows.get(ref_object)
+        if ref_row is None:
+            raise DatabaseError("no such object in the database", name=ref_object)
+        ref_world = pose_from(ref_row._mapping, WORLD_COLUMNS) or IDENTITY
     world = ref_world.compose(pose)
     # the world poses of what it carries follow (and a RefObject cycle is refused)
     _refresh_world(view, name, world, forbid=ref_object)
-    loc_cls = _set_location(view, row.node_id, name, ref_object, pose, location_cls)
+    same_ref = ref_object == row.ref_object
+    loc_cls = _set_location(
+        view, row.node_id, name, ref_object, pose, location_cls, same_ref=same_ref
+    )
     parent = row.parent
-    if ref_object != row.ref_object:
+    if not same_ref:
         found = _container(view, row.cls, ref_object, row.node_id)
-        current = _node_by_id(view, row.node_id)
-        if found is not None and found[0].id != current.parent_id:
-            _reparent(view, row.node_id, found[0], found[1])
+        if found is not None and found[0].id != row.n_parent_id:
+            _reparent(
+                view,
+                row.node_id,
+                found[0],
+                found[1],
+                old=(row.n_parent_id, row.n_field, row.n_position),
+            )
             parent = _enclosing_object(view, found[0])
     _update_object(
         view,
@@ -414,7 +607,26 @@ def move(
         **pose_values(pose, POSE_COLUMNS),
         **pose_values(world, WORLD_COLUMNS),
     )
-    return view.object_pose(name)
+    return ObjectPose(
+        name=name,
+        cls=row.cls,
+        ref_object=ref_object,
+        location_cls=loc_cls,
+        pose=_as_stored(pose),
+        world=_as_stored(world),
+        sku=row.sku,
+        parent=parent,
+        version=row.version + 1,
+    )
+
+
+def _as_stored(pose: Pose) -> Pose:
+    """The pose as the database gives it back (every coordinate a float)."""
+    return Pose(
+        (float(pose.point[0]), float(pose.point[1]), float(pose.point[2])),
+        (float(pose.x_axis[0]), float(pose.x_axis[1]), float(pose.x_axis[2])),
+        (float(pose.z_axis[0]), float(pose.z_axis[1]), float(pose.z_axis[2])),
+    )
 
 
 def create_kit(
