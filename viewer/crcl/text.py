@@ -611,7 +611,16 @@ def _finish_through(
 
 
 # ------------------------------------------------------------------------------------ compat
-_PoseCache = dict[tuple[str, int], tuple[Pose, int] | None]
+class _PoseCache:
+    """The poses read from (line text, position), remembered (bounded) and, like the line
+    cache, rested a while when they hardly repeat."""
+
+    __slots__ = ("hits", "resting", "table")
+
+    def __init__(self) -> None:
+        self.table: dict[tuple[str, int], tuple[Pose, int] | None] = {}
+        self.hits = 0
+        self.resting = 0  # lookups still to make without the table
 
 
 def _compat_line(raw: str, number: int, lines: _Lines, poses: _PoseCache) -> Command:
@@ -674,24 +683,35 @@ def _compat_line(raw: str, number: int, lines: _Lines, poses: _PoseCache) -> Com
 
 def _pose_at(line: str, at: int, cache: _PoseCache) -> tuple[Pose, int] | None:
     """The pose starting at ``at`` (after white space) and where it ends (remembered)."""
+    if cache.resting:
+        cache.resting -= 1
+        return _read_pose_at(line, at)
     key = (line, at)
-    found = cache.get(key, False)
+    table = cache.table
+    found = table.get(key, False)
     if found is not False:
+        cache.hits += 1
         return found  # type: ignore[return-value]
+    found = _read_pose_at(line, at)
+    if len(table) >= _CACHE_LIMIT:
+        table.clear()
+        if cache.hits < _CACHE_LIMIT // 8:
+            cache.resting = _CACHE_REST
+        cache.hits = 0
+    table[key] = found
+    return found
+
+
+def _read_pose_at(line: str, at: int) -> tuple[Pose, int] | None:
+    """The pose starting at ``at`` (after white space) and where it ends."""
     m = _F_POSE4_AT.match(line, at)
-    found = None
     if m is not None:
         try:
-            found = (_point_axes_pose(*m.groups()), m.end())
+            return _point_axes_pose(*m.groups()), m.end()
         except ValueError:
-            m = None
-    if m is None:
-        m = _C_POSE_AT.match(line, at)
-        found = (_pose(m.groups()), m.end()) if m is not None else None
-    if len(cache) >= _CACHE_LIMIT:
-        cache.clear()
-    cache[key] = found
-    return found
+            pass
+    m = _C_POSE_AT.match(line, at)
+    return (_pose(m.groups()), m.end()) if m is not None else None
 
 
 def _bad_through(consumed: list[str], reason: str, number: int) -> Unreadable:
@@ -731,7 +751,7 @@ def _iter_compat(lines: _Lines) -> Iterator[Command]:
     get = cache.get
     clones = _CLONE
     fast = _fast_command
-    poses: _PoseCache = {}
+    poses = _PoseCache()
     source = lines.source
     line_match = _LINE.fullmatch
     table = _LINE_TABLE
