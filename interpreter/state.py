@@ -67,7 +67,8 @@ class MemoryStore:
     ``transact`` applies a unit of work all or nothing (changes are staged, then committed).
     Each object's children are kept as the changes are committed, in the order the objects
     were first recorded (the workstation's document order, then objects made on the way), so
-    that reading them costs what they are, not what the workstation holds.
+    that reading them costs what they are, not what the workstation holds. World poses are
+    kept once composed, until the object or something it is located through moves.
     """
 
     def __init__(self, ws: Workstation) -> None:
@@ -78,6 +79,7 @@ class MemoryStore:
         self._next_rank = 0
         self._kids: dict[str, dict[str, None]] = {}
         self._sorted_kids: dict[str, tuple[str, ...]] = {}
+        self._world: dict[str, Pose] = {}  # committed world poses composed so far
         for obj in ws.objects:
             self._record(obj.name, obj.ref_object or ws.name, obj.pose)
 
@@ -113,7 +115,17 @@ class MemoryStore:
                 self._unlink(name, self._ref.pop(name))
             self._pose.pop(name, None)
             self._rank.pop(name, None)
+        if self._world:
+            self._forget_worlds([*view.staged_ref, *view.removed])
         return result
+
+    def _forget_worlds(self, moved: Sequence[str]) -> None:
+        """Drop the kept world poses of what moved and of everything located through it."""
+        stack = list(moved)
+        while stack:
+            name = stack.pop()
+            self._world.pop(name, None)
+            stack.extend(self.children_of(name))
 
     def children_of(self, name: str) -> tuple[str, ...]:
         """The objects located relative to ``name``, in the order they were recorded."""
@@ -150,9 +162,15 @@ class _MemoryView:
         return self.store.location(name)
 
     def world_pose(self, name: str) -> Pose:
+        """The poses along the RefObject chain composed from the workstation down.
+
+        The store keeps each committed world pose it composes; the compositions are the same,
+        in the same order, whether a pose is kept or composed again. Below an object this
+        transaction moved, poses are composed afresh (and not kept).
+        """
         if name == self.store.workstation:
             return IDENTITY
-        chain: list[Pose] = []
+        chain: list[tuple[str, Pose]] = []
         current = name
         seen: set[str] = set()
         while current != self.store.workstation:
@@ -162,11 +180,20 @@ class _MemoryView:
             ref, pose = self._location(current)
             if pose is None:
                 raise InterpretationError("has no pose (a relative location only)", name=current)
-            chain.append(pose)
+            chain.append((current, pose))
             current = ref
         world = IDENTITY
-        for pose in reversed(chain):
-            world = world.compose(pose)
+        kept = self.store._world
+        committed = True  # everything above is as committed
+        for here, pose in reversed(chain):
+            if committed and here not in self.staged_ref:
+                found = kept.get(here)
+                if found is None:
+                    found = kept[here] = world.compose(pose)
+                world = found
+            else:
+                committed = False
+                world = world.compose(pose)
         return world
 
     def world_poses(self, names: Sequence[str]) -> dict[str, Pose]:

@@ -1,4 +1,5 @@
-"""The in-memory state store: children kept as changes are committed, as a scan would find them."""
+"""The in-memory state store: children and world poses kept as changes are committed, as a scan
+would find them."""
 
 from __future__ import annotations
 
@@ -18,7 +19,21 @@ def scanned_children(store: MemoryStore, order: list[str], name: str) -> tuple[s
     return tuple(n for n in order if store.has(n) and store.location(n)[0] == name)
 
 
-def test_children_follow_moves_kits_and_removed_trays(nist_init_xml: Path) -> None:
+def composed_world(store: MemoryStore, root: str, name: str) -> Pose:
+    """The poses along the RefObject chain composed from the workstation down, afresh."""
+    chain = []
+    while name != root:
+        ref, pose = store.location(name)
+        assert pose is not None
+        chain.append(pose)
+        name = ref
+    world = IDENTITY
+    for pose in reversed(chain):
+        world = world.compose(pose)
+    return world
+
+
+def test_children_and_world_poses_follow_moves_kits_and_removed_trays(nist_init_xml: Path) -> None:
     ws = load_workstation(nist_init_xml)
     store = MemoryStore(ws)
     order = [o.name for o in ws.objects]  # then the kits made, in the order they are made
@@ -55,6 +70,9 @@ def test_children_follow_moves_kits_and_removed_trays(nist_init_xml: Path) -> No
             want = scanned_children(store, order, name)
             assert store.transact(lambda v, n=name: v.children(n)) == want, (round_, name)
             assert store.children_of(name) == want
+        for name in rng.sample([n for n in order if store.has(n)], 8):
+            kept = store.transact(lambda v, n=name: v.world_pose(n))
+            assert kept == composed_world(store, ws.name, name), (round_, name)
 
 
 def test_a_removed_trays_parts_keep_their_world_place(nist_init_xml: Path) -> None:
