@@ -759,8 +759,9 @@ def _iter_compat(lines: _Lines) -> Iterator[Command]:
     through_start = _C_THROUGH_START.match
     new, set_point, set_z, set_x, set_line = _new, _set_point, _set_z, _set_x, _set_line
     hits = resting = 0
-    for raw in source:
-        lines.number += 1
+    read = lines.number  # lines read so far (lines.number follows it for the MoveThroughTo
+    for raw in source:  # reader, which takes further lines itself)
+        read += 1
         body = raw.lstrip(" \t")
         if not body or body[0] in "\r\n":
             continue
@@ -770,9 +771,9 @@ def _iter_compat(lines: _Lines) -> Iterator[Command]:
             hit = get(raw)
             if hit is not None:
                 hits += 1
-                yield hit[0](hit[1], lines.number)
+                yield hit[0](hit[1], read)
                 continue
-        number = lines.number
+        number = read
         cmd: Command | None = None
         m = line_match(body)
         if m is not None:  # as in _iter_strict
@@ -800,6 +801,7 @@ def _iter_compat(lines: _Lines) -> Iterator[Command]:
             else:
                 cmd = _line_command(m, number)
         if cmd is None:
+            lines.number = read
             text = raw if raw.endswith("\n") else raw + "\n"
             if body[0] != "M" or not body.startswith("MoveThroughTo"):
                 cmd = fast(body, number, True) or _compat_line(text, number, lines, poses)
@@ -807,7 +809,8 @@ def _iter_compat(lines: _Lines) -> Iterator[Command]:
                 cmd = _compat_through(text, start.end(), number, lines, poses)
             else:
                 cmd = _compat_line(text, number, lines, poses)
-        if lines.number == number and not resting:  # one line: the same text reads the same
+            read = lines.number
+        if read == number and not resting:  # one line: the same text reads the same
             if len(cache) >= _CACHE_LIMIT:
                 cache.clear()
                 if hits < _CACHE_LIMIT // 8:
