@@ -365,6 +365,11 @@ def _line_pattern() -> tuple[re.Pattern[str], tuple[tuple[int, Any], ...]]:
 
 
 _LINE, _LINE_TABLE = _line_pattern()
+#: the argument-free commands, as whole lines: both grammars read them so, and they are
+#: cheaper to make than to remember (not in the line cache, whose hit rate they would distort)
+_NOARG_LINES: dict[str, Maker] = {
+    f"{name}(){end}": _MAKE[cls] for name, cls in _NOARG.items() for end in ("", "\n", "\r\n")
+}
 
 
 def _line_command(m: re.Match[str], number: int) -> Command | None:
@@ -510,6 +515,7 @@ def _iter_strict(source: Iterable[str]) -> Iterator[Command]:
     fast = _fast_command
     line_match = _LINE.fullmatch
     table = _LINE_TABLE
+    noarg_get = _NOARG_LINES.get
     axes_get = _axes_cache.get
     new, set_point, set_z, set_x, set_line = _new, _set_point, _set_z, _set_x, _set_line
     number = hits = resting = 0  # resting: lines still to read without the cache
@@ -530,6 +536,10 @@ def _iter_strict(source: Iterable[str]) -> Iterator[Command]:
                 continue
             yield _finish_through(parts, first, cache)  # this line is not part of it
             parts = None
+        noarg_line = noarg_get(raw)
+        if noarg_line is not None:
+            yield noarg_line(number)
+            continue
         if resting:
             resting -= 1
         else:
@@ -755,6 +765,7 @@ def _iter_compat(lines: _Lines) -> Iterator[Command]:
     source = lines.source
     line_match = _LINE.fullmatch
     table = _LINE_TABLE
+    noarg_get = _NOARG_LINES.get
     axes_get = _axes_cache.get
     through_start = _C_THROUGH_START.match
     new, set_point, set_z, set_x, set_line = _new, _set_point, _set_z, _set_x, _set_line
@@ -762,6 +773,10 @@ def _iter_compat(lines: _Lines) -> Iterator[Command]:
     read = lines.number  # lines read so far (lines.number follows it for the MoveThroughTo
     for raw in source:  # reader, which takes further lines itself)
         read += 1
+        noarg_line = noarg_get(raw)
+        if noarg_line is not None:
+            yield noarg_line(read)
+            continue
         body = raw.lstrip(" \t")
         if not body or body[0] in "\r\n":
             continue
