@@ -572,6 +572,11 @@ def _iter_strict(source: Iterable[str]) -> Iterator[Command]:
                     cmd = new(cls)
                     set_pose(cmd, pose)
                     set_line(cmd, number)
+            elif form == _FLOAT_LINE:
+                try:  # noqa: SIM105 (contextlib.suppress costs more, once per line)
+                    cmd = what(number, float(m.group(k)))
+                except ValueError:  # number characters that are no number: the full path
+                    pass
             else:
                 cmd = _line_command(m, number)
         if cmd is None:
@@ -813,6 +818,11 @@ def _iter_compat(lines: _Lines) -> Iterator[Command]:
                     cmd = new(cls)
                     set_pose(cmd, pose)
                     set_line(cmd, number)
+            elif form == _FLOAT_LINE:
+                try:  # noqa: SIM105 (contextlib.suppress costs more, once per line)
+                    cmd = what(number, float(m.group(k)))
+                except ValueError:  # number characters that are no number: the full path
+                    pass
             else:
                 cmd = _line_command(m, number)
         if cmd is None:
