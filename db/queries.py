@@ -220,6 +220,8 @@ class PoseView:
         self._children_sql = self._sql.children
         self._contents_sql = self._sql.contents
         self._cursor: Any = None
+        # world poses this view has read or written (one transaction: nothing else writes them)
+        self._known: dict[str, Pose] = {}
 
     # ---- poses ---------------------------------------------------------------------------
     def object_pose(self, name: str) -> ObjectPose:
@@ -235,6 +237,9 @@ class PoseView:
 
     def world_pose(self, name: str) -> Pose:
         """The object's pose in the workstation frame."""
+        known = self._known.get(name)
+        if known is not None:
+            return known
         # the hot path goes to the driver's cursor as is (still a parameterised statement)
         cursor = self._driver_cursor()
         try:
@@ -246,13 +251,17 @@ class PoseView:
             if name == self.workstation:
                 return IDENTITY
             raise self._missing(name)
-        return Pose((row[0], row[1], row[2]), (row[3], row[4], row[5]), (row[6], row[7], row[8]))
+        pose = Pose((row[0], row[1], row[2]), (row[3], row[4], row[5]), (row[6], row[7], row[8]))
+        self._known[name] = pose
+        return pose
 
     def world_poses(self, names: list[str] | tuple[str, ...]) -> dict[str, Pose]:
         """World poses of many objects at once (one query per ``BATCH`` names)."""
         cursor = self._driver_cursor()
+        known = self._known
         out: dict[str, Pose] = {}
-        unique = list(dict.fromkeys(names))
+        wanted = list(dict.fromkeys(names))
+        unique = [name for name in wanted if name not in known]
         for start in range(0, len(unique), BATCH):
             chunk = unique[start : start + BATCH]
             try:
@@ -269,7 +278,16 @@ class PoseView:
                 if name != self.workstation:
                     raise self._missing(name)
                 out[name] = IDENTITY
-        return out
+        known.update((name, pose) for name, pose in out.items() if name != self.workstation)
+        return {name: known[name] if name in known else out[name] for name in wanted}
+
+    def note_worlds(self, worlds: dict[str, Pose]) -> None:
+        """World poses this transaction has just written (read back from here, not the rows)."""
+        self._known.update(worlds)
+
+    def forget_worlds(self) -> None:
+        """Read world poses from the rows again (after a change that does not note them)."""
+        self._known.clear()
 
     def _driver_cursor(self) -> Any:
         if self._cursor is None:

@@ -515,9 +515,13 @@ def _update_object(view: PoseView, node_id: int, **values: Any) -> None:
     _run(view, sql, (*values.values(), node_id))
 
 
-def _refresh_world(view: PoseView, name: str, world: Pose, *, forbid: str | None = None) -> None:
-    """Recompute the world poses of everything located through ``name`` (one query a level)."""
+def _refresh_world(
+    view: PoseView, name: str, world: Pose, *, forbid: str | None = None
+) -> dict[str, Pose]:
+    """Recompute the world poses of everything located through ``name`` (one query a level);
+    the new world poses, by name."""
     st = statements(view)
+    written: dict[str, Pose] = {}
     level: dict[str, Pose] = {name: world}
     seen = {name}
     updates: list[tuple[Any, ...]] = []  # written at the end, every level in one executemany
@@ -541,10 +545,12 @@ def _refresh_world(view: PoseView, name: str, world: Pose, *, forbid: str | None
             local = pose_from(row._mapping, POSE_COLUMNS)
             new = base.compose(local) if local is not None else base
             next_level[row.name] = new
+            written[row.name] = new
             updates.append((*new.point, *new.x_axis, *new.z_axis, row.node_id))
         level = next_level
     if updates:
         _run(view, st.set_world, updates if len(updates) > 1 else updates[0])
+    return written
 
 
 # ---- the three updates ------------------------------------------------------------------------
@@ -580,7 +586,7 @@ def move(
         ref_world = pose_from(ref_row._mapping, WORLD_COLUMNS) or IDENTITY
     world = ref_world.compose(pose)
     # the world poses of what it carries follow (and a RefObject cycle is refused)
-    _refresh_world(view, name, world, forbid=ref_object)
+    carried = _refresh_world(view, name, world, forbid=ref_object)
     same_ref = ref_object == row.ref_object
     loc_cls = _set_location(
         view, row.node_id, name, ref_object, pose, location_cls, same_ref=same_ref
@@ -607,13 +613,15 @@ def move(
         **pose_values(pose, POSE_COLUMNS),
         **pose_values(world, WORLD_COLUMNS),
     )
+    stored = _as_stored(world)
+    view.note_worlds({name: stored, **{n: _as_stored(w) for n, w in carried.items()}})
     return ObjectPose(
         name=name,
         cls=row.cls,
         ref_object=ref_object,
         location_cls=loc_cls,
         pose=_as_stored(pose),
-        world=_as_stored(world),
+        world=stored,
         sku=row.sku,
         parent=parent,
         version=row.version + 1,
@@ -633,6 +641,7 @@ def create_kit(
     view: PoseView, kit: str, *, design: str, tray: str, expected_version: int | None = None
 ) -> ObjectPose:
     """Make a Kit of a kit tray: the kit takes the tray's place and location; the tray goes in."""
+    view.forget_worlds()
     schema = view.mapping.schema
     tray_row = _object_row(view, tray)
     _check_version(tray_row, expected_version)
@@ -737,6 +746,7 @@ def create_kit(
 
 def remove_parts_tray(view: PoseView, name: str, *, expected_version: int | None = None) -> str:
     """Replace an emptied PartsTrayWithParts by its PartsTray (same world pose); the tray's name."""
+    view.forget_worlds()
     schema = view.mapping.schema
     row = _object_row(view, name)
     _check_version(row, expected_version)

@@ -132,3 +132,36 @@ def _memory_world(store: MemoryStore, root: str, name: str) -> Pose:
     for pose in reversed(chain):
         world = world.compose(pose)
     return world
+
+
+def test_world_poses_read_after_a_move_in_the_same_action_are_the_new_ones(
+    db: PoseDatabase,
+) -> None:
+    def work(view: PoseView) -> tuple[Pose, Pose, dict[str, Pose]]:
+        view.world_pose("part_a_1")  # read (and kept) before its tray moves
+        view.world_poses(["part_a_1", "part_a_supply"])
+        updates.move(view, "part_a_supply", "kitting_workstation_1", Pose((1.0, 2.0, 0.5)))
+        return (
+            view.world_pose("part_a_1"),
+            view.world_pose("part_a_supply"),
+            view.world_poses(["part_a_supply", "part_a_1"]),
+        )
+
+    part, supply, both = _in_view(db, work)
+    assert supply == Pose((1.0, 2.0, 0.5))
+    # part_a_1 lies at (0.159, 0.1, 0.0001) in its supply tray (kittingInstancesInit1.xml)
+    assert part.point == pytest.approx((1.159, 2.1, 0.5001), abs=1e-12)
+    assert both == {"part_a_supply": supply, "part_a_1": part}
+    # and the rows agree with what the action saw
+    assert db.world_pose("part_a_1") == part
+    assert db.world_pose("part_a_supply") == supply
+    kit = {}
+
+    def make_kit(view: PoseView) -> None:
+        view.world_pose("kit_tray_1")
+        updates.create_kit(view, "kit_9", design="kit_design_a2b1c1", tray="kit_tray_1")
+        kit["tray"] = view.world_pose("kit_tray_1")
+        kit["kit"] = view.world_pose("kit_9")
+
+    _in_view(db, make_kit)
+    assert kit["kit"] == db.world_pose("kit_9") and kit["tray"] == db.world_pose("kit_tray_1")
