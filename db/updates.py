@@ -213,15 +213,6 @@ def _check_version(row: Any, expected: int | None) -> None:
         )
 
 
-def _ref_world(view: PoseView, ref: str) -> tuple[Pose, str | None]:
-    """The world pose and class of a reference object (locked)."""
-    if ref == view.workstation:
-        return IDENTITY, None
-    row = _object_row(view, ref)
-    world = pose_from(row._mapping, WORLD_COLUMNS)
-    return (world if world is not None else IDENTITY), row.cls
-
-
 def _allocate_ids(view: PoseView, count: int) -> int:
     """Reserve ``count`` new node ids; the first one."""
     meta = view.mapping.meta
