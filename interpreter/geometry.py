@@ -101,8 +101,9 @@ class _Cell:
 
     def __init__(self) -> None:
         self.boxes: dict[str, Box] = {}
-        self.top = -math.inf  # the highest top (once ``ranked`` is None: to be found again)
-        self.ranked: list[tuple[float, str, Box]] | None = []  # (-top, name, box), sorted
+        self.top = -math.inf  # the highest top among the boxes
+        # (-top, name, box) sorted, highest first; None: to be sorted again when asked
+        self.ranked: list[tuple[float, str, Box]] | None = []
 
     def add(self, name: str, box: Box) -> None:
         self.boxes[name] = box
@@ -133,8 +134,8 @@ class ObstacleIndex:
     ``min_top``: what lies low under a long way (parts in their trays under a transfer above
     them) is not looked at, however much of it there is. ``put`` places (or moves) a named
     box, ``remove`` takes it out. Queries reach a little further than asked (``_PAD`` of a
-    cell), so that rounding never leaves out a box
-    a full scan would find; what they answer is sorted highest first.
+    cell), so that rounding never leaves out a box a full scan would find; what they answer
+    is sorted highest first. A box with a coordinate that is not finite is in every answer.
     """
 
     _PAD = 1e-6
@@ -147,22 +148,26 @@ class ObstacleIndex:
         self._grids: list[dict[tuple[int, int], _Cell]] = [{} for _ in range(self.LEVELS)]
         self._sizes = [cell * (1 << level) for level in range(self.LEVELS)]
         self._where: dict[str, tuple[Box, tuple[int, int, int, int]]] = {}
+        self._loose: dict[str, Box] = {}  # boxes with a coordinate not finite: in every answer
 
     def __len__(self) -> int:
-        return len(self._where)
+        return len(self._where) + len(self._loose)
 
     def __contains__(self, name: object) -> bool:
-        return name in self._where
+        return name in self._where or name in self._loose
 
     def box(self, name: str) -> Box | None:
         found = self._where.get(name)
-        return None if found is None else found[0]
+        return self._loose.get(name) if found is None else found[0]
 
     def _span(self, low: float, high: float) -> tuple[int, int]:
         return math.floor(low / self.cell), math.floor(high / self.cell)
 
     def put(self, name: str, box: Box) -> None:
         self.remove(name)
+        if not all(math.isfinite(c) for c in (*box.low, *box.high)):
+            self._loose[name] = box
+            return
         i0, i1 = self._span(box.low[0], box.high[0])
         j0, j1 = self._span(box.low[1], box.high[1])
         for level, grid in enumerate(self._grids):
@@ -175,6 +180,7 @@ class ObstacleIndex:
         self._where[name] = (box, (i0, i1, j0, j1))
 
     def remove(self, name: str) -> None:
+        self._loose.pop(name, None)
         found = self._where.pop(name, None)
         if found is None:
             return
@@ -267,6 +273,7 @@ class ObstacleIndex:
             push((below, i2 + 1, j2))
             push((below, i2, j2 + 1))
             push((below, i2 + 1, j2 + 1))
+        found.update(self._loose)
         for name in exclude:
             found.pop(name, None)
         return sorted(found.values(), key=_minus_top)

@@ -163,8 +163,8 @@ class _Interpreter:
 
         Larger cells mean fewer squares to visit along a way and more boxes to look at in
         each; on the workstation generated for 1,000 kits (parts 0.1 m long, parts trays
-        1 m) interpreting 1,000 kits took 25 s with cells of 2 median sides, 16 s with 8,
-        13 s with 16, 12.6 s with 32.
+        1 m), in one series of runs, interpreting 1,000 kits took 25 s with cells of 2
+        median sides, 16 s with 8, 13 s with 16, 12.6 s with 32.
         """
         sides = sorted(
             max(shape.length or 0.0, shape.width or 0.0) for shape in self.shapes.values()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import random
 
 import pytest
@@ -154,3 +155,17 @@ def test_the_index_finds_every_box_a_scan_would_consider() -> None:
 def test_a_grid_needs_a_positive_cell() -> None:
     with pytest.raises(ValueError, match="positive"):
         ObstacleIndex(0.0)
+
+
+def test_a_box_with_a_coordinate_not_finite_is_in_every_answer() -> None:
+    index = ObstacleIndex(1.0)
+    odd = Box((math.nan, 0.0, 0.0), (1.0, 1.0, 0.5))
+    plain = Box((0.0, 0.0, 0.0), (1.0, 1.0, 0.5))
+    index.put("odd", odd)
+    index.put("plain", plain)
+    assert len(index) == 2 and "odd" in index and index.box("odd") is odd
+    far = index.along((50.0, 50.0, 0.0), (60.0, 50.0, 0.0), 0.1)
+    assert far == [odd]
+    assert index.near((50.0, 50.0, 0.0), 0.1, exclude={"odd"}) == []
+    index.remove("odd")
+    assert "odd" not in index and index.along((50.0, 50.0, 0.0), (60.0, 50.0, 0.0), 0.1) == []
