@@ -122,7 +122,10 @@ def _sqlite_transactions(engine: Engine, *, wal: bool) -> None:
 
     @event.listens_for(engine, "checkin")
     def on_checkin(dbapi_connection: Any, _record: Any) -> None:
-        dbapi_connection.execute("PRAGMA foreign_keys=ON")
+        # only when a bulk load turned them off: setting the pragma expires every prepared
+        # statement of the connection (each would be compiled again by the next transaction)
+        if dbapi_connection.execute("PRAGMA foreign_keys").fetchone()[0] != 1:
+            dbapi_connection.execute("PRAGMA foreign_keys=ON")
 
     @event.listens_for(engine, "begin")
     def on_begin(conn: Connection) -> None:

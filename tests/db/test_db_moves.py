@@ -165,3 +165,16 @@ def test_world_poses_read_after_a_move_in_the_same_action_are_the_new_ones(
 
     _in_view(db, make_kit)
     assert kit["kit"] == db.world_pose("kit_9") and kit["tray"] == db.world_pose("kit_tray_1")
+
+
+def test_sqlite_foreign_keys_are_on_again_after_a_bulk_load(tmp_path, nist_init) -> None:  # type: ignore[no-untyped-def]
+    def foreign_keys(conn) -> int:  # type: ignore[no-untyped-def]
+        return int(conn.exec_driver_sql("PRAGMA foreign_keys").scalar())
+
+    with PoseDatabase(f"sqlite:///{tmp_path / 'poses.db'}") as db:
+        db.load(nist_init)
+        assert in_transaction(db.backend, foreign_keys) == 1
+        # a bulk load's transaction has them off; the connection has them on again after it
+        assert in_transaction(db.backend, foreign_keys, bulk=True) == 0
+        assert in_transaction(db.backend, foreign_keys) == 1
+        assert in_transaction(db.backend, foreign_keys, write=False) == 1
