@@ -227,7 +227,7 @@ class ObstacleIndex:
             for j in range(j0 >> top, (j1 >> top) + 1)
         ]
         grids, sizes = self._grids, self._sizes
-        found: dict[str, Box] = {}
+        found: dict[str, tuple[float, str, Box]] = {}  # name -> (-top, name, box)
         pop, push = stack.pop, stack.append
         while stack:
             level, i, j = pop()
@@ -262,10 +262,10 @@ class ObstacleIndex:
                 if (u0 if u0 > t0 else t0) > (u1 if u1 < t1 else t1):
                     continue
             if level == 0:
-                for minus_top, name, box in cell.ranking():
-                    if -minus_top <= min_top:
+                for ranked in cell.ranking():
+                    if -ranked[0] <= min_top:
                         break
-                    found[name] = box
+                    found[ranked[1]] = ranked
                 continue
             below = level - 1
             i2, j2 = 2 * i, 2 * j
@@ -273,14 +273,12 @@ class ObstacleIndex:
             push((below, i2 + 1, j2))
             push((below, i2, j2 + 1))
             push((below, i2 + 1, j2 + 1))
-        found.update(self._loose)
+        for name, box in self._loose.items():
+            found[name] = (-box.high[2], name, box)
         for name in exclude:
             found.pop(name, None)
-        return sorted(found.values(), key=_minus_top)
-
-
-def _minus_top(box: Box) -> float:
-    return -box.high[2]
+        # highest first (names, which are unique, order boxes of one height)
+        return [ranked[2] for ranked in sorted(found.values())]
 
 
 def _below(height: float, clearance: float, hang: float) -> float:
