@@ -1,8 +1,9 @@
 """Planners on kitting problems of 1 to 50 kits of 4 parts: status, solve time, plan length.
 
 The workstation is generated (``kitpipe.examples.generate``, the ``large`` layout: design
-a2b1c1 of four parts, parts trays of 20 parts, a box of 10 empty kit trays per 10 kits) with
-supplies for the largest order, and every end effector in a holder of the changing station.
+a2b1c1 of four parts, parts trays and boxes of empty kit trays in rows) with supplies for the
+largest order: the robot holds the tray gripper, the part gripper is in its
+holder of the changing station beside an empty one.
 Each order of N kits is one problem on that same workstation; every planner gets the PDDL
 variant it takes (ENHSP the numeric one, the others the classical one). By default every
 available planner runs, kitpipe's own ``kitting`` planner among them when it is registered
@@ -20,7 +21,6 @@ interpreted and evaluated with the default scoring) at each size.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import os
 import statistics
 import subprocess
@@ -39,10 +39,7 @@ def build_workstation_file(kits: int, path: Path) -> None:
     from kitpipe.examples.generate import build_workstation, large_spec
     from kitpipe.ontology import write_workstation
 
-    spec = large_spec(kits)
-    # The robot starts without an end effector, so that each one has its holder to go back to.
-    effectors = tuple(dataclasses.replace(e, on_robot=False) for e in spec.effectors)
-    write_workstation(build_workstation(dataclasses.replace(spec, effectors=effectors)), path)
+    write_workstation(build_workstation(large_spec(kits)), path)
 
 
 def default_planners() -> list[str]:
