@@ -17,7 +17,7 @@ import math
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from itertools import islice
-from typing import Any
+from typing import Any, NoReturn
 
 from kitpipe.errors import EvaluationError
 from kitpipe.viewer.crcl.model import (
@@ -141,6 +141,19 @@ def _rotate(v: Vec3, axle: Vec3, theta: float) -> Vec3:
         w1 * dot * d + y * c + (w * x - u * z) * s,
         w * dot * d + z * c + (u * y - w1 * x) * s,
     )
+
+
+def _raise_at(cmd: Command, exc: RecursionError | EvaluationError) -> NoReturn:
+    """Raise an error of executing ``cmd`` as the evaluation reports it: nesting too deep for
+    Python's recursion becomes an EvaluationError, and an EvaluationError without a line gets
+    the command's."""
+    if isinstance(exc, RecursionError):
+        raise EvaluationError(
+            f"{cmd.name}: objects nested too deeply to simulate", line=cmd.line
+        ) from None
+    if exc.line is None:
+        exc.line = cmd.line
+    raise exc
 
 
 class Simulator:
@@ -296,14 +309,8 @@ class Simulator:
             if after is not None:
                 after(cmd)
             self.fresh()
-        except RecursionError:
-            raise EvaluationError(
-                f"{cmd.name}: objects nested too deeply to simulate", line=cmd.line
-            ) from None
-        except EvaluationError as err:
-            if err.line is None:
-                err.line = cmd.line
-            raise
+        except (RecursionError, EvaluationError) as exc:
+            _raise_at(cmd, exc)
 
     def _steps(
         self,
@@ -325,14 +332,8 @@ class Simulator:
                     self.execute(cmd)
                     ready = self.state == READY
                 cmd = nxt
-        except RecursionError:
-            raise EvaluationError(
-                f"{cmd.name}: objects nested too deeply to simulate", line=cmd.line
-            ) from None
-        except EvaluationError as err:
-            if err.line is None:
-                err.line = cmd.line
-            raise
+        except (RecursionError, EvaluationError) as exc:
+            _raise_at(cmd, exc)
         return cmd
 
     def _traced_steps(
@@ -354,28 +355,16 @@ class Simulator:
                     self.execute(cmd)
                 after(cmd)
                 cmd = nxt
-        except RecursionError:
-            raise EvaluationError(
-                f"{cmd.name}: objects nested too deeply to simulate", line=cmd.line
-            ) from None
-        except EvaluationError as err:
-            if err.line is None:
-                err.line = cmd.line
-            raise
+        except (RecursionError, EvaluationError) as exc:
+            _raise_at(cmd, exc)
         return cmd
 
     def execute(self, cmd: Command, *, last: bool = False) -> None:
         """Execute one command (``last``: it is the last command of the program)."""
         try:
             self._execute(cmd, last)
-        except RecursionError:
-            raise EvaluationError(
-                f"{cmd.name}: objects nested too deeply to simulate", line=cmd.line
-            ) from None
-        except EvaluationError as err:
-            if err.line is None:
-                err.line = cmd.line
-            raise
+        except (RecursionError, EvaluationError) as exc:
+            _raise_at(cmd, exc)
 
     def _execute(self, cmd: Command, last: bool) -> None:
         self.message = ""
