@@ -12,17 +12,9 @@ from kitpipe.interpreter import MemoryStore, interpret
 from kitpipe.interpreter.db_store import DatabaseStore
 from kitpipe.ontology import load_goal, load_workstation
 from kitpipe.pddl import PlanStep
+from tests.interpreter.test_interpret import read_plan
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "interpreter"
-
-
-def read_plan(path: Path) -> list[PlanStep]:
-    lines = path.read_text(encoding="utf-8").splitlines()
-    return [
-        PlanStep(line.split()[0], tuple(line.split()[1:]))
-        for line in lines
-        if line.strip() and not line.startswith(";")
-    ]
 
 
 @pytest.fixture(scope="module")

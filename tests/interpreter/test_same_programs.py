@@ -27,28 +27,14 @@ from kitpipe.ontology.goal import Goal, order_goal
 from kitpipe.ontology.workstation import Workstation
 from kitpipe.pddl import PlanStep
 from kitpipe.viewer.crcl import render_crcl_xml, render_text_crcl
+from tests.conftest import NIST_EXAMPLES
+
+# the settings of test_interpret's hand-computed poses: plan order kept, tray at the origin
+from tests.interpreter.test_interpret import AS_PLANNED, read_plan
 
 HERE = Path(__file__).resolve().parent
 DATA = HERE / "data"
 NIST_PLAN = HERE.parent / "data" / "interpreter" / "a2b1c1_plan.txt"
-NIST_EXAMPLES = HERE.parents[1].parent / "shared" / "reference" / "nist" / "examples"
-
-#: the settings of test_interpret's hand-computed poses: plan order kept, tray at the origin
-AS_PLANNED = MotionSettings(
-    clearance_m=0.05,
-    intermediate_point_tolerance_m=0.01,
-    order_picks=False,
-    kit_tray_near_parts=False,
-)
-
-
-def read_plan(path: Path) -> list[PlanStep]:
-    steps = []
-    for line in path.read_text(encoding="utf-8").splitlines():
-        if line.strip() and not line.startswith(";"):
-            action, *args = line.split()
-            steps.append(PlanStep(action, tuple(args)))
-    return steps
 
 
 @cache
