@@ -107,7 +107,8 @@ def build_task(
     taken = [t.name for t in domain.types] + [p.name for p in domain.predicates]
     taken += [f.name for f in domain.functions] + [a.name for a in domain.actions]
     names = NameMap.build((name for name, _ in facts.objects), taken=taken)
-    for pred_name, args in (*facts.init, *facts.goal):  # as unified-planning would refuse
+    numeric = ((fn_name, args) for fn_name, args, _ in facts.numeric_init)
+    for pred_name, args in (*facts.init, *numeric, *facts.goal):  # every fact names objects
         for arg in args:
             if not names.has_name(arg):
                 raise PddlError(

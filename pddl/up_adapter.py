@@ -93,13 +93,7 @@ def domain_to_problem(domain: Domain, facts: ProblemFacts, names: NameMap) -> Up
             problem.add_object(objects[name])
 
         def ground(fluent: str, args: Sequence[str]) -> upm.FNode:
-            missing = [a for a in args if a not in objects]
-            if missing:
-                raise PddlError(
-                    f"({fluent} {' '.join(args)}) names {missing[0]!r}, which is no object "
-                    "of the problem",
-                    name=missing[0],
-                )
+            # build_task has checked that every fact names objects of the problem
             return fluents[fluent](*(objects[a] for a in args))
 
         for pred_name, args in facts.init:

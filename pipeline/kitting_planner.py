@@ -134,7 +134,9 @@ def problem_facts(problem: Any) -> Facts:
     Facts are (predicate, argument symbols...). Refuses goals that are not a conjunction of
     positive facts.
     """
-    if hasattr(problem, "goal_pos"):
+    from kitpipe.pddl.plain import PlainTask
+
+    if isinstance(problem, PlainTask):
         return plain_facts(problem)
     init: set[Fact] = set()
     for fluent, value in problem.explicit_initial_values.items():
