@@ -6,15 +6,21 @@
 #   ./setup.sh --no-run   install only
 #
 # System packages (when root and apt-get exist): mariadb-server (database tests), chromium and
-# chromium-driver (viewer tests), a Java runtime (the ENHSP planner), poppler-utils.
+# chromium-driver (viewer tests), a Java runtime (the ENHSP planner), poppler-utils, and a C
+# compiler with Python's headers (the evaluator's compiled kernel, viewer/_kernel.c).
 set -euo pipefail
 cd "$(dirname "$0")"
 
 run_main=yes
 [ "${1:-}" = "--no-run" ] && run_main=no
 
+python=${PYTHON:-python3}
 if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
   need=()
+  command -v gcc >/dev/null 2>&1 || need+=(gcc)
+  "$python" -c 'import os, sys, sysconfig
+sys.exit(not os.path.exists(os.path.join(sysconfig.get_paths()["include"], "Python.h")))' ||
+    need+=(python3-dev)
   command -v mariadbd >/dev/null 2>&1 || command -v mysqld >/dev/null 2>&1 || need+=(mariadb-server)
   command -v chromium >/dev/null 2>&1 || need+=(chromium)
   command -v chromedriver >/dev/null 2>&1 || need+=(chromium-driver)
@@ -28,7 +34,6 @@ if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
   fi
 fi
 
-python=${PYTHON:-python3}
 if [ ! -x .venv/bin/python ]; then
   echo "setup: creating .venv"
   "$python" -m venv .venv
@@ -36,6 +41,9 @@ fi
 .venv/bin/python -m pip install -q --upgrade pip
 echo "setup: installing kitpipe with all planners and the test tools"
 .venv/bin/python -m pip install -q -e ".[planners,cluster,dev]"
+.venv/bin/python -c 'import kitpipe.viewer._kernel' 2>/dev/null ||
+  echo "setup: warning: the evaluator's kernel (viewer/_kernel.c) could not be compiled;" \
+    "kitpipe evaluates in Python alone, more slowly (install gcc and Python's headers)" >&2
 # kitpipe's own modules compiled once (the installed packages are): an environment with
 # PYTHONDONTWRITEBYTECODE set would otherwise compile them again on every command
 PYTHONDONTWRITEBYTECODE= .venv/bin/python -m compileall -q -j 0 -x '/\.(venv|git)/' . >/dev/null

@@ -47,6 +47,7 @@ from kitpipe.viewer.crcl.model import (
     StopMotion,
     Unreadable,
 )
+from kitpipe.viewer.crcl.text import USUAL_X, USUAL_Z, TextFile, iter_text_crcl
 from kitpipe.viewer.world import (
     IDENTITY,
     TINYVAL,
@@ -80,6 +81,14 @@ UNREADY, READY, ENDED = 0, 1, 2
 
 #: commands taken from the source at a time by ``Simulator.run``
 READ_AHEAD = 512
+
+try:  # the compiled kernel for the usual lines of text programs (viewer/_kernel.c)
+    from kitpipe.viewer import _kernel
+except ImportError:  # not built: every command is read and executed in Python
+    KERNEL: Any = None
+else:
+    KERNEL = _kernel
+    _kernel.configure(USUAL_X, USUAL_Z, ROBOT_MAX_SPEED, ROBOT_MAX_ACCEL, READY)
 
 
 @dataclass(frozen=True, slots=True)
@@ -272,8 +281,13 @@ class Simulator:
 
         The commands are taken from ``commands`` up to READ_AHEAD at a time (a list or tuple
         as it is): reading a stretch of commands, then simulating it, is faster than
-        alternating command by command, and memory stays bounded.
+        alternating command by command, and memory stays bounded. A text file not yet started
+        (``TextFile``) is read by ``run_lines`` when ``after`` is None.
         """
+        if after is None and isinstance(commands, TextFile) and not commands.started:
+            with commands.lines() as lines:
+                self.run_lines(lines, compat=commands.compat)
+            return
         # the common case, as execute() would do it: a command in sequence that is not the last
         in_sequence = {
             kind: handler
@@ -301,6 +315,30 @@ class Simulator:
             self.fresh()
             return
         self._finish(cmd, after)
+
+    def run_lines(self, lines: Iterable[str], *, compat: bool = False) -> None:
+        """Execute the text CRCL program of ``lines`` (read in the grammar ``compat`` says).
+
+        With the compiled kernel, the usual lines (see viewer/_kernel.c) are read and simulated
+        there, without command objects, and the text reader and ``execute`` take the others;
+        the outcome is the same as ``run(iter_text_crcl(lines, compat=compat))``, which is what
+        this does without the kernel.
+        """
+        kernel = KERNEL
+        if kernel is None:
+            self.run(iter_text_crcl(lines, compat=compat))
+            return
+        feed = kernel.Feed(lines)
+        reader = iter_text_crcl(feed, compat=compat)
+        run_usual, has_command, execute = kernel.run, feed.has_command, self.execute
+        while True:
+            if self.state == READY:
+                run_usual(self, feed)  # never the program's last command
+            cmd = next(reader, None)
+            if cmd is None:
+                break
+            execute(cmd, last=not has_command(compat))
+        self.fresh()
 
     def _finish(self, cmd: Command, after: Callable[[Command], None] | None) -> None:
         """Execute the program's last command ``cmd``."""

@@ -14,6 +14,7 @@ from kitpipe.viewer.crcl.model import *  # noqa: F403
 from kitpipe.viewer.crcl.model import Command, CrclProgram
 from kitpipe.viewer.crcl.model import __all__ as _model_all
 from kitpipe.viewer.crcl.text import (
+    TextFile,
     iter_text_crcl,
     load_text_crcl,
     parse_text_crcl,
@@ -61,17 +62,17 @@ def load_program(path: str | Path, *, compat: bool = False) -> CrclProgram:
 
 
 def iter_program(path: str | Path, *, compat: bool = False) -> Iterator[Command]:
-    """Stream the commands of a program file; text files are read line by line."""
+    """Stream the commands of a program file; text files are read line by line (a
+    ``TextFile``), XML files whole."""
     path = Path(path)
     if detect_format(_read_head(path)) == "xml":
-        yield from load_crcl_xml(path)
-        return
-    with path.open(encoding="utf-8", errors="replace") as f:
-        yield from iter_text_crcl(f, compat=compat)
+        return iter(load_crcl_xml(path))
+    return TextFile(path, compat=compat)
 
 
 __all__ = [
     *_model_all,
+    "TextFile",
     "detect_format",
     "iter_program",
     "iter_text_crcl",

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Callable, Iterable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -365,6 +366,9 @@ def _line_pattern() -> tuple[re.Pattern[str], tuple[tuple[int, Any], ...]]:
 
 
 _LINE, _LINE_TABLE = _line_pattern()
+#: the Z and X axes of NIST's usual poses (``{0,0,-1}, {1,0,0}``), the very tuples the reader
+#: gives the poses of its usual lines
+USUAL_Z, USUAL_X = _axes(_USUAL_AXES)
 #: the argument-free commands, as whole lines: both grammars read them so, and they are
 #: cheaper to make than to remember (not in the line cache, whose hit rate they would distort)
 _NOARG_LINES: dict[str, Maker] = {
@@ -404,19 +408,49 @@ def _line_command(m: re.Match[str], number: int) -> Command | None:
 
 
 class _Lines:
-    """Numbered lines: the reader takes them from ``source`` and counts them in ``number``."""
+    """Numbered lines taken from ``lines`` (as ``kitpipe.viewer._kernel.Feed``, which is used
+    instead when it is built): ``number`` counts the lines taken, ``next()`` takes one or gives
+    None at the end, ``unread()`` gives the last one back."""
 
-    __slots__ = ("number", "source")
+    __slots__ = ("_back", "_last", "number", "source")
 
     def __init__(self, lines: Iterable[str]) -> None:
         self.source = iter(lines)
         self.number = 0
+        self._back: str | None = None
+        self._last: str | None = None
+
+    def __iter__(self) -> _Lines:
+        return self
+
+    def __next__(self) -> str:
+        line = self._back
+        if line is None:
+            line = next(self.source)
+        else:
+            self._back = None
+        self.number += 1
+        self._last = line
+        return line
 
     def next(self) -> str | None:
-        line = next(self.source, None)
-        if line is not None:
-            self.number += 1
-        return line
+        return next(self, None)
+
+    def unread(self) -> None:
+        if self._last is None or self._back is not None:
+            raise RuntimeError("no line to unread")
+        self._back, self._last = self._last, None
+        self.number -= 1
+
+
+try:
+    from kitpipe.viewer._kernel import Feed as _Feed
+except ImportError:  # the compiled kernel is not built: the same in Python
+    Feed: Callable[[Iterable[str]], Any] = _Lines
+    FEEDS: tuple[type, ...] = (_Lines,)
+else:
+    Feed = _Feed
+    FEEDS = (_Lines, _Feed)
 
 
 def _strict_command(body: str, number: int) -> Command:
@@ -506,7 +540,7 @@ def _args(cmd: Command) -> tuple[object, ...]:
     return tuple(getattr(cmd, f) for f in type(cmd).__slots__)
 
 
-def _iter_strict(source: Iterable[str]) -> Iterator[Command]:
+def _iter_strict(lines: Any) -> Iterator[Command]:
     # lines repeat a lot in robot programs: remember what each text parses to (bounded)
     cache: dict[str, tuple[Cloner, Command]] = {}
     get = cache.get
@@ -518,11 +552,11 @@ def _iter_strict(source: Iterable[str]) -> Iterator[Command]:
     noarg_get = _NOARG_LINES.get
     axes_get = _axes_cache.get
     new, set_point, set_z, set_x, set_line = _new, _set_point, _set_z, _set_x, _set_line
-    number = hits = resting = 0  # resting: lines still to read without the cache
+    hits = resting = 0  # resting: lines still to read without the cache
     parts: list[str] | None = None  # the lines of an unfinished MoveThroughTo
     first = depth = 0
-    for raw in source:
-        number += 1
+    for raw in lines:
+        number = lines.number
         if parts is not None:
             cont = raw.lstrip()
             if cont and cont[0] in "{},)":
@@ -534,8 +568,10 @@ def _iter_strict(source: Iterable[str]) -> Iterator[Command]:
                 yield _finish_through(parts, first, cache)
                 parts = None
                 continue
-            yield _finish_through(parts, first, cache)  # this line is not part of it
+            lines.unread()  # this line is not part of it: read it again after the command
+            yield _finish_through(parts, first, cache)
             parts = None
+            continue
         noarg_line = noarg_get(raw)
         if noarg_line is not None:
             yield noarg_line(number)
@@ -638,7 +674,7 @@ class _PoseCache:
         self.resting = 0  # lookups still to make without the table
 
 
-def _compat_line(raw: str, number: int, lines: _Lines, poses: _PoseCache) -> Command:
+def _compat_line(raw: str, number: int, lines: Any, poses: _PoseCache) -> Command:
     """One command exactly as the 2013 CommandParser reads it."""
     body = raw.lstrip(" \t")
     word = _WORD.match(body).group(0)  # type: ignore[union-attr]
@@ -733,7 +769,7 @@ def _bad_through(consumed: list[str], reason: str, number: int) -> Unreadable:
     return Unreadable("\n".join(consumed), reason, line=number)
 
 
-def _compat_through(first: str, at: int, number: int, lines: _Lines, cache: _PoseCache) -> Command:
+def _compat_through(first: str, at: int, number: int, lines: Any, cache: _PoseCache) -> Command:
     """``readMoveThroughTo``: one pose per line, each line but the last ending in a comma."""
     consumed = [first.rstrip("\r\n")]
     found = _pose_at(first, at, cache)
@@ -761,13 +797,12 @@ def _compat_through(first: str, at: int, number: int, lines: _Lines, cache: _Pos
     return _MAKE_THROUGH(number, tuple(poses))
 
 
-def _iter_compat(lines: _Lines) -> Iterator[Command]:
+def _iter_compat(lines: Any) -> Iterator[Command]:
     cache: dict[str, tuple[Cloner, Command]] = {}
     get = cache.get
     clones = _CLONE
     fast = _fast_command
     poses = _PoseCache()
-    source = lines.source
     line_match = _LINE.fullmatch
     table = _LINE_TABLE
     noarg_get = _NOARG_LINES.get
@@ -775,12 +810,11 @@ def _iter_compat(lines: _Lines) -> Iterator[Command]:
     through_start = _C_THROUGH_START.match
     new, set_point, set_z, set_x, set_line = _new, _set_point, _set_z, _set_x, _set_line
     hits = resting = 0
-    read = lines.number  # lines read so far (lines.number follows it for the MoveThroughTo
-    for raw in source:  # reader, which takes further lines itself)
-        read += 1
+    for raw in lines:  # (the MoveThroughTo reader takes further lines itself)
+        number = lines.number
         noarg_line = noarg_get(raw)
         if noarg_line is not None:
-            yield noarg_line(read)
+            yield noarg_line(number)
             continue
         body = raw.lstrip(" \t")
         if not body or body[0] in "\r\n":
@@ -791,9 +825,8 @@ def _iter_compat(lines: _Lines) -> Iterator[Command]:
             hit = get(raw)
             if hit is not None:
                 hits += 1
-                yield hit[0](hit[1], read)
+                yield hit[0](hit[1], number)
                 continue
-        number = read
         cmd: Command | None = None
         m = line_match(body)
         if m is not None:  # as in _iter_strict
@@ -826,7 +859,6 @@ def _iter_compat(lines: _Lines) -> Iterator[Command]:
             else:
                 cmd = _line_command(m, number)
         if cmd is None:
-            lines.number = read
             text = raw if raw.endswith("\n") else raw + "\n"
             if body[0] != "M" or not body.startswith("MoveThroughTo"):
                 cmd = fast(body, number, True) or _compat_line(text, number, lines, poses)
@@ -834,8 +866,7 @@ def _iter_compat(lines: _Lines) -> Iterator[Command]:
                 cmd = _compat_through(text, start.end(), number, lines, poses)
             else:
                 cmd = _compat_line(text, number, lines, poses)
-            read = lines.number
-        if read == number and not resting:  # one line: the same text reads the same
+        if lines.number == number and not resting:  # one line: the same text reads the same
             if len(cache) >= _CACHE_LIMIT:
                 cache.clear()
                 if hits < _CACHE_LIMIT // 8:
@@ -846,9 +877,45 @@ def _iter_compat(lines: _Lines) -> Iterator[Command]:
 
 
 # ------------------------------------------------------------------------------------- API
+class TextFile(Iterator[Command]):
+    """The commands of a text CRCL file, streamed: the file is opened when the first command is
+    taken, read line by line, and closed after the last. ``lines()`` gives the file's lines
+    instead (the evaluator reads them itself when it is given a TextFile not yet started)."""
+
+    def __init__(self, path: str | Path, *, compat: bool = False) -> None:
+        self.path = Path(path)
+        self.compat = compat
+        self._commands: Iterator[Command] | None = None
+
+    @property
+    def started(self) -> bool:
+        """A command has been taken."""
+        return self._commands is not None
+
+    def __next__(self) -> Command:
+        if self._commands is None:
+            self._commands = self._read()
+        return next(self._commands)
+
+    def _read(self) -> Iterator[Command]:
+        with self.lines() as lines:
+            yield from iter_text_crcl(lines, compat=self.compat)
+
+    @contextmanager
+    def lines(self) -> Iterator[Iterator[str]]:
+        """The file's lines (the file is closed on leaving the context)."""
+        try:
+            f = self.path.open(encoding="utf-8", errors="replace")
+        except OSError as exc:
+            raise CrclParseError(f"cannot read: {exc.strerror}", path=self.path) from exc
+        with f:
+            yield f
+
+
 def iter_text_crcl(lines: Iterable[str], *, compat: bool = False) -> Iterator[Command]:
     """Stream the commands of text CRCL from lines (with or without their line endings)."""
-    return _iter_compat(_Lines(lines)) if compat else _iter_strict(lines)
+    feed = lines if isinstance(lines, FEEDS) else Feed(lines)
+    return _iter_compat(feed) if compat else _iter_strict(feed)
 
 
 def parse_text_crcl(text: str, *, compat: bool = False, source: str | None = None) -> CrclProgram:
