@@ -20,7 +20,10 @@ figure to compare when other jobs share the cores):
 * read: iterating over the file's lines (the floor any reader pays);
 * parse: reading the commands (``iter_program``);
 * evaluate: end to end, reading from disk, parsing, simulating and scoring
-  (``evaluate(iter_program(...))``), in commands per second, and as a ratio to read.
+  (``evaluate(iter_program(...))``), in commands per second, and as a ratio to read; the
+  compiled kernel (viewer/_kernel.c) reads and simulates the usual lines;
+* baseline: the same evaluation in Python alone (the kernel switched off), measured in the same
+  run, and the kernel's speed-up over it (``--no-baseline`` skips it).
 
 Peak memory (ru_maxrss) is measured in fresh child processes evaluating the distinct program of
 a tenth of the length and of the full length: streaming keeps it flat.
@@ -28,6 +31,7 @@ a tenth of the length and of the full length: streaming keeps it flat.
     python bench/evaluate.py                       # 1,000,000 commands, both programs and modes
     python bench/evaluate.py --programs distinct --modes compat
     python bench/evaluate.py --commands 200000 --repeat 5 --json
+    python bench/evaluate.py --no-baseline --no-memory      # the kernel's figures only
 """
 
 from __future__ import annotations
@@ -128,14 +132,23 @@ def time_parse(path: Path, compat: bool) -> tuple[Times, int]:
     return _since(start), n
 
 
-def time_evaluate(path: Path, compat: bool) -> tuple[Times, int]:
+def time_evaluate(path: Path, compat: bool, kernel: bool = True) -> tuple[Times, int]:
+    from kitpipe.viewer import simulation
     from kitpipe.viewer.crcl import iter_program
     from kitpipe.viewer.evaluate import evaluate
 
+    if kernel and simulation.KERNEL is None:
+        raise SystemExit("the evaluator's kernel is not built: run ./setup.sh --no-run")
     init, goal = _states()
-    start = _clocks()
-    result = evaluate(iter_program(path, compat=compat), init, goal, compat=compat)
-    elapsed = _since(start)
+    built = simulation.KERNEL
+    if not kernel:
+        simulation.KERNEL = None
+    try:
+        start = _clocks()
+        result = evaluate(iter_program(path, compat=compat), init, goal, compat=compat)
+        elapsed = _since(start)
+    finally:
+        simulation.KERNEL = built
     m = result.metrics
     errors = m.total_errors - m.object_location_errors
     return elapsed, m.action_commands_executed + m.other_commands_executed + errors
@@ -159,11 +172,12 @@ def _median(times: list[Times]) -> Times:
     return statistics.median(t[0] for t in times), statistics.median(t[1] for t in times)
 
 
-def measure(path: Path, compat: bool, repeat: int) -> dict[str, float]:
+def measure(path: Path, compat: bool, repeat: int, baseline: bool) -> dict[str, float]:
     """Median figures of one program in one mode."""
     reads: list[Times] = []
     parses: list[Times] = []
     evals: list[Times] = []
+    pythons: list[Times] = []
     count = checked = 0
     for _ in range(repeat):
         reads.append(time_read(path))
@@ -171,9 +185,22 @@ def measure(path: Path, compat: bool, repeat: int) -> dict[str, float]:
         parses.append(t)
         t, checked = time_evaluate(path, compat)
         evals.append(t)
-    if checked != count:
-        raise SystemExit(f"evaluated {checked} commands of {count}")
+        if checked != count:
+            raise SystemExit(f"evaluated {checked} commands of {count}")
+        if baseline:
+            t, checked = time_evaluate(path, compat, kernel=False)
+            pythons.append(t)
+            if checked != count:
+                raise SystemExit(f"evaluated {checked} commands of {count} without the kernel")
     (_read_w, read_c), (parse_w, parse_c), (eval_w, eval_c) = map(_median, (reads, parses, evals))
+    extra: dict[str, float] = {}
+    if baseline:
+        py_w, py_c = _median(pythons)
+        extra = {
+            "python_commands_per_s_cpu": count / py_c,
+            "python_commands_per_s_wall": count / py_w,
+            "kernel_speedup_cpu": py_c / eval_c,
+        }
     return {
         "commands": count,
         "read_lines_per_s_cpu": count / read_c,
@@ -184,6 +211,7 @@ def measure(path: Path, compat: bool, repeat: int) -> dict[str, float]:
         "evaluate_cpu_s": eval_c,
         "evaluate_wall_s": eval_w,
         "evaluate_vs_read_cpu": eval_c / read_c,
+        **extra,
     }
 
 
@@ -196,6 +224,9 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--modes", default="documented,compat", help="documented and/or compat")
     parser.add_argument("--no-memory", action="store_true", help="skip the peak RSS runs")
+    parser.add_argument(
+        "--no-baseline", action="store_true", help="skip the evaluation in Python alone"
+    )
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
     programs = [p for p in args.programs.split(",") if p]
@@ -215,7 +246,7 @@ def main(argv: list[str] | None = None) -> int:
             for mode in modes:
                 compat = mode == "compat"
                 run: dict[str, object] = {"program": program, "mode": mode}
-                run.update(measure(full, compat, args.repeat))
+                run.update(measure(full, compat, args.repeat, not args.no_baseline))
                 if program == "distinct" and not args.no_memory:
                     run["peak_rss_mb_tenth"] = peak_rss_mb(tenth, compat)
                     run["peak_rss_mb_full"] = peak_rss_mb(full, compat)
@@ -245,6 +276,10 @@ def main(argv: list[str] | None = None) -> int:
               f"{run['evaluate_commands_per_s_wall']:,.0f} (wall); {run['evaluate_cpu_s']:.2f} s "
               f"CPU, {run['evaluate_wall_s']:.2f} s wall, {run['evaluate_vs_read_cpu']:.1f}x "
               f"the time to read the lines")  # fmt: skip
+        if "python_commands_per_s_cpu" in run:
+            print(f"  baseline     {run['python_commands_per_s_cpu']:12,.0f} commands/s (CPU), "
+                  f"{run['python_commands_per_s_wall']:,.0f} (wall) in Python alone; the kernel "
+                  f"is {run['kernel_speedup_cpu']:.2f}x as fast")  # fmt: skip
         if "peak_rss_mb_full" in run:
             print(f"  peak RSS     {run['peak_rss_mb_tenth']:8.1f} MB for {args.commands // 10:,} "
                   f"commands, {run['peak_rss_mb_full']:.1f} MB for {n:,}")  # fmt: skip

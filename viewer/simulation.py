@@ -272,6 +272,12 @@ class Simulator:
             SetCoordinateFrame: self._set_frame,
             Unreadable: self._unreadable,
         }
+        # the common case, as execute() would do it: a command in sequence that is not the last
+        self._in_sequence = {
+            kind: handler
+            for kind, handler in self._dispatch.items()
+            if kind is not InitCanon and kind is not EndCanon
+        }
 
     # ================================================================ driving
     def run(
@@ -288,12 +294,7 @@ class Simulator:
             with commands.lines() as lines:
                 self.run_lines(lines, compat=commands.compat)
             return
-        # the common case, as execute() would do it: a command in sequence that is not the last
-        in_sequence = {
-            kind: handler
-            for kind, handler in self._dispatch.items()
-            if kind is not InitCanon and kind is not EndCanon
-        }
+        in_sequence = self._in_sequence
         batches: Iterable[Sequence[Command]]
         if isinstance(commands, list | tuple):
             batches = (commands,)
@@ -330,14 +331,24 @@ class Simulator:
             return
         feed = kernel.Feed(lines)
         reader = iter_text_crcl(feed, compat=compat)
-        run_usual, has_command, execute = kernel.run, feed.has_command, self.execute
+        run_usual, has_command, get = kernel.run, feed.has_command, self._in_sequence.get
         while True:
-            if self.state == READY:
+            ready = self.state == READY
+            if ready:
                 run_usual(self, feed)  # never the program's last command
             cmd = next(reader, None)
             if cmd is None:
                 break
-            execute(cmd, last=not has_command(compat))
+            handler = get(type(cmd)) if ready else None
+            if handler is not None and has_command(compat):  # as _steps does
+                self.message = ""
+                self.index += 1
+                try:
+                    handler(cmd)
+                except (RecursionError, EvaluationError) as exc:
+                    _raise_at(cmd, exc)
+            else:
+                self.execute(cmd, last=not has_command(compat))
         self.fresh()
 
     def _finish(self, cmd: Command, after: Callable[[Command], None] | None) -> None:

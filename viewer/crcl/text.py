@@ -889,13 +889,17 @@ class TextFile(Iterator[Command]):
 
     @property
     def started(self) -> bool:
-        """A command has been taken."""
+        """The commands are being read (a command was taken, or an iterator over them made)."""
         return self._commands is not None
 
-    def __next__(self) -> Command:
+    def __iter__(self) -> Iterator[Command]:
+        # the reader itself (a loop over it then takes commands without a call of __next__)
         if self._commands is None:
             self._commands = self._read()
-        return next(self._commands)
+        return self._commands
+
+    def __next__(self) -> Command:
+        return next(iter(self))
 
     def _read(self) -> Iterator[Command]:
         with self.lines() as lines:
