@@ -28,10 +28,16 @@ figure to compare when other jobs share the cores):
 Peak memory (ru_maxrss) is measured in fresh child processes evaluating the distinct program of
 a tenth of the length and of the full length: streaming keeps it flat.
 
+``--instructions`` also counts the instructions executed per command, a figure the machine's
+load does not change: valgrind (callgrind) runs child processes evaluating the distinct program
+of 20,000 and of 40,000 commands, with the kernel and in Python alone, and the difference
+between the two lengths is divided by 20,000 (start-up and loading cancel out).
+
     python bench/evaluate.py                       # 1,000,000 commands, both programs and modes
     python bench/evaluate.py --programs distinct --modes compat
     python bench/evaluate.py --commands 200000 --repeat 5 --json
     python bench/evaluate.py --no-baseline --no-memory      # the kernel's figures only
+    python bench/evaluate.py --programs distinct --instructions  # and instructions per command
 """
 
 from __future__ import annotations
@@ -168,6 +174,34 @@ def peak_rss_mb(path: Path, compat: bool) -> float:
     return int(out.stdout.split()[-1]) / 1024.0
 
 
+def instructions(path: Path, compat: bool, kernel: bool) -> int:
+    """Instructions (callgrind's count) of a fresh process that evaluates ``path``."""
+    here, target = str(Path(__file__).parent), str(path)
+    code = (
+        "import sys\n"
+        f"sys.path.insert(0, {here!r})\n"
+        "import evaluate as b\n"
+        f"b.time_evaluate(b.Path({target!r}), {compat!r}, {kernel!r})\n"
+    )
+    command = ["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null"]
+    try:
+        out = subprocess.run(
+            [*command, sys.executable, "-c", code], capture_output=True, text=True, check=True
+        )
+    except FileNotFoundError:
+        raise SystemExit("--instructions needs valgrind") from None
+    counts = [line.split()[-1] for line in out.stderr.splitlines() if "Collected :" in line]
+    return int(counts[-1])
+
+
+def instructions_per_command(tmp: Path, compat: bool, kernel: bool) -> float:
+    short, long = tmp / "i20k.crcl", tmp / "i40k.crcl"
+    if not long.exists():
+        write_program(short, 20_000, True)
+        write_program(long, 40_000, True)
+    return (instructions(long, compat, kernel) - instructions(short, compat, kernel)) / 20_000
+
+
 def _median(times: list[Times]) -> Times:
     return statistics.median(t[0] for t in times), statistics.median(t[1] for t in times)
 
@@ -227,6 +261,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--no-baseline", action="store_true", help="skip the evaluation in Python alone"
     )
+    parser.add_argument(
+        "--instructions", action="store_true", help="count instructions per command (valgrind)"
+    )
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
     programs = [p for p in args.programs.split(",") if p]
@@ -250,6 +287,10 @@ def main(argv: list[str] | None = None) -> int:
                 if program == "distinct" and not args.no_memory:
                     run["peak_rss_mb_tenth"] = peak_rss_mb(tenth, compat)
                     run["peak_rss_mb_full"] = peak_rss_mb(full, compat)
+                if program == "distinct" and args.instructions:
+                    for kernel, key in ((True, "kernel"), (False, "python")):
+                        count = instructions_per_command(Path(tmp), compat, kernel)
+                        run[f"instructions_per_command_{key}"] = count
                 runs.append(run)
     load_after = os.getloadavg()
     figures = {
@@ -280,6 +321,10 @@ def main(argv: list[str] | None = None) -> int:
             print(f"  baseline     {run['python_commands_per_s_cpu']:12,.0f} commands/s (CPU), "
                   f"{run['python_commands_per_s_wall']:,.0f} (wall) in Python alone; the kernel "
                   f"is {run['kernel_speedup_cpu']:.2f}x as fast")  # fmt: skip
+        if "instructions_per_command_kernel" in run:
+            k, p = run["instructions_per_command_kernel"], run["instructions_per_command_python"]
+            print(f"  instructions {k:12,.0f} per command, {p:,.0f} in Python alone "
+                  f"({p / k:.2f}x)")  # type: ignore[operator]  # fmt: skip
         if "peak_rss_mb_full" in run:
             print(f"  peak RSS     {run['peak_rss_mb_tenth']:8.1f} MB for {args.commands // 10:,} "
                   f"commands, {run['peak_rss_mb_full']:.1f} MB for {n:,}")  # fmt: skip
