@@ -62,6 +62,7 @@ _X: Vec3 = (1.0, 0.0, 0.0)
 _ORIGIN: Vec3 = (0.0, 0.0, 0.0)
 _new_frame = tuple.__new__  # a Frame without the named tuple's Python-level constructor
 _DOWN: Vec3 = (0.0, 0.0, -1.0)
+_UP: Vec3 = (0.0, 0.0, 1.0)
 
 #: the viewer's robot maximum speed (mm/s) and acceleration (mm/s²), which commands cannot change
 ROBOT_MAX_SPEED = 1000.0
@@ -789,16 +790,17 @@ class Simulator:
         """Recompute the workstation poses of the robot and everything it carries."""
         self.robot_dirty = False
         w = self.world
-        robot = w.things[w.robot]
-        effector = w.things.get(w.robot_effector) if w.robot_effector else None
+        things = w.things
+        robot = things[w.robot]
+        name = w.robot_effector
+        effector = things.get(name) if name else None
         length = effector.length if effector is not None else 0.0
         a, az = self.now, self.now_z
         quill = (a[0] - length * az[0], a[1] - length * az[1], a[2] - length * az[2])
         rel = robot.rel
-        robot.rel = _new_frame(Frame, (quill, rel[1], rel[2]))
-        robot.world = robot.rel
-        for child in robot.children:
-            w.update_subtree(child, robot.world)
+        robot.rel = robot.world = world = _new_frame(Frame, (quill, rel[1], rel[2]))
+        if robot.children:
+            w.update_children(robot.children, world)
 
     # ================================================================ gripper
     def _effector(self) -> Thing | None:
@@ -832,7 +834,8 @@ class Simulator:
         solid = self._find_gripped()
         if solid is None:
             return
-        if solid.kind in ("Kit", "PartsTrayWithParts"):
+        kind = solid.kind
+        if kind == "Kit" or kind == "PartsTrayWithParts":
             tray = w.things.get(solid.tray) if solid.tray else None
             sku = tray.sku if tray is not None else None
         else:
@@ -840,15 +843,21 @@ class Simulator:
         info = w.skus.get(sku) if sku is not None else None
         if info is None or gripper.name not in info.end_effectors:  # World.can_handle
             return
-        if self.robot_dirty:  # the gripper's axes in the workstation, without the full update
+        if not self.robot_dirty:
+            axes = gripper.world
+        else:  # the gripper's axes in the workstation, without the full update
             robot = w.things[w.robot].rel
-            axes = compose(robot, gripper.rel)
-            gx, gz = axes.x_axis, axes.z_axis
-        else:
-            gx, gz = gripper.world.x_axis, gripper.world.z_axis
+            axes = gripper.rel
+            if not (robot[1] == _X and robot[2] == _DOWN):
+                axes = compose(robot, axes)
+            elif axes[1] == _X and axes[2] == _UP:
+                # compose turns them into X 1,0,0 and Z 0,0,-1 (negating J and K)
+                axes = robot
+            else:
+                axes = compose(robot, axes)
+        gx, gz = axes[1], axes[2]
         # the 2013 program wants these exactly; the manual allows the vector tolerance
-        exact = gx == (1.0, 0.0, 0.0) and gz == (0.0, 0.0, -1.0)
-        if not exact and (
+        if not (gx == _X and gz == _DOWN) and (
             self.compat
             or not (
                 abs(gx[0] - 1.0) <= TINYVAL
@@ -861,7 +870,7 @@ class Simulator:
         ):
             return
         height = 0.0
-        if solid.kind == "Part":
+        if kind == "Part":
             box = info.shape  # World.sku_box: sku is the part's own
             if box is None:
                 raise EvaluationError("cannot handle a part without a boxy shape", name=solid.name)
@@ -869,12 +878,12 @@ class Simulator:
         old_ref = w.things[solid.ref]
         # X axis in gripper coordinates: the 2013 program negates J of the primary X axis;
         # the documented rule uses the X axis in workstation coordinates
-        x = solid.rel.x_axis if self.compat else solid.world.x_axis
+        x = solid.rel[1] if self.compat else solid.world[1]
         solid.rel = _new_frame(
             Frame, ((0.0, 0.0, gripper.length + height), (x[0], -x[1], x[2]), (0.0, 0.0, -1.0))
         )
         w.reparent(solid.name, gripper.name)
-        if solid.kind == "Part":
+        if kind == "Part":
             supply = self._emptied_supply(old_ref)
             if supply is not None:
                 self._dissolve_supply(supply)
@@ -885,26 +894,27 @@ class Simulator:
         x, y, z = self.now
         tol = self.tolerance
         w = self.world
-        for thing, box in w.grip_candidates():
+        # parts (their top at ``top`` above their origin), then trays (gripped at their
+        # origin; ``composite``: what they are the tray of)
+        for thing, top, composite in w.grip_candidates():
             pose = thing.world
-            p = pose.point
+            p = pose[0]
             d = x - p[0]
             if d > 1.0 or d < -1.0:  # abs(d) > 1.0
                 continue
             d = y - p[1]
             if d > 1.0 or d < -1.0:
                 continue
-            up = pose.z_axis
+            up = pose[2]
             if not (
                 abs(up[0]) <= TINYVAL and abs(up[1]) <= TINYVAL and abs(up[2] - 1.0) <= TINYVAL
             ):
                 continue
-            if thing.kind == "Part":
-                if box.has_top and abs(p[2] + box.height - z) < tol:
+            if composite is None:
+                if abs(p[2] + top - z) < tol:
                     return thing
-            elif not box.has_top and abs(p[2] - z) < tol:
+            elif abs(p[2] - z) < tol:
                 parent = w.things[thing.ref]
-                composite = "PartsTrayWithParts" if thing.kind == "PartsTray" else "Kit"
                 return parent if parent.kind == composite else thing
         return None
 

@@ -55,8 +55,9 @@ MOVABLE = frozenset(
     )
 )
 #: World.surfaces_near: how far (mm, in X and in Y) the points asked about may be from the point
-#: its list was made for, how many objects may have moved before the list is made anew, and the
-#: coordinates (mm) beyond which it takes every candidate (where rounding could matter)
+#: its list was made for, how many times candidates that moved may be added to it before it is
+#: made anew, and the coordinates (mm) beyond which it takes every candidate (where rounding
+#: could matter)
 NEAR_MARGIN = 50.0
 NEAR_MOVED_LIMIT = 8
 NEAR_LIMIT = 1e9
@@ -203,6 +204,20 @@ def _kind(ws: Workstation, name: str) -> str:
     return "Other"
 
 
+@dataclass(slots=True)
+class _Near:
+    """World.surfaces_near's list: the point it was made for, the indices of the candidates
+    in it, the candidates, the names known to be in it or not to be candidates, and how many
+    times moved candidates were added to it since it was made."""
+
+    x: float
+    y: float
+    kept: set[int]
+    found: list[tuple[Thing, Box, float, float]]
+    known: set[str]  # the names of those candidates, and of objects that are not candidates
+    added: int = 0
+
+
 class World:
     """A workstation state the simulation may change (lengths in millimeters)."""
 
@@ -265,12 +280,12 @@ class World:
         self.robot = ws.robot.name
         self.robot_effector = ws.robot_end_effector
         self._sorted: list[Thing] | None = None
-        self._grip: list[tuple[Thing, Box]] | None = None
+        self._grip: list[tuple[Thing, float, str | None]] | None = None
         self._surfaces: list[tuple[Thing, Box, float, float]] | None = None
         self._surface_index: dict[str, int] = {}
         # surface candidates near a point (see surfaces_near), and the objects whose workstation
         # pose has changed since that list was made
-        self._near: tuple[float, float, list[int]] | None = None
+        self._near: _Near | None = None
         self._moved: set[str] = set()
 
     # ------------------------------------------------------------------ poses
@@ -292,23 +307,50 @@ class World:
 
     def update_subtree(self, name: str, parent_world: Frame) -> None:
         """Recompute ``world`` of ``name`` and everything located relative to it."""
-        things = self.things
-        moved = self._moved
-        thing = things[name]
+        thing = self.things[name]
         world = thing.world = compose(parent_world, thing.rel)
-        moved.add(name)
-        children = thing.children
-        if not children:
-            return
-        # each object after its reference object (however deep the nesting)
-        stack = [(child, world) for child in reversed(children)]
-        while stack:
-            child_name, above = stack.pop()
-            child = things[child_name]
-            world = child.world = compose(above, child.rel)
-            moved.add(child_name)
-            if child.children:
-                stack.extend([(c, world) for c in reversed(child.children)])
+        self._moved.add(name)
+        if thing.children:
+            self.update_children(thing.children, world)
+
+    def update_children(self, names: list[str], world: Frame) -> None:
+        """Recompute ``world`` of the objects ``names``, located relative to an object whose
+        workstation pose is ``world``, and of everything located relative to them (each after
+        its reference object, however deep the nesting: no recursion). As compose does it."""
+        things = self.things
+        add = self._moved.add
+        stack: list[tuple[list[str], Frame]] = []
+        while True:
+            (p0, p1, p2), px, pz = world
+            # compose's exact shortcuts: the parent upright or pointing down
+            if px == _X and pz == _DOWN:
+                for name in names:
+                    child = things[name]
+                    (c0, c1, c2), (x0, x1, x2), (z0, z1, z2) = child.rel
+                    frame = child.world = _new(
+                        Frame, ((p0 + c0, p1 - c1, p2 - c2), (x0, -x1, -x2), (z0, -z1, -z2))
+                    )
+                    add(name)
+                    if child.children:
+                        stack.append((child.children, frame))
+            elif px == _X and pz == _Z:
+                for name in names:
+                    child = things[name]
+                    (c0, c1, c2), x, z = child.rel
+                    frame = child.world = _new(Frame, ((p0 + c0, p1 + c1, p2 + c2), x, z))
+                    add(name)
+                    if child.children:
+                        stack.append((child.children, frame))
+            else:
+                for name in names:
+                    child = things[name]
+                    frame = child.world = _compose(world, child.rel)
+                    add(name)
+                    if child.children:
+                        stack.append((child.children, frame))
+            if not stack:
+                return
+            names, world = stack.pop()
 
     # ------------------------------------------------------------------ structure
     def sorted_things(self) -> list[Thing]:
@@ -317,14 +359,23 @@ class World:
             self._sorted = [self.things[n] for n in sorted(self.things)]
         return self._sorted
 
-    def grip_candidates(self) -> list[tuple[Thing, Box]]:
-        """Parts (with a top) and parts and kit trays (topless) with boxy SKUs, in name order."""
+    def grip_candidates(self) -> list[tuple[Thing, float, str | None]]:
+        """Parts (with a top) and parts and kit trays (topless) with boxy SKUs, in name order.
+
+        Each with the height of its top above its origin (parts) or with what it is the tray
+        of (trays: PartsTrayWithParts or Kit; None for parts).
+        """
         if self._grip is None:
             self._grip = []
             for t in self.sorted_things():
                 box = self.sku_box(t) if t.kind in ("Part", "PartsTray", "KitTray") else None
-                if box is not None and box.has_top == (t.kind == "Part"):
-                    self._grip.append((t, box))
+                if box is None or box.has_top != (t.kind == "Part"):
+                    continue
+                if t.kind == "Part":
+                    self._grip.append((t, box.height, None))
+                else:
+                    composite = "PartsTrayWithParts" if t.kind == "PartsTray" else "Kit"
+                    self._grip.append((t, 0.0, composite))
         return self._grip
 
     def surface_candidates(self) -> list[tuple[Thing, Box, float, float]]:
@@ -360,39 +411,55 @@ class World:
 
         The list is made for a point and kept while the points asked about stay within
         NEAR_MARGIN of it in X and Y; the candidates that have moved since (whose workstation
-        pose update_subtree has changed) are added to it. A candidate at a position too large
-        or not finite is always in the list, as is every candidate for such a point.
+        pose update_subtree has changed) are added to it, up to NEAR_MOVED_LIMIT of them. A
+        candidate at a position too large or not finite is always in the list, as is every
+        candidate for such a point. The list given is the World's own: not to be changed.
         """
-        candidates = self.surface_candidates()
+        candidates = self._surfaces
+        if candidates is None:
+            candidates = self.surface_candidates()
         if not (-NEAR_LIMIT < x < NEAR_LIMIT and -NEAR_LIMIT < y < NEAR_LIMIT):
             return candidates
         near = self._near
+        if near is None or abs(x - near.x) > NEAR_MARGIN or abs(y - near.y) > NEAR_MARGIN:
+            return self._near_anew(x, y)
         moved = self._moved
-        if (
-            near is None
-            or len(moved) > NEAR_MOVED_LIMIT
-            or abs(x - near[0]) > NEAR_MARGIN
-            or abs(y - near[1]) > NEAR_MARGIN
-        ):
-            moved.clear()
-            wide = 2.0 * NEAR_MARGIN
-            keep = []
-            for i, (test, _box, _height, reach) in enumerate(candidates):
-                p = test.world.point
-                if not (
-                    -NEAR_LIMIT < p[0] < NEAR_LIMIT
-                    and -NEAR_LIMIT < p[1] < NEAR_LIMIT
-                    and reach < NEAR_LIMIT
-                ) or (abs(x - p[0]) <= reach + wide and abs(y - p[1]) <= reach + wide):
-                    keep.append(i)
-            near = self._near = (x, y, keep)
-        indices = near[2]
         if moved:
-            at = self._surface_index
-            extra = [at[n] for n in moved if n in at]
-            if extra:
-                indices = sorted(set(indices).union(extra))
-        return [candidates[i] for i in indices]
+            if not moved <= near.known:  # some are not yet known to be in it or not candidates
+                at = self._surface_index
+                kept = near.kept
+                added = False
+                for name in moved - near.known:
+                    i = at.get(name)
+                    if i is not None and i not in kept:
+                        kept.add(i)
+                        added = True
+                near.known |= moved
+                if added:
+                    near.added += 1
+                    if near.added > NEAR_MOVED_LIMIT:
+                        return self._near_anew(x, y)
+                    near.found = [candidates[i] for i in sorted(kept)]
+            moved.clear()
+        return near.found
+
+    def _near_anew(self, x: float, y: float) -> list[tuple[Thing, Box, float, float]]:
+        """Make the list of surfaces_near for the point (x, y)."""
+        candidates = self.surface_candidates()
+        self._moved.clear()
+        wide = 2.0 * NEAR_MARGIN
+        kept = set()
+        for i, (test, _box, _height, reach) in enumerate(candidates):
+            p = test.world.point
+            if not (
+                -NEAR_LIMIT < p[0] < NEAR_LIMIT
+                and -NEAR_LIMIT < p[1] < NEAR_LIMIT
+                and reach < NEAR_LIMIT
+            ) or (abs(x - p[0]) <= reach + wide and abs(y - p[1]) <= reach + wide):
+                kept.add(i)
+        found = [candidates[i] for i in sorted(kept)]
+        self._near = _Near(x, y, kept, found, {c[0].name for c in found})
+        return found
 
     def add(self, thing: Thing) -> None:
         """Bring an object into existence (a kit)."""
@@ -406,20 +473,23 @@ class World:
 
     def reparent(self, name: str, new_ref: str) -> None:
         """Change the reference object of ``name`` (its ``rel`` is set by the caller)."""
-        thing = self.things[name]
-        up = self.things[new_ref]
+        things = self.things
+        thing = things[name]
+        target = up = things[new_ref]
+        top = self.name
         while True:  # an object cannot rest on itself or on something located relative to it
-            if up.name == name:
+            above = up.name
+            if above == name:
                 raise EvaluationError(
                     f"{name} would be located relative to itself (through {new_ref})", name=name
                 )
-            if up.name == self.name:
+            if above == top:
                 break
-            up = self.things[up.ref]
-        old = self.things.get(thing.ref)
+            up = things[up.ref]
+        old = things.get(thing.ref)
         if old is not None and name in old.children:
             old.children.remove(name)
-        self.things[new_ref].children.append(name)
+        target.children.append(name)
         thing.ref = new_ref
         thing.relative_location = False
 
