@@ -209,6 +209,8 @@ class Simulator:
         self.robot_dirty = False  # the robot moved since its poses were last computed
         # the axes the gripper's relative pose was last computed from (to skip recomputing it)
         self._rel_axes: tuple[Vec3 | None, Vec3 | None] = (None, None)
+        # what the gripper holds of an object it grips (see _handling)
+        self._handled: dict[tuple[Thing, Thing], tuple[bool, float | None]] = {}
         # the controlled pose
         w = self.world
         robot = w.things[w.robot]
@@ -795,8 +797,9 @@ class Simulator:
         name = w.robot_effector
         effector = things.get(name) if name else None
         length = effector.length if effector is not None else 0.0
-        a, az = self.now, self.now_z
-        quill = (a[0] - length * az[0], a[1] - length * az[1], a[2] - length * az[2])
+        a0, a1, a2 = self.now
+        z0, z1, z2 = self.now_z
+        quill = (a0 - length * z0, a1 - length * z1, a2 - length * z2)
         rel = robot.rel
         robot.rel = robot.world = world = _new_frame(Frame, (quill, rel[1], rel[2]))
         if robot.children:
@@ -835,13 +838,11 @@ class Simulator:
         if solid is None:
             return
         kind = solid.kind
-        if kind == "Kit" or kind == "PartsTrayWithParts":
-            tray = w.things.get(solid.tray) if solid.tray else None
-            sku = tray.sku if tray is not None else None
-        else:
-            sku = solid.sku
-        info = w.skus.get(sku) if sku is not None else None
-        if info is None or gripper.name not in info.end_effectors:  # World.can_handle
+        handling = self._handled.get((solid, gripper))
+        if handling is None:
+            handling = self._handling(solid, gripper)
+        handled, height = handling
+        if not handled:
             return
         if not self.robot_dirty:
             axes = gripper.world
@@ -869,12 +870,8 @@ class Simulator:
             )
         ):
             return
-        height = 0.0
-        if kind == "Part":
-            box = info.shape  # World.sku_box: sku is the part's own
-            if box is None:
-                raise EvaluationError("cannot handle a part without a boxy shape", name=solid.name)
-            height = box.height
+        if height is None:
+            raise EvaluationError("cannot handle a part without a boxy shape", name=solid.name)
         old_ref = w.things[solid.ref]
         # X axis in gripper coordinates: the 2013 program negates J of the primary X axis;
         # the documented rule uses the X axis in workstation coordinates
@@ -889,6 +886,26 @@ class Simulator:
                 self._dissolve_supply(supply)
         self.robot_dirty = True  # the gripped object now moves with the robot
 
+    def _handling(self, solid: Thing, gripper: Thing) -> tuple[bool, float | None]:
+        """Whether the gripper can handle ``solid`` (its SKU, or its tray's, lists it), and
+        the height of its top above its origin (a part; None if it has no boxy shape) or 0
+        (remembered in _handled: nothing it depends on ever changes)."""
+        w = self.world
+        kind = solid.kind
+        if kind == "Kit" or kind == "PartsTrayWithParts":
+            tray = w.things.get(solid.tray) if solid.tray else None
+            sku = tray.sku if tray is not None else None
+        else:
+            sku = solid.sku
+        info = w.skus.get(sku) if sku is not None else None
+        height: float | None = 0.0
+        handled = info is not None and gripper.name in info.end_effectors  # World.can_handle
+        if info is not None and kind == "Part":
+            box = info.shape  # World.sku_box: sku is the part's own
+            height = box.height if box is not None else None
+        handling = self._handled[solid, gripper] = (handled, height)
+        return handling
+
     def _find_gripped(self) -> Thing | None:
         """The part, tray, kit or parts tray with parts under the cup (name order)."""
         x, y, z = self.now
@@ -896,7 +913,7 @@ class Simulator:
         w = self.world
         # parts (their top at ``top`` above their origin), then trays (gripped at their
         # origin; ``composite``: what they are the tray of)
-        for thing, top, composite in w.grip_candidates():
+        for thing, top, composite in w.grips_near(x, y):
             pose = thing.world
             p = pose[0]
             d = x - p[0]
@@ -958,7 +975,8 @@ class Simulator:
         if self.robot_dirty:  # fresh()
             self._refresh_robot()
         w = self.world
-        effector = w.things.get(w.robot_effector) if w.robot_effector else None
+        name = w.robot_effector
+        effector = w.things.get(name) if name else None
         if effector is None:
             self.message = "Error: cannot open gripper when robot holds no end effector"
             self.gripper_errors += 1
@@ -979,32 +997,29 @@ class Simulator:
     def _release(self, name: str) -> None:
         """Put the released object on the surface below it (or leave it where it is)."""
         w = self.world
-        solid = w.things[name]
+        things = w.things
+        solid = things[name]
         here = solid.world
         surface = self._find_surface(solid)
         if surface is not None:
-            target, (x_off, y_off, z_off) = surface
-            rx, ry = target.world.x_axis[0], target.world.x_axis[1]
-            sx, sy = here.x_axis[0], here.x_axis[1]
+            target, offsets = surface
+            rx, ry, _ = target.world[1]
+            sx, sy, _ = here[1]
             solid.rel = _new_frame(
-                Frame,
-                (
-                    (x_off, y_off, z_off),
-                    (rx * sx + ry * sy, rx * sy - ry * sx, 0.0),
-                    (0.0, 0.0, 1.0),
-                ),
+                Frame, (offsets, (rx * sx + ry * sy, rx * sy - ry * sx, 0.0), _UP)
             )
             w.reparent(name, target.name)
         else:
             solid.rel = here
             w.reparent(name, w.name)
         if not self.compat:  # documented model: the object rests exactly on the surface
-            w.update_subtree(name, w.things[solid.ref].world)
+            w.update_subtree(name, things[solid.ref].world)
         if surface is None:
             return
         target = surface[0]
-        parent = w.things[target.ref]
-        if solid.kind == "Part":
+        parent = things[target.ref]
+        kind = solid.kind
+        if kind == "Part":
             if target.kind == "PartsTray" and parent.kind == "PartsTrayWithParts":
                 w.reparent(name, parent.name)
             elif target.kind == "KitTray":
@@ -1013,49 +1028,53 @@ class Simulator:
                 else:
                     self._create_kit(solid, target, parent)
         elif (
-            solid.kind == "Kit"
-            and target.kind == "LargeContainer"
-            and parent.kind == "LargeBoxWithKits"
+            kind == "Kit" and target.kind == "LargeContainer" and parent.kind == "LargeBoxWithKits"
         ):
             w.reparent(name, parent.name)
 
     def _find_surface(self, solid: Thing) -> tuple[Thing, Vec3] | None:
         """The upward-facing surface under the origin of ``solid`` (the viewer's findSurface)."""
         w = self.world
-        x, y, z = solid.world.point
+        x, y, z = solid.world[0]
         tol = self.tolerance
+        tiny = TINYVAL
         # never the released object, what it contains or anything else the robot carries
         things = w.things
         robot, top = w.robot, w.name
+        kind = solid.kind
         # documented mode: a kit or kit tray may rest on the rim of a kit tray (kits in layers)
-        stacking = not self.compat and solid.kind in ("Kit", "KitTray")
+        stacking = not self.compat and (kind == "Kit" or kind == "KitTray")
         found: Thing | None = None
-        offsets: Vec3 = (0.0, 0.0, 0.0)
+        offsets: Vec3 = _ORIGIN
         for test, box, height, reach in w.surfaces_near(x, y):
             pose = test.world
-            p = pose.point
-            vi = x - p[0]
+            p0, p1, p2 = pose[0]
+            vi = x - p0
             if vi > reach or vi < -reach:
                 continue
-            vj = y - p[1]
+            vj = y - p1
             if vj > reach or vj < -reach:
                 continue
             level = height
-            if abs(p[2] + height - z) > tol:
-                if not (stacking and test.kind == "KitTray" and abs(p[2] + box.height - z) <= tol):
+            if abs(p2 + height - z) > tol:
+                if not (stacking and test.kind == "KitTray" and abs(p2 + box.height - z) <= tol):
                     continue
                 level = box.height
             # carried: located relative to the robot, directly or not (in its subtree)
             above: Thing | None = test
-            while above is not None and above.name != robot and above.name != top:
-                above = things.get(above.ref)
-            if above is not None and above.name == robot:
+            up_name = test.name
+            while up_name != robot and up_name != top:
+                above = things.get(above.ref)  # type: ignore[union-attr]
+                if above is None:
+                    break
+                up_name = above.name
+            else:
+                if up_name == robot:
+                    continue
+            u0, u1, u2 = pose[2]
+            if abs(u0) > tiny or abs(u1) > tiny or abs(u2 - 1.0) > tiny:
                 continue
-            up = pose.z_axis
-            if abs(up[0]) > TINYVAL or abs(up[1]) > TINYVAL or abs(up[2] - 1.0) > TINYVAL:
-                continue
-            kind = test.kind
-            xi, xj = pose.x_axis[0], pose.x_axis[1]
+            xi, xj, _ = pose[1]
             x_off = vi * xi + vj * xj
             y_off = xi * vj - vi * xj
             if not (abs(x_off) < box.length / 2.0 and abs(y_off) < box.width / 2.0):
@@ -1063,11 +1082,11 @@ class Simulator:
             if (
                 found is None
                 or (
-                    solid.kind == "Part"
+                    kind == "Part"
                     and found.kind == "WorkTable"
-                    and kind in ("PartsTray", "KitTray")
+                    and test.kind in ("PartsTray", "KitTray")
                 )
-                or (solid.kind == "Kit" and found.kind == "KitTray" and kind == "LargeContainer")
+                or (kind == "Kit" and found.kind == "KitTray" and test.kind == "LargeContainer")
             ):
                 found, offsets = test, (x_off, y_off, level)
         return (found, offsets) if found is not None else None

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Generic, NamedTuple, TypeVar
 
 from kitpipe.errors import EvaluationError
 from kitpipe.ontology import Workstation
@@ -61,6 +61,9 @@ MOVABLE = frozenset(
 NEAR_MARGIN = 50.0
 NEAR_MOVED_LIMIT = 8
 NEAR_LIMIT = 1e9
+
+#: how far (mm, in X and in Y) from an object's origin the gripper grips it
+GRIP_REACH = 1.0
 
 #: kinds that are not made of other solid objects ("basic" goal objects)
 BASIC = frozenset(("Part", "KitTray", "PartsTray", "LargeContainer"))
@@ -204,18 +207,86 @@ def _kind(ws: Workstation, name: str) -> str:
     return "Other"
 
 
-@dataclass(slots=True)
-class _Near:
-    """World.surfaces_near's list: the point it was made for, the indices of the candidates
-    in it, the candidates, the names known to be in it or not to be candidates, and how many
-    times moved candidates were added to it since it was made."""
+#: a grip candidate: the object, and the height of its top above its origin (a part) or what
+#: it is the tray of (a tray: "PartsTrayWithParts" or "Kit"; None for a part)
+GripCandidate = tuple[Thing, float, str | None]
+#: a surface candidate: the object, its shape, the height of its upward surface, its reach
+SurfaceCandidate = tuple[Thing, Box, float, float]
+C = TypeVar("C", GripCandidate, SurfaceCandidate)
 
-    x: float
-    y: float
-    kept: set[int]
-    found: list[tuple[Thing, Box, float, float]]
-    known: set[str]  # the names of those candidates, and of objects that are not candidates
-    added: int = 0
+
+class _Nearby(Generic[C]):
+    """Candidates near a point (see World.surfaces_near): each a tuple whose first item is the
+    object, with how far from its origin (in X and in Y) it may reach."""
+
+    __slots__ = ("added", "candidates", "found", "hi_x", "hi_y", "index", "kept", "known",
+                 "lo_x", "lo_y", "moved", "reaches")  # fmt: skip
+
+    def __init__(self, candidates: list[C], reaches: list[float], moved: set[str]) -> None:
+        self.candidates = candidates
+        self.reaches = reaches
+        self.index = {c[0].name: i for i, c in enumerate(candidates)}
+        self.moved = moved  # the objects whose workstation pose has changed (World's)
+        # the list (found) is for the points strictly within lo_x..hi_x and lo_y..hi_y (none
+        # yet: NaN compares false)
+        self.lo_x = self.hi_x = self.lo_y = self.hi_y = math.nan
+        self.found: list[C] = []
+        self.kept: set[int] = set()  # the indices of the candidates in it
+        self.known: set[str] = set()  # their names, and names of objects that are not candidates
+        self.added = 0  # how many times moved candidates were added to it since it was made
+
+    def near(self, x: float, y: float) -> list[C]:
+        if self.lo_x < x < self.hi_x and self.lo_y < y < self.hi_y:
+            moved = self.moved
+            if moved:
+                if not moved <= self.known:  # some not yet known to be in it or not candidates
+                    return self._fold(x, y)
+                moved.clear()
+            return self.found
+        if not (-NEAR_LIMIT < x < NEAR_LIMIT and -NEAR_LIMIT < y < NEAR_LIMIT):
+            return self.candidates
+        return self._anew(x, y)
+
+    def _fold(self, x: float, y: float) -> list[C]:
+        """Add the candidates that moved to the list."""
+        moved = self.moved
+        at = self.index
+        kept = self.kept
+        added = False
+        for name in moved - self.known:
+            i = at.get(name)
+            if i is not None and i not in kept:
+                kept.add(i)
+                added = True
+        self.known |= moved
+        moved.clear()
+        if added:
+            self.added += 1
+            if self.added > NEAR_MOVED_LIMIT:
+                return self._anew(x, y)
+            self.found = [self.candidates[i] for i in sorted(kept)]
+        return self.found
+
+    def _anew(self, x: float, y: float) -> list[C]:
+        """Make the list for the point (x, y)."""
+        self.moved.clear()
+        wide = 2.0 * NEAR_MARGIN
+        kept = set()
+        for i, (c, reach) in enumerate(zip(self.candidates, self.reaches, strict=True)):
+            p = c[0].world.point
+            if not (
+                -NEAR_LIMIT < p[0] < NEAR_LIMIT
+                and -NEAR_LIMIT < p[1] < NEAR_LIMIT
+                and reach < NEAR_LIMIT
+            ) or (abs(x - p[0]) <= reach + wide and abs(y - p[1]) <= reach + wide):
+                kept.add(i)
+        found = self.found = [self.candidates[i] for i in sorted(kept)]
+        self.kept, self.added = kept, 0
+        self.known = {c[0].name for c in found}
+        # (for the points within NEAR_MARGIN of this one that are not too far out)
+        self.lo_x, self.hi_x = max(x - NEAR_MARGIN, -NEAR_LIMIT), min(x + NEAR_MARGIN, NEAR_LIMIT)
+        self.lo_y, self.hi_y = max(y - NEAR_MARGIN, -NEAR_LIMIT), min(y + NEAR_MARGIN, NEAR_LIMIT)
+        return found
 
 
 class World:
@@ -280,13 +351,12 @@ class World:
         self.robot = ws.robot.name
         self.robot_effector = ws.robot_end_effector
         self._sorted: list[Thing] | None = None
-        self._grip: list[tuple[Thing, float, str | None]] | None = None
-        self._surfaces: list[tuple[Thing, Box, float, float]] | None = None
-        self._surface_index: dict[str, int] = {}
-        # surface candidates near a point (see surfaces_near), and the objects whose workstation
-        # pose has changed since that list was made
-        self._near: _Near | None = None
-        self._moved: set[str] = set()
+        self._grip: _Nearby[GripCandidate] | None = None
+        self._surfaces: _Nearby[SurfaceCandidate] | None = None
+        # the objects whose workstation pose has changed since the lists of candidates near a
+        # point were made (see surfaces_near)
+        self._surfaces_moved: set[str] = set()
+        self._grip_moved: set[str] = set()
 
     # ------------------------------------------------------------------ poses
     def chain_pose(self, name: str) -> Frame:
@@ -308,8 +378,16 @@ class World:
     def update_subtree(self, name: str, parent_world: Frame) -> None:
         """Recompute ``world`` of ``name`` and everything located relative to it."""
         thing = self.things[name]
-        world = thing.world = compose(parent_world, thing.rel)
-        self._moved.add(name)
+        rel = thing.rel
+        p, px, pz = parent_world
+        if px == _X and pz == _Z:  # compose's shortcut for an upright parent
+            c = rel[0]
+            world = _new(Frame, ((p[0] + c[0], p[1] + c[1], p[2] + c[2]), rel[1], rel[2]))
+        else:
+            world = compose(parent_world, rel)
+        thing.world = world
+        self._surfaces_moved.add(name)
+        self._grip_moved.add(name)
         if thing.children:
             self.update_children(thing.children, world)
 
@@ -318,7 +396,7 @@ class World:
         workstation pose is ``world``, and of everything located relative to them (each after
         its reference object, however deep the nesting: no recursion). As compose does it."""
         things = self.things
-        add = self._moved.add
+        add, add_grip = self._surfaces_moved.add, self._grip_moved.add
         stack: list[tuple[list[str], Frame]] = []
         while True:
             (p0, p1, p2), px, pz = world
@@ -331,6 +409,7 @@ class World:
                         Frame, ((p0 + c0, p1 - c1, p2 - c2), (x0, -x1, -x2), (z0, -z1, -z2))
                     )
                     add(name)
+                    add_grip(name)
                     if child.children:
                         stack.append((child.children, frame))
             elif px == _X and pz == _Z:
@@ -339,6 +418,7 @@ class World:
                     (c0, c1, c2), x, z = child.rel
                     frame = child.world = _new(Frame, ((p0 + c0, p1 + c1, p2 + c2), x, z))
                     add(name)
+                    add_grip(name)
                     if child.children:
                         stack.append((child.children, frame))
             else:
@@ -346,6 +426,7 @@ class World:
                     child = things[name]
                     frame = child.world = _compose(world, child.rel)
                     add(name)
+                    add_grip(name)
                     if child.children:
                         stack.append((child.children, frame))
             if not stack:
@@ -359,33 +440,43 @@ class World:
             self._sorted = [self.things[n] for n in sorted(self.things)]
         return self._sorted
 
-    def grip_candidates(self) -> list[tuple[Thing, float, str | None]]:
+    def grip_candidates(self) -> list[GripCandidate]:
         """Parts (with a top) and parts and kit trays (topless) with boxy SKUs, in name order.
 
         Each with the height of its top above its origin (parts) or with what it is the tray
         of (trays: PartsTrayWithParts or Kit; None for parts).
         """
         if self._grip is None:
-            self._grip = []
+            grip: list[GripCandidate] = []
             for t in self.sorted_things():
                 box = self.sku_box(t) if t.kind in ("Part", "PartsTray", "KitTray") else None
                 if box is None or box.has_top != (t.kind == "Part"):
                     continue
                 if t.kind == "Part":
-                    self._grip.append((t, box.height, None))
+                    grip.append((t, box.height, None))
                 else:
-                    composite = "PartsTrayWithParts" if t.kind == "PartsTray" else "Kit"
-                    self._grip.append((t, 0.0, composite))
-        return self._grip
+                    grip.append((t, 0.0, "PartsTrayWithParts" if t.kind == "PartsTray" else "Kit"))
+            self._grip = _Nearby(grip, [GRIP_REACH] * len(grip), self._grip_moved)
+        return self._grip.candidates
 
-    def surface_candidates(self) -> list[tuple[Thing, Box, float, float]]:
+    def grips_near(self, x: float, y: float) -> list[GripCandidate]:
+        """The grip candidates (in name order) within GRIP_REACH of the point (x, y) in X and
+        in Y, and possibly others (kept as surfaces_near keeps its list)."""
+        grip = self._grip
+        if grip is None:
+            self.grip_candidates()
+            grip = self._grip
+            assert grip is not None
+        return grip.near(x, y)
+
+    def surface_candidates(self) -> list[SurfaceCandidate]:
         """What a released object may rest on: shape, height of its upward surface, and reach.
 
         The reach (half the diagonal of the rectangle) bounds how far from the object's origin,
         in X or in Y, a point on the surface can be.
         """
         if self._surfaces is None:
-            self._surfaces = []
+            surfaces: list[SurfaceCandidate] = []
             for t in self.sorted_things():
                 if t.kind in ("Part", "PartsTray", "KitTray", "LargeContainer"):
                     box = self.sku_box(t)
@@ -398,78 +489,39 @@ class World:
                 reach = math.hypot(box.length / 2.0, box.width / 2.0)
                 if t.kind in ("Part", "WorkTable"):
                     if box.has_top:
-                        self._surfaces.append((t, box, box.height, reach))
+                        surfaces.append((t, box, box.height, reach))
                 elif not box.has_top:
-                    self._surfaces.append((t, box, 0.0, reach))
-            self._surface_index = {c[0].name: i for i, c in enumerate(self._surfaces)}
-            self._near = None
-        return self._surfaces
+                    surfaces.append((t, box, 0.0, reach))
+            reaches = [c[3] for c in surfaces]
+            self._surfaces = _Nearby(surfaces, reaches, self._surfaces_moved)
+        return self._surfaces.candidates
 
-    def surfaces_near(self, x: float, y: float) -> list[tuple[Thing, Box, float, float]]:
+    def surfaces_near(self, x: float, y: float) -> list[SurfaceCandidate]:
         """The surface candidates (in name order) that may reach the point (x, y): all those
         whose rectangle's reach, in X and in Y, includes it, and possibly others.
 
         The list is made for a point and kept while the points asked about stay within
         NEAR_MARGIN of it in X and Y; the candidates that have moved since (whose workstation
-        pose update_subtree has changed) are added to it, up to NEAR_MOVED_LIMIT of them. A
+        pose update_subtree has changed) are added to it, up to NEAR_MOVED_LIMIT times. A
         candidate at a position too large or not finite is always in the list, as is every
         candidate for such a point. The list given is the World's own: not to be changed.
         """
-        candidates = self._surfaces
-        if candidates is None:
-            candidates = self.surface_candidates()
-        if not (-NEAR_LIMIT < x < NEAR_LIMIT and -NEAR_LIMIT < y < NEAR_LIMIT):
-            return candidates
-        near = self._near
-        if near is None or abs(x - near.x) > NEAR_MARGIN or abs(y - near.y) > NEAR_MARGIN:
-            return self._near_anew(x, y)
-        moved = self._moved
-        if moved:
-            if not moved <= near.known:  # some are not yet known to be in it or not candidates
-                at = self._surface_index
-                kept = near.kept
-                added = False
-                for name in moved - near.known:
-                    i = at.get(name)
-                    if i is not None and i not in kept:
-                        kept.add(i)
-                        added = True
-                near.known |= moved
-                if added:
-                    near.added += 1
-                    if near.added > NEAR_MOVED_LIMIT:
-                        return self._near_anew(x, y)
-                    near.found = [candidates[i] for i in sorted(kept)]
-            moved.clear()
-        return near.found
-
-    def _near_anew(self, x: float, y: float) -> list[tuple[Thing, Box, float, float]]:
-        """Make the list of surfaces_near for the point (x, y)."""
-        candidates = self.surface_candidates()
-        self._moved.clear()
-        wide = 2.0 * NEAR_MARGIN
-        kept = set()
-        for i, (test, _box, _height, reach) in enumerate(candidates):
-            p = test.world.point
-            if not (
-                -NEAR_LIMIT < p[0] < NEAR_LIMIT
-                and -NEAR_LIMIT < p[1] < NEAR_LIMIT
-                and reach < NEAR_LIMIT
-            ) or (abs(x - p[0]) <= reach + wide and abs(y - p[1]) <= reach + wide):
-                kept.add(i)
-        found = [candidates[i] for i in sorted(kept)]
-        self._near = _Near(x, y, kept, found, {c[0].name for c in found})
-        return found
+        surfaces = self._surfaces
+        if surfaces is None:
+            self.surface_candidates()
+            surfaces = self._surfaces
+            assert surfaces is not None
+        return surfaces.near(x, y)
 
     def add(self, thing: Thing) -> None:
         """Bring an object into existence (a kit)."""
         self.things[thing.name] = thing
-        self._sorted = self._grip = self._surfaces = self._near = None
+        self._sorted = self._grip = self._surfaces = None
 
     def remove(self, name: str) -> None:
         """Take an object out of existence (an emptied parts tray with parts)."""
         del self.things[name]
-        self._sorted = self._grip = self._surfaces = self._near = None
+        self._sorted = self._grip = self._surfaces = None
 
     def reparent(self, name: str, new_ref: str) -> None:
         """Change the reference object of ``name`` (its ``rel`` is set by the caller)."""
@@ -487,8 +539,10 @@ class World:
                 break
             up = things[up.ref]
         old = things.get(thing.ref)
-        if old is not None and name in old.children:
-            old.children.remove(name)
+        if old is not None:
+            children = old.children
+            if name in children:
+                children.remove(name)
         target.children.append(name)
         thing.ref = new_ref
         thing.relative_location = False
