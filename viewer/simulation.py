@@ -1044,9 +1044,14 @@ class Simulator:
         kind = solid.kind
         # documented mode: a kit or kit tray may rest on the rim of a kit tray (kits in layers)
         stacking = not self.compat and (kind == "Kit" or kind == "KitTray")
+        # (the object itself is carried when its holder is the robot's: no need to test it)
+        holder = things.get(solid.ref)
+        itself = solid if holder is not None and holder.ref == robot else None
         found: Thing | None = None
         offsets: Vec3 = _ORIGIN
         for test, box, height, reach in w.surfaces_near(x, y):
+            if test is itself:
+                continue
             pose = test.world
             p0, p1, p2 = pose[0]
             vi = x - p0
