@@ -923,7 +923,7 @@ class Simulator:
             if d > 1.0 or d < -1.0:
                 continue
             up = pose[2]
-            if not (
+            if up != _UP and not (  # (exactly upright, or within TINYVAL)
                 abs(up[0]) <= TINYVAL and abs(up[1]) <= TINYVAL and abs(up[2] - 1.0) <= TINYVAL
             ):
                 continue
@@ -1076,9 +1076,11 @@ class Simulator:
             else:
                 if up_name == robot:
                     continue
-            u0, u1, u2 = pose[2]
-            if abs(u0) > tiny or abs(u1) > tiny or abs(u2 - 1.0) > tiny:
-                continue
+            up = pose[2]
+            if up != _UP:  # (exactly upright, or within TINYVAL)
+                u0, u1, u2 = up
+                if abs(u0) > tiny or abs(u1) > tiny or abs(u2 - 1.0) > tiny:
+                    continue
             xi, xj, _ = pose[1]
             x_off = vi * xi + vj * xj
             y_off = xi * vj - vi * xj

@@ -62,8 +62,11 @@ NEAR_MARGIN = 50.0
 NEAR_MOVED_LIMIT = 8
 NEAR_LIMIT = 1e9
 
-#: how far (mm, in X and in Y) from an object's origin the gripper grips it
+#: how far (mm, in X and in Y) from an object's origin the gripper grips it, and how far from the
+#: point World.grips_near's list was made for the points asked about may be (grips are seldom
+#: near one another, unless the same object is gripped again where it was put)
 GRIP_REACH = 1.0
+GRIP_MARGIN = 5.0
 
 #: kinds that are not made of other solid objects ("basic" goal objects)
 BASIC = frozenset(("Part", "KitTray", "PartsTray", "LargeContainer"))
@@ -220,11 +223,14 @@ class _Nearby(Generic[C]):
     object, with how far from its origin (in X and in Y) it may reach."""
 
     __slots__ = ("added", "candidates", "found", "hi_x", "hi_y", "index", "kept", "known",
-                 "lo_x", "lo_y", "moved", "reaches")  # fmt: skip
+                 "lo_x", "lo_y", "margin", "moved", "reaches")  # fmt: skip
 
-    def __init__(self, candidates: list[C], reaches: list[float], moved: set[str]) -> None:
+    def __init__(
+        self, candidates: list[C], reaches: list[float], moved: set[str], margin: float
+    ) -> None:
         self.candidates = candidates
         self.reaches = reaches
+        self.margin = margin  # how far from its point the list is kept (NEAR_MARGIN...)
         self.index = {c[0].name: i for i, c in enumerate(candidates)}
         self.moved = moved  # the objects whose workstation pose has changed (World's)
         # the list (found) is for the points strictly within lo_x..hi_x and lo_y..hi_y (none
@@ -270,7 +276,8 @@ class _Nearby(Generic[C]):
     def _anew(self, x: float, y: float) -> list[C]:
         """Make the list for the point (x, y)."""
         self.moved.clear()
-        wide = 2.0 * NEAR_MARGIN
+        margin = self.margin
+        wide = 2.0 * margin
         kept = set()
         for i, (c, reach) in enumerate(zip(self.candidates, self.reaches, strict=True)):
             p = c[0].world.point
@@ -283,9 +290,9 @@ class _Nearby(Generic[C]):
         found = self.found = [self.candidates[i] for i in sorted(kept)]
         self.kept, self.added = kept, 0
         self.known = {c[0].name for c in found}
-        # (for the points within NEAR_MARGIN of this one that are not too far out)
-        self.lo_x, self.hi_x = max(x - NEAR_MARGIN, -NEAR_LIMIT), min(x + NEAR_MARGIN, NEAR_LIMIT)
-        self.lo_y, self.hi_y = max(y - NEAR_MARGIN, -NEAR_LIMIT), min(y + NEAR_MARGIN, NEAR_LIMIT)
+        # (for the points within the margin of this one that are not too far out)
+        self.lo_x, self.hi_x = max(x - margin, -NEAR_LIMIT), min(x + margin, NEAR_LIMIT)
+        self.lo_y, self.hi_y = max(y - margin, -NEAR_LIMIT), min(y + margin, NEAR_LIMIT)
         return found
 
 
@@ -456,7 +463,7 @@ class World:
                     grip.append((t, box.height, None))
                 else:
                     grip.append((t, 0.0, "PartsTrayWithParts" if t.kind == "PartsTray" else "Kit"))
-            self._grip = _Nearby(grip, [GRIP_REACH] * len(grip), self._grip_moved)
+            self._grip = _Nearby(grip, [GRIP_REACH] * len(grip), self._grip_moved, GRIP_MARGIN)
         return self._grip.candidates
 
     def grips_near(self, x: float, y: float) -> list[GripCandidate]:
@@ -493,7 +500,7 @@ class World:
                 elif not box.has_top:
                     surfaces.append((t, box, 0.0, reach))
             reaches = [c[3] for c in surfaces]
-            self._surfaces = _Nearby(surfaces, reaches, self._surfaces_moved)
+            self._surfaces = _Nearby(surfaces, reaches, self._surfaces_moved, NEAR_MARGIN)
         return self._surfaces.candidates
 
     def surfaces_near(self, x: float, y: float) -> list[SurfaceCandidate]:
