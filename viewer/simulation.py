@@ -1066,13 +1066,12 @@ class Simulator:
                     continue
                 level = box.height
             # carried: located relative to the robot, directly or not (in its subtree)
-            above: Thing | None = test
-            up_name = test.name
+            above, up_name = test, test.name
             while up_name != robot and up_name != top:
-                above = things.get(above.ref)  # type: ignore[union-attr]
-                if above is None:
+                ref = things.get(above.ref)
+                if ref is None:
                     break
-                up_name = above.name
+                above, up_name = ref, ref.name
             else:
                 if up_name == robot:
                     continue

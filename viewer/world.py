@@ -228,7 +228,7 @@ class _Nearby(Generic[C]):
     def __init__(
         self, candidates: list[C], reaches: list[float], moved: set[str], margin: float
     ) -> None:
-        self.candidates = candidates
+        self.candidates: list[C] = candidates
         self.reaches = reaches
         self.margin = margin  # how far from its point the list is kept (NEAR_MARGIN...)
         self.index = {c[0].name: i for i, c in enumerate(candidates)}

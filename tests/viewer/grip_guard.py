@@ -36,7 +36,7 @@ import sys
 from pathlib import Path
 from random import Random
 
-from kitpipe.ontology import load_workstation
+from kitpipe.ontology import Workstation, load_workstation
 from kitpipe.viewer.crcl.model import (
     CloseGripper,
     CloseToolChanger,
@@ -143,7 +143,10 @@ class Maker:
         elif kind == 1:
             self.add(MoveStraightTo(self.pose(p, axes)))
         else:  # through a point above it (or two)
-            poses = (self.pose((p[0], p[1], p[2] + 0.3), axes), self.pose(p, axes))
+            poses: tuple[Pose, ...] = (
+                self.pose((p[0], p[1], p[2] + 0.3), axes),
+                self.pose(p, axes),
+            )
             if kind == 3:
                 poses = (self.pose((p[0] - 0.1, p[1], 0.9), axes), *poses)
             self.add(MoveThroughTo(poses))
@@ -361,10 +364,15 @@ def metrics(sim: Simulator) -> bytes:
 
 
 def digest(
-    program: list[Command], init: object, goal: object, mode: str, timing: str, fresh: bool
+    program: list[Command],
+    init: Workstation,
+    goal: Workstation,
+    mode: str,
+    timing: str,
+    fresh: bool,
 ) -> str:
     """The sha256 of the states after every command (and of the error that stops it, if any)."""
-    sim = Simulator(World(init), World(goal), compat=mode == "compat", timing=timing)  # type: ignore[arg-type]
+    sim = Simulator(World(init), World(goal), compat=mode == "compat", timing=timing)
     full = timing == "nist"
     h = hashlib.sha256()
     for i, cmd in enumerate(program):

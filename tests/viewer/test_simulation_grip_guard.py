@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from kitpipe.ontology import load_workstation
+from kitpipe.ontology import Workstation, load_workstation
 from tests.viewer import grip_guard
 
 EXPECTED = json.loads((Path(__file__).parent / "data" / "grip_states.json").read_text())
@@ -24,7 +24,7 @@ PROGRAMS = grip_guard.programs()
 
 
 @pytest.fixture(scope="module")
-def states():  # type: ignore[no-untyped-def]
+def states() -> tuple[Workstation, Workstation]:
     return (
         load_workstation(grip_guard.NIST / "kittingInstancesInit1.xml"),
         load_workstation(grip_guard.NIST / "kittingInstancesGoal1.xml"),
@@ -38,7 +38,7 @@ def test_the_programs_are_those_the_digests_were_made_for() -> None:
 
 
 @pytest.mark.parametrize("n", range(len(PROGRAMS)))
-def test_every_state_is_as_it_was(states, n: int) -> None:  # type: ignore[no-untyped-def]
+def test_every_state_is_as_it_was(states: tuple[Workstation, Workstation], n: int) -> None:
     init, goal = states
     program = PROGRAMS[n]
     differ = []
