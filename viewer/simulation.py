@@ -63,6 +63,7 @@ _X: Vec3 = (1.0, 0.0, 0.0)
 _ORIGIN: Vec3 = (0.0, 0.0, 0.0)
 _new_frame = tuple.__new__  # a Frame without the named tuple's Python-level constructor
 _DOWN: Vec3 = (0.0, 0.0, -1.0)
+_UP: Vec3 = (0.0, 0.0, 1.0)
 
 #: the viewer's robot maximum speed (mm/s) and acceleration (mm/s²), which commands cannot change
 ROBOT_MAX_SPEED = 1000.0
@@ -217,6 +218,8 @@ class Simulator:
         self.robot_dirty = False  # the robot moved since its poses were last computed
         # the axes the gripper's relative pose was last computed from (to skip recomputing it)
         self._rel_axes: tuple[Vec3 | None, Vec3 | None] = (None, None)
+        # what the gripper holds of an object it grips (see _handling)
+        self._handled: dict[tuple[Thing, Thing], tuple[bool, float | None]] = {}
         # the controlled pose
         w = self.world
         robot = w.things[w.robot]
@@ -838,16 +841,18 @@ class Simulator:
         """Recompute the workstation poses of the robot and everything it carries."""
         self.robot_dirty = False
         w = self.world
-        robot = w.things[w.robot]
-        effector = w.things.get(w.robot_effector) if w.robot_effector else None
+        things = w.things
+        robot = things[w.robot]
+        name = w.robot_effector
+        effector = things.get(name) if name else None
         length = effector.length if effector is not None else 0.0
-        a, az = self.now, self.now_z
-        quill = (a[0] - length * az[0], a[1] - length * az[1], a[2] - length * az[2])
+        a0, a1, a2 = self.now
+        z0, z1, z2 = self.now_z
+        quill = (a0 - length * z0, a1 - length * z1, a2 - length * z2)
         rel = robot.rel
-        robot.rel = _new_frame(Frame, (quill, rel[1], rel[2]))
-        robot.world = robot.rel
-        for child in robot.children:
-            w.update_subtree(child, robot.world)
+        robot.rel = robot.world = world = _new_frame(Frame, (quill, rel[1], rel[2]))
+        if robot.children:
+            w.update_children(robot.children, world)
 
     # ================================================================ gripper
     def _effector(self) -> Thing | None:
@@ -881,23 +886,28 @@ class Simulator:
         solid = self._find_gripped()
         if solid is None:
             return
-        if solid.kind in ("Kit", "PartsTrayWithParts"):
-            tray = w.things.get(solid.tray) if solid.tray else None
-            sku = tray.sku if tray is not None else None
-        else:
-            sku = solid.sku
-        info = w.skus.get(sku) if sku is not None else None
-        if info is None or gripper.name not in info.end_effectors:  # World.can_handle
+        kind = solid.kind
+        handling = self._handled.get((solid, gripper))
+        if handling is None:
+            handling = self._handling(solid, gripper)
+        handled, height = handling
+        if not handled:
             return
-        if self.robot_dirty:  # the gripper's axes in the workstation, without the full update
+        if not self.robot_dirty:
+            axes = gripper.world
+        else:  # the gripper's axes in the workstation, without the full update
             robot = w.things[w.robot].rel
-            axes = compose(robot, gripper.rel)
-            gx, gz = axes.x_axis, axes.z_axis
-        else:
-            gx, gz = gripper.world.x_axis, gripper.world.z_axis
+            axes = gripper.rel
+            if not (robot[1] == _X and robot[2] == _DOWN):
+                axes = compose(robot, axes)
+            elif axes[1] == _X and axes[2] == _UP:
+                # compose turns them into X 1,0,0 and Z 0,0,-1 (negating J and K)
+                axes = robot
+            else:
+                axes = compose(robot, axes)
+        gx, gz = axes[1], axes[2]
         # the 2013 program wants these exactly; the manual allows the vector tolerance
-        exact = gx == (1.0, 0.0, 0.0) and gz == (0.0, 0.0, -1.0)
-        if not exact and (
+        if not (gx == _X and gz == _DOWN) and (
             self.compat
             or not (
                 abs(gx[0] - 1.0) <= TINYVAL
@@ -909,51 +919,68 @@ class Simulator:
             )
         ):
             return
-        height = 0.0
-        if solid.kind == "Part":
-            box = info.shape  # World.sku_box: sku is the part's own
-            if box is None:
-                raise EvaluationError("cannot handle a part without a boxy shape", name=solid.name)
-            height = box.height
+        if height is None:
+            raise EvaluationError("cannot handle a part without a boxy shape", name=solid.name)
         old_ref = w.things[solid.ref]
         # X axis in gripper coordinates: the 2013 program negates J of the primary X axis;
         # the documented rule uses the X axis in workstation coordinates
-        x = solid.rel.x_axis if self.compat else solid.world.x_axis
+        x = solid.rel[1] if self.compat else solid.world[1]
         solid.rel = _new_frame(
             Frame, ((0.0, 0.0, gripper.length + height), (x[0], -x[1], x[2]), (0.0, 0.0, -1.0))
         )
         w.reparent(solid.name, gripper.name)
-        if solid.kind == "Part":
+        if kind == "Part":
             supply = self._emptied_supply(old_ref)
             if supply is not None:
                 self._dissolve_supply(supply)
         self.robot_dirty = True  # the gripped object now moves with the robot
+
+    def _handling(self, solid: Thing, gripper: Thing) -> tuple[bool, float | None]:
+        """Whether the gripper can handle ``solid`` (its SKU, or its tray's, lists it), and
+        the height of its top above its origin (a part; None if it has no boxy shape) or 0
+        (remembered in _handled: nothing it depends on ever changes)."""
+        w = self.world
+        kind = solid.kind
+        if kind == "Kit" or kind == "PartsTrayWithParts":
+            tray = w.things.get(solid.tray) if solid.tray else None
+            sku = tray.sku if tray is not None else None
+        else:
+            sku = solid.sku
+        info = w.skus.get(sku) if sku is not None else None
+        height: float | None = 0.0
+        handled = info is not None and gripper.name in info.end_effectors  # World.can_handle
+        if info is not None and kind == "Part":
+            box = info.shape  # World.sku_box: sku is the part's own
+            height = box.height if box is not None else None
+        handling = self._handled[solid, gripper] = (handled, height)
+        return handling
 
     def _find_gripped(self) -> Thing | None:
         """The part, tray, kit or parts tray with parts under the cup (name order)."""
         x, y, z = self.now
         tol = self.tolerance
         w = self.world
-        for thing, box in w.grip_candidates():
+        # parts (their top at ``top`` above their origin), then trays (gripped at their
+        # origin; ``composite``: what they are the tray of)
+        for thing, top, composite in w.grips_near(x, y):
             pose = thing.world
-            p = pose.point
+            p = pose[0]
             d = x - p[0]
             if d > 1.0 or d < -1.0:  # abs(d) > 1.0
                 continue
             d = y - p[1]
             if d > 1.0 or d < -1.0:
                 continue
-            up = pose.z_axis
-            if not (
+            up = pose[2]
+            if up != _UP and not (  # (exactly upright, or within TINYVAL)
                 abs(up[0]) <= TINYVAL and abs(up[1]) <= TINYVAL and abs(up[2] - 1.0) <= TINYVAL
             ):
                 continue
-            if thing.kind == "Part":
-                if box.has_top and abs(p[2] + box.height - z) < tol:
+            if composite is None:
+                if abs(p[2] + top - z) < tol:
                     return thing
-            elif not box.has_top and abs(p[2] - z) < tol:
+            elif abs(p[2] - z) < tol:
                 parent = w.things[thing.ref]
-                composite = "PartsTrayWithParts" if thing.kind == "PartsTray" else "Kit"
                 return parent if parent.kind == composite else thing
         return None
 
@@ -997,7 +1024,8 @@ class Simulator:
         if self.robot_dirty:  # fresh()
             self._refresh_robot()
         w = self.world
-        effector = w.things.get(w.robot_effector) if w.robot_effector else None
+        name = w.robot_effector
+        effector = w.things.get(name) if name else None
         if effector is None:
             self.message = "Error: cannot open gripper when robot holds no end effector"
             self.gripper_errors += 1
@@ -1018,32 +1046,29 @@ class Simulator:
     def _release(self, name: str) -> None:
         """Put the released object on the surface below it (or leave it where it is)."""
         w = self.world
-        solid = w.things[name]
+        things = w.things
+        solid = things[name]
         here = solid.world
         surface = self._find_surface(solid)
         if surface is not None:
-            target, (x_off, y_off, z_off) = surface
-            rx, ry = target.world.x_axis[0], target.world.x_axis[1]
-            sx, sy = here.x_axis[0], here.x_axis[1]
+            target, offsets = surface
+            rx, ry, _ = target.world[1]
+            sx, sy, _ = here[1]
             solid.rel = _new_frame(
-                Frame,
-                (
-                    (x_off, y_off, z_off),
-                    (rx * sx + ry * sy, rx * sy - ry * sx, 0.0),
-                    (0.0, 0.0, 1.0),
-                ),
+                Frame, (offsets, (rx * sx + ry * sy, rx * sy - ry * sx, 0.0), _UP)
             )
             w.reparent(name, target.name)
         else:
             solid.rel = here
             w.reparent(name, w.name)
         if not self.compat:  # documented model: the object rests exactly on the surface
-            w.update_subtree(name, w.things[solid.ref].world)
+            w.update_subtree(name, things[solid.ref].world)
         if surface is None:
             return
         target = surface[0]
-        parent = w.things[target.ref]
-        if solid.kind == "Part":
+        parent = things[target.ref]
+        kind = solid.kind
+        if kind == "Part":
             if target.kind == "PartsTray" and parent.kind == "PartsTrayWithParts":
                 w.reparent(name, parent.name)
             elif target.kind == "KitTray":
@@ -1052,49 +1077,59 @@ class Simulator:
                 else:
                     self._create_kit(solid, target, parent)
         elif (
-            solid.kind == "Kit"
-            and target.kind == "LargeContainer"
-            and parent.kind == "LargeBoxWithKits"
+            kind == "Kit" and target.kind == "LargeContainer" and parent.kind == "LargeBoxWithKits"
         ):
             w.reparent(name, parent.name)
 
     def _find_surface(self, solid: Thing) -> tuple[Thing, Vec3] | None:
         """The upward-facing surface under the origin of ``solid`` (the viewer's findSurface)."""
         w = self.world
-        x, y, z = solid.world.point
+        x, y, z = solid.world[0]
         tol = self.tolerance
+        tiny = TINYVAL
         # never the released object, what it contains or anything else the robot carries
         things = w.things
         robot, top = w.robot, w.name
+        kind = solid.kind
         # documented mode: a kit or kit tray may rest on the rim of a kit tray (kits in layers)
-        stacking = not self.compat and solid.kind in ("Kit", "KitTray")
+        stacking = not self.compat and (kind == "Kit" or kind == "KitTray")
+        # (the object itself is carried when its holder is the robot's: no need to test it)
+        holder = things.get(solid.ref)
+        itself = solid if holder is not None and holder.ref == robot else None
         found: Thing | None = None
-        offsets: Vec3 = (0.0, 0.0, 0.0)
+        offsets: Vec3 = _ORIGIN
         for test, box, height, reach in w.surfaces_near(x, y):
+            if test is itself:
+                continue
             pose = test.world
-            p = pose.point
-            vi = x - p[0]
+            p0, p1, p2 = pose[0]
+            vi = x - p0
             if vi > reach or vi < -reach:
                 continue
-            vj = y - p[1]
+            vj = y - p1
             if vj > reach or vj < -reach:
                 continue
             level = height
-            if abs(p[2] + height - z) > tol:
-                if not (stacking and test.kind == "KitTray" and abs(p[2] + box.height - z) <= tol):
+            if abs(p2 + height - z) > tol:
+                if not (stacking and test.kind == "KitTray" and abs(p2 + box.height - z) <= tol):
                     continue
                 level = box.height
             # carried: located relative to the robot, directly or not (in its subtree)
-            above: Thing | None = test
-            while above is not None and above.name != robot and above.name != top:
-                above = things.get(above.ref)
-            if above is not None and above.name == robot:
-                continue
-            up = pose.z_axis
-            if abs(up[0]) > TINYVAL or abs(up[1]) > TINYVAL or abs(up[2] - 1.0) > TINYVAL:
-                continue
-            kind = test.kind
-            xi, xj = pose.x_axis[0], pose.x_axis[1]
+            above, up_name = test, test.name
+            while up_name != robot and up_name != top:
+                ref = things.get(above.ref)
+                if ref is None:
+                    break
+                above, up_name = ref, ref.name
+            else:
+                if up_name == robot:
+                    continue
+            up = pose[2]
+            if up != _UP:  # (exactly upright, or within TINYVAL)
+                u0, u1, u2 = up
+                if abs(u0) > tiny or abs(u1) > tiny or abs(u2 - 1.0) > tiny:
+                    continue
+            xi, xj, _ = pose[1]
             x_off = vi * xi + vj * xj
             y_off = xi * vj - vi * xj
             if not (abs(x_off) < box.length / 2.0 and abs(y_off) < box.width / 2.0):
@@ -1102,11 +1137,11 @@ class Simulator:
             if (
                 found is None
                 or (
-                    solid.kind == "Part"
+                    kind == "Part"
                     and found.kind == "WorkTable"
-                    and kind in ("PartsTray", "KitTray")
+                    and test.kind in ("PartsTray", "KitTray")
                 )
-                or (solid.kind == "Kit" and found.kind == "KitTray" and kind == "LargeContainer")
+                or (kind == "Kit" and found.kind == "KitTray" and test.kind == "LargeContainer")
             ):
                 found, offsets = test, (x_off, y_off, level)
         return (found, offsets) if found is not None else None
