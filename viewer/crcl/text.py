@@ -17,7 +17,9 @@ Two grammars are offered:
   comma ending the line.
 
 ``iter_text_crcl`` streams commands from any iterable of lines (memory does not grow with the
-program); ``parse_text_crcl`` and ``load_text_crcl`` build a whole ``CrclProgram``.
+program), taking them one at a time from a ``Feed`` (the compiled kernel's, see
+viewer/_kernel.c, or ``_Lines``), which numbers them; ``TextFile`` streams a file's commands;
+``parse_text_crcl`` and ``load_text_crcl`` build a whole ``CrclProgram``.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ import re
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 from kitpipe.errors import CrclParseError
 from kitpipe.viewer.crcl.model import (
@@ -407,6 +409,27 @@ def _line_command(m: re.Match[str], number: int) -> Command | None:
     return what(number, int(m.group(k)))
 
 
+class NumberedLines(Protocol):
+    """What the readers take their lines from: the kernel's ``Feed``, or ``_Lines``."""
+
+    @property
+    def number(self) -> int:
+        """Lines taken so far."""
+        ...
+
+    def __iter__(self) -> Iterator[str]: ...
+
+    def __next__(self) -> str: ...
+
+    def next(self) -> str | None:
+        """The next line, or None at the end."""
+        ...
+
+    def unread(self) -> None:
+        """Give the last line taken back."""
+        ...
+
+
 class _Lines:
     """Numbered lines taken from ``lines`` (as ``kitpipe.viewer._kernel.Feed``, which is used
     instead when it is built): ``number`` counts the lines taken, ``next()`` takes one or gives
@@ -446,7 +469,7 @@ class _Lines:
 try:
     from kitpipe.viewer._kernel import Feed as _Feed
 except ImportError:  # the compiled kernel is not built: the same in Python
-    Feed: Callable[[Iterable[str]], Any] = _Lines
+    Feed: Callable[[Iterable[str]], NumberedLines] = _Lines
     FEEDS: tuple[type, ...] = (_Lines,)
 else:
     Feed = _Feed
@@ -540,7 +563,7 @@ def _args(cmd: Command) -> tuple[object, ...]:
     return tuple(getattr(cmd, f) for f in type(cmd).__slots__)
 
 
-def _iter_strict(lines: Any) -> Iterator[Command]:
+def _iter_strict(lines: NumberedLines) -> Iterator[Command]:
     # lines repeat a lot in robot programs: remember what each text parses to (bounded)
     cache: dict[str, tuple[Cloner, Command]] = {}
     get = cache.get
@@ -674,7 +697,7 @@ class _PoseCache:
         self.resting = 0  # lookups still to make without the table
 
 
-def _compat_line(raw: str, number: int, lines: Any, poses: _PoseCache) -> Command:
+def _compat_line(raw: str, number: int, lines: NumberedLines, poses: _PoseCache) -> Command:
     """One command exactly as the 2013 CommandParser reads it."""
     body = raw.lstrip(" \t")
     word = _WORD.match(body).group(0)  # type: ignore[union-attr]
@@ -769,7 +792,9 @@ def _bad_through(consumed: list[str], reason: str, number: int) -> Unreadable:
     return Unreadable("\n".join(consumed), reason, line=number)
 
 
-def _compat_through(first: str, at: int, number: int, lines: Any, cache: _PoseCache) -> Command:
+def _compat_through(
+    first: str, at: int, number: int, lines: NumberedLines, cache: _PoseCache
+) -> Command:
     """``readMoveThroughTo``: one pose per line, each line but the last ending in a comma."""
     consumed = [first.rstrip("\r\n")]
     found = _pose_at(first, at, cache)
@@ -797,7 +822,7 @@ def _compat_through(first: str, at: int, number: int, lines: Any, cache: _PoseCa
     return _MAKE_THROUGH(number, tuple(poses))
 
 
-def _iter_compat(lines: Any) -> Iterator[Command]:
+def _iter_compat(lines: NumberedLines) -> Iterator[Command]:
     cache: dict[str, tuple[Cloner, Command]] = {}
     get = cache.get
     clones = _CLONE
@@ -918,7 +943,7 @@ class TextFile(Iterator[Command]):
 
 def iter_text_crcl(lines: Iterable[str], *, compat: bool = False) -> Iterator[Command]:
     """Stream the commands of text CRCL from lines (with or without their line endings)."""
-    feed = lines if isinstance(lines, FEEDS) else Feed(lines)
+    feed: NumberedLines = lines if isinstance(lines, FEEDS) else Feed(lines)  # type: ignore[assignment]
     return _iter_compat(feed) if compat else _iter_strict(feed)
 
 
