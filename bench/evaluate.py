@@ -160,33 +160,36 @@ def time_evaluate(path: Path, compat: bool, kernel: bool = True) -> tuple[Times,
     return elapsed, m.action_commands_executed + m.other_commands_executed + errors
 
 
-def peak_rss_mb(path: Path, compat: bool) -> float:
-    """Peak resident memory of a fresh process that evaluates ``path``."""
-    here, target = str(Path(__file__).parent), str(path)
+def _evaluating(path: Path, compat: bool, kernel: bool = True, then: str = "") -> list[str]:
+    """A fresh Python process that evaluates ``path`` (then runs the code ``then``)."""
     code = (
         "import resource, sys\n"
-        f"sys.path.insert(0, {here!r})\n"
+        f"sys.path.insert(0, {str(Path(__file__).parent)!r})\n"
         "import evaluate as b\n"
-        f"b.time_evaluate(b.Path({target!r}), {compat!r})\n"
-        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)\n"
+        f"b.time_evaluate(b.Path({str(path)!r}), {compat!r}, {kernel!r})\n"
+        f"{then}\n"
     )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    return [sys.executable, "-c", code]
+
+
+def peak_rss_mb(path: Path, compat: bool) -> float:
+    """Peak resident memory of a fresh process that evaluates ``path``."""
+    peak = "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)"
+    out = subprocess.run(
+        _evaluating(path, compat, then=peak), capture_output=True, text=True, check=True
+    )
     return int(out.stdout.split()[-1]) / 1024.0
 
 
 def instructions(path: Path, compat: bool, kernel: bool) -> int:
     """Instructions (callgrind's count) of a fresh process that evaluates ``path``."""
-    here, target = str(Path(__file__).parent), str(path)
-    code = (
-        "import sys\n"
-        f"sys.path.insert(0, {here!r})\n"
-        "import evaluate as b\n"
-        f"b.time_evaluate(b.Path({target!r}), {compat!r}, {kernel!r})\n"
-    )
     command = ["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null"]
     try:
         out = subprocess.run(
-            [*command, sys.executable, "-c", code], capture_output=True, text=True, check=True
+            [*command, *_evaluating(path, compat, kernel)],
+            capture_output=True,
+            text=True,
+            check=True,
         )
     except FileNotFoundError:
         raise SystemExit("--instructions needs valgrind") from None

@@ -15,6 +15,7 @@ import pytest
 from kitpipe.ontology import load_workstation
 from kitpipe.viewer.world import GRIP_REACH, IDENTITY, NEAR_MARGIN, Frame, Thing, World
 from tests.viewer.test_simulation import NIST
+from tests.viewer.test_world_near import is_subsequence
 
 
 @pytest.fixture()
@@ -34,11 +35,6 @@ def reaching(world: World, x: float, y: float) -> list[str]:
 
 def near(world: World, x: float, y: float) -> list[str]:
     return [c[0].name for c in world.grips_near(x, y)]
-
-
-def is_subsequence(part: list[str], whole: list[str]) -> bool:
-    it = iter(whole)
-    return all(name in it for name in part)
 
 
 def test_the_list_holds_every_candidate_within_reach(world: World) -> None:
