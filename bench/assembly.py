@@ -21,7 +21,8 @@ import statistics
 import time
 from collections.abc import Callable
 from functools import partial
-from pathlib import Path
+
+from reference import SALBP
 
 from kitpipe.assembly.distance import solve_distance
 from kitpipe.assembly.formats import load_structure
@@ -34,8 +35,6 @@ from kitpipe.assembly.paper import (
 )
 from kitpipe.assembly.solve import SequenceResult, sequence
 from kitpipe.assembly.windows import level_lower_bound, optimal_windows
-
-SALBP = Path("/work/shared/reference/assembly/salbp")
 
 
 def median_time(run: Callable[[], SequenceResult], repeats: int) -> tuple[float, SequenceResult]:

@@ -52,7 +52,8 @@ import tempfile
 import time
 from pathlib import Path
 
-NIST = Path("/work/shared/reference/nist/examples")
+from reference import NIST_EXAMPLES as NIST
+
 DOWN = "{0,0,-1}, {1,0,0}"
 HEAD = (
     "InitCanon()\n",

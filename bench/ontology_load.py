@@ -18,11 +18,12 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+from reference import NIST_INIT
+
 from kitpipe.ontology import Node, Workstation, load_schema, load_workstation, read_tree
 from kitpipe.ontology.nist_xml import render_kitting_xml, xml_parser
 from kitpipe.ontology.owl_instances import render_owl_instances
 
-NIST_INIT = Path("/work/shared/reference/nist/examples/kittingInstancesInit1.xml")
 PARTS_PER_TRAY = 8
 SKUS = ("stock_keeping_unit_part_a", "stock_keeping_unit_part_b", "stock_keeping_unit_part_c")
 

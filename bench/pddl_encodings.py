@@ -29,8 +29,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from lxml import etree
+from reference import NIST_INIT
 
-NIST_INIT = Path("/work/shared/reference/nist/examples/kittingInstancesInit1.xml")
 NS = "urn:kitting"
 _PARSER = etree.XMLParser(resolve_entities=False, no_network=True, load_dtd=False)
 

@@ -1,15 +1,20 @@
-"""Shared fixtures: where NIST's reference files are."""
+"""Shared fixtures: where the reference files are (NIST's, the SALBP instances)."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-SHARED = ROOT.parent / "shared" / "reference"
-NIST_EXAMPLES = SHARED / "nist" / "examples"
-NIST_KITTING = SHARED / "nist" / "kitting"
+#: the reference files (NIST's examples and manuals, the SALBP instances): the folder
+#: shared/reference beside the repository, or the folder KITPIPE_REFERENCE names
+SHARED = Path(os.environ.get("KITPIPE_REFERENCE") or ROOT.parent / "shared" / "reference")
+NIST = SHARED / "nist"
+NIST_EXAMPLES = NIST / "examples"
+NIST_KITTING = NIST / "kitting"
+SALBP = SHARED / "assembly" / "salbp"
 
 
 @pytest.fixture(scope="session")

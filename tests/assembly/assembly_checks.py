@@ -8,6 +8,7 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 from kitpipe.assembly.model import Structure
+from tests.conftest import NIST_EXAMPLES
 
 
 def respects(structure: Structure, sequence: Sequence[object]) -> bool:
@@ -95,9 +96,7 @@ def count_linear_extensions(n: int, edges: Iterable[tuple[int, int]]) -> int:
     return count(0)
 
 
-SHARED = Path(__file__).resolve().parents[3] / "shared" / "reference"  # beside the repository
-SALBP = SHARED / "assembly" / "salbp"
-NIST_INIT = SHARED / "nist" / "examples" / "kittingInstancesInit1.xml"
+NIST_INIT = NIST_EXAMPLES / "kittingInstancesInit1.xml"
 Vec = tuple[float, float, float]
 
 

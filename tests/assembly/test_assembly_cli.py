@@ -6,10 +6,11 @@ import json
 from pathlib import Path
 
 import pytest
-from assembly_checks import NIST_INIT, SALBP, respects, stacked
+from assembly_checks import NIST_INIT, respects, stacked
 
 from kitpipe.assembly.formats import load_structure
 from kitpipe.cli import main
+from tests.conftest import SALBP
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "assembly"
 KEYS = [

@@ -6,7 +6,6 @@ import re
 from pathlib import Path
 
 import pytest
-from assembly_checks import SALBP
 
 from kitpipe.assembly.formats import (
     load_structure,
@@ -15,6 +14,7 @@ from kitpipe.assembly.formats import (
     render_structure,
 )
 from kitpipe.errors import SequencingError
+from tests.conftest import SALBP
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "assembly"
 SALBP_FILES = sorted(SALBP.iterdir())

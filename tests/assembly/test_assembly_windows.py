@@ -6,7 +6,7 @@ import random
 from pathlib import Path
 
 import pytest
-from assembly_checks import SALBP, brute_force_windows, respects, windows_ok
+from assembly_checks import brute_force_windows, respects, windows_ok
 
 from kitpipe.assembly.cpsat import solve_windows
 from kitpipe.assembly.formats import load_structure, parse_in2
@@ -18,6 +18,7 @@ from kitpipe.assembly.windows import (
     level_lower_bound,
     optimal_windows,
 )
+from tests.conftest import SALBP
 
 SALBP_FILES = sorted(SALBP.iterdir())
 

@@ -6,9 +6,8 @@ from pathlib import Path
 
 from kitpipe.errors import OntologyError
 from kitpipe.ontology import Workstation, load_workstation
+from tests.conftest import NIST_EXAMPLES, ROOT
 
-ROOT = Path(__file__).resolve().parents[2]
-NIST_EXAMPLES = ROOT.parent / "shared" / "reference" / "nist" / "examples"
 EXAMPLES = ROOT / "examples"
 
 

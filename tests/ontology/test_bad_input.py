@@ -12,11 +12,12 @@ from pathlib import Path
 import pytest
 
 from kitpipe.cli import main
+from tests.conftest import NIST_EXAMPLES, NIST_KITTING
 
 DATA = Path(__file__).parent.parent / "data" / "ontology"
 MINIMAL = DATA / "minimal.xml"
-NIST_GOAL_XML = Path("/work/shared/reference/nist/examples/kittingInstancesGoal1.xml")
-NIST_INIT_OWL = Path("/work/shared/reference/nist/kitting/kittingInstancesInit1.owl")
+NIST_GOAL_XML = NIST_EXAMPLES / "kittingInstancesGoal1.xml"
+NIST_INIT_OWL = NIST_KITTING / "kittingInstancesInit1.owl"
 
 
 def inspect(path: Path, capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:

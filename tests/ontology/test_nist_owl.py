@@ -21,8 +21,8 @@ from kitpipe.ontology.nist_owl import (
     parse_nist_owl,
 )
 from kitpipe.ontology.schema import load_schema
+from tests.conftest import NIST
 
-NIST = Path("/work/shared/reference/nist")
 INIT_OWL = NIST / "kitting/kittingInstancesInit1.owl"
 GOAL_OWL = NIST / "kitting/kittingInstancesGoal1.owl"
 CLASSES_OWL = NIST / "kitting/kittingClasses.owl"

@@ -11,8 +11,9 @@ import pytest
 
 from kitpipe.ontology import Workstation, load_workstation, write_workstation
 from kitpipe.ontology.schema import KITTING_NS, default_ontology_path, load_schema
+from tests.conftest import NIST_KITTING
 
-NIST_INIT = Path("/work/shared/reference/nist/kitting/kittingInstancesInit1.owl")
+NIST_INIT = NIST_KITTING / "kittingInstancesInit1.owl"
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 EXAMPLE_OWL = sorted(EXAMPLES.rglob("*.owl"))
 

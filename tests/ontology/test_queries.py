@@ -11,14 +11,12 @@ its origin, kit_tray_1 at (0, 0, 0.0001) in the box. part_a_supply at (5.5, 1, 0
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
 
 from kitpipe.errors import OntologyError
 from kitpipe.ontology import Node, Pose, Workstation, load_workstation, read_tree
+from tests.conftest import NIST
 
-NIST = Path("/work/shared/reference/nist")
 INIT = NIST / "examples/kittingInstancesInit1.xml"
 GOAL = NIST / "examples/kittingInstancesGoal1.xml"
 

@@ -11,8 +11,8 @@ from kitpipe.ontology import Workstation, load_workstation, read_tree, write_wor
 from kitpipe.ontology.io import detect_format
 from kitpipe.ontology.nist_xml import parse_kitting_xml, render_kitting_xml
 from kitpipe.ontology.owl_instances import parse_owl_instances, render_owl_instances
+from tests.conftest import NIST
 
-NIST = Path("/work/shared/reference/nist")
 NIST_XSD = NIST / "kitting/kitting.xsd"
 NIST_FILES = [
     NIST / "examples/kittingInstancesInit1.xml",

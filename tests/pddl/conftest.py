@@ -6,8 +6,9 @@ import pytest
 
 from kitpipe.ontology import Workstation, load_workstation
 from kitpipe.ontology.goal import Goal, load_goal
+from tests.conftest import NIST_EXAMPLES
 
-NIST = Path("/work/shared/reference/nist/examples")
+NIST = NIST_EXAMPLES
 DATA = Path(__file__).resolve().parents[1] / "data" / "pddl"
 
 

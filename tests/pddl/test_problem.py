@@ -12,6 +12,7 @@ from kitpipe.ontology.goal import Goal, KitGoal
 from kitpipe.ontology.soap import load_soap
 from kitpipe.pddl import build_task
 from kitpipe.pddl.problem import problem_facts
+from tests.conftest import NIST_EXAMPLES
 
 A = "stock_keeping_unit_part_a"
 
@@ -138,7 +139,7 @@ def test_a_robot_that_cannot_change_end_effectors_is_noted(tmp_path: Path) -> No
     from kitpipe.ontology.goal import order_goal
 
     parser = etree.XMLParser(resolve_entities=False, no_network=True, load_dtd=False)
-    nist = Path("/work/shared/reference/nist/examples")
+    nist = NIST_EXAMPLES
     tree = etree.parse(str(nist / "kittingInstancesInit1.xml"), parser)
     ns = {"k": "urn:kitting"}
     (holder,) = tree.xpath("//k:EndEffectorHolders[k:Name='tray_gripper_holder']", namespaces=ns)

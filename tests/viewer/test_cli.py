@@ -8,8 +8,9 @@ from pathlib import Path
 import pytest
 
 from kitpipe.cli import main
+from tests.conftest import NIST_EXAMPLES
 
-NIST = Path("/work/shared/reference/nist/examples")
+NIST = NIST_EXAMPLES
 STATES = [
     "--init", str(NIST / "kittingInstancesInit1.xml"),
     "--goal", str(NIST / "kittingInstancesGoal1.xml"),

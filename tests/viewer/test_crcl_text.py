@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
 
 from kitpipe.viewer.crcl import (
@@ -26,8 +24,9 @@ from kitpipe.viewer.crcl import (
     parse_text_crcl,
     render_text_crcl,
 )
+from tests.conftest import NIST_EXAMPLES
 
-NIST = Path("/work/shared/reference/nist/examples")
+NIST = NIST_EXAMPLES
 COMMANDS1 = NIST / "commands1"
 DOWN = ((0.0, 0.0, -1.0), (1.0, 0.0, 0.0))
 

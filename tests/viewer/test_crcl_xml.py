@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
 from lxml import etree
 
@@ -25,8 +23,9 @@ from kitpipe.viewer.crcl import (
     render_crcl_xml,
 )
 from kitpipe.viewer.crcl.xml import crcl_program_schema
+from tests.conftest import NIST_EXAMPLES
 
-NIST = Path("/work/shared/reference/nist/examples")
+NIST = NIST_EXAMPLES
 
 
 def test_program_example_is_the_twin_of_commands1() -> None:

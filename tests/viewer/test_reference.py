@@ -2,16 +2,15 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
 
 from kitpipe.ontology import load_workstation
 from kitpipe.viewer.crcl import iter_program, load_program
 from kitpipe.viewer.evaluate import evaluate
 from kitpipe.viewer.scoring import load_scoring
+from tests.conftest import NIST_EXAMPLES, NIST_KITTING
 
-NIST = Path("/work/shared/reference/nist/examples")
+NIST = NIST_EXAMPLES
 
 
 @pytest.fixture(scope="module")
@@ -88,7 +87,7 @@ def test_nist_owl_instance_files() -> None:
     # NIST's OWL instance files locate the parts relative to their parts tray, not to the parts
     # tray with parts; the documented rule (the last part leaves it) still empties the supplies,
     # the 2013 program's rule (only the tray is located relative to it) does not
-    kitting = Path("/work/shared/reference/nist/kitting")
+    kitting = NIST_KITTING
     init = load_workstation(kitting / "kittingInstancesInit1.owl")
     goal = load_workstation(kitting / "kittingInstancesGoal1.owl")
     doc = evaluate(load_program(NIST / "commands1"), init, goal)

@@ -15,8 +15,9 @@ from kitpipe.viewer.scoring import (
     load_scoring,
     parse_scoring,
 )
+from tests.conftest import NIST_EXAMPLES
 
-NIST = Path("/work/shared/reference/nist/examples")
+NIST = NIST_EXAMPLES
 
 
 def test_value_function_plus() -> None:

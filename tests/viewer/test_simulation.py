@@ -21,8 +21,9 @@ from kitpipe.viewer.crcl import parse_text_crcl
 from kitpipe.viewer.evaluate import Evaluation, evaluate
 from kitpipe.viewer.simulation import Simulator
 from kitpipe.viewer.world import World
+from tests.conftest import NIST_EXAMPLES
 
-NIST = Path("/work/shared/reference/nist/examples")
+NIST = NIST_EXAMPLES
 HEADER = 'InitCanon()\nSetLengthUnits("meter")\nSetAbsoluteSpeed(1.0)\n'  # three other commands
 DOWN = "{0,0,-1},{1,0,0}"
 
