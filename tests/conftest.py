@@ -25,3 +25,12 @@ def nist_init_xml() -> Path:
 @pytest.fixture(scope="session")
 def nist_goal_xml() -> Path:
     return NIST_EXAMPLES / "kittingInstancesGoal1.xml"
+
+
+def pytest_sessionstart(session: pytest.Session) -> None:
+    if not NIST_EXAMPLES.is_dir():
+        pytest.exit(
+            f"the reference files are not in {SHARED}: put the folder shared/reference beside "
+            "the repository, or name it in KITPIPE_REFERENCE",
+            returncode=4,
+        )
