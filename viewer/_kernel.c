@@ -27,7 +27,7 @@
 #include <stdint.h>
 #include <string.h>
 
-#pragma STDC FP_CONTRACT OFF
+/* setup.py compiles this with -ffp-contract=off: no fused multiply-add, as in Python */
 
 #define CHUNK 512 /* lines read from the source at a time */
 
