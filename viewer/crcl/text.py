@@ -571,10 +571,7 @@ def _iter_strict(lines: NumberedLines) -> Iterator[Command]:
     exact = _EXACT
     fast = _fast_command
     line_match = _LINE.fullmatch
-    table = _LINE_TABLE
     noarg_get = _NOARG_LINES.get
-    axes_get = _axes_cache.get
-    new, set_point, set_z, set_x, set_line = _new, _set_point, _set_z, _set_x, _set_line
     hits = resting = 0  # resting: lines still to read without the cache
     parts: list[str] | None = None  # the lines of an unfinished MoveThroughTo
     first = depth = 0
@@ -610,34 +607,7 @@ def _iter_strict(lines: NumberedLines) -> Iterator[Command]:
         cmd: Command | None = None
         m = line_match(raw)
         if m is not None:
-            k = m.lastindex or 0
-            form, what = table[k]
-            if form == _POSE_LINE:  # the most frequent command, read here without further calls
-                cls, set_pose, zx = what
-                try:
-                    if zx is None:
-                        x, y, z, axes = m.group(k - 3, k - 2, k - 1, k)
-                        zx = axes_get(axes) or _axes(axes)
-                    else:
-                        x, y, z = m.group(k - 2, k - 1, k)
-                    point = (float(x), float(y), float(z))
-                except ValueError:  # number characters that are no number: the full path
-                    pass
-                else:
-                    pose = new(Pose)
-                    set_point(pose, point)
-                    set_z(pose, zx[0])
-                    set_x(pose, zx[1])
-                    cmd = new(cls)
-                    set_pose(cmd, pose)
-                    set_line(cmd, number)
-            elif form == _FLOAT_LINE:
-                try:  # noqa: SIM105 (contextlib.suppress costs more, once per line)
-                    cmd = what(number, float(m.group(k)))
-                except ValueError:  # number characters that are no number: the full path
-                    pass
-            else:
-                cmd = _line_command(m, number)
+            cmd = _line_command(m, number)
         if cmd is None:
             stripped = raw.strip()
             if not stripped:
@@ -829,11 +799,8 @@ def _iter_compat(lines: NumberedLines) -> Iterator[Command]:
     fast = _fast_command
     poses = _PoseCache()
     line_match = _LINE.fullmatch
-    table = _LINE_TABLE
     noarg_get = _NOARG_LINES.get
-    axes_get = _axes_cache.get
     through_start = _C_THROUGH_START.match
-    new, set_point, set_z, set_x, set_line = _new, _set_point, _set_z, _set_x, _set_line
     hits = resting = 0
     for raw in lines:  # (the MoveThroughTo reader takes further lines itself)
         number = lines.number
@@ -854,35 +821,8 @@ def _iter_compat(lines: NumberedLines) -> Iterator[Command]:
                 continue
         cmd: Command | None = None
         m = line_match(body)
-        if m is not None:  # as in _iter_strict
-            k = m.lastindex or 0
-            form, what = table[k]
-            if form == _POSE_LINE:
-                cls, set_pose, zx = what
-                try:
-                    if zx is None:
-                        x, y, z, axes = m.group(k - 3, k - 2, k - 1, k)
-                        zx = axes_get(axes) or _axes(axes)
-                    else:
-                        x, y, z = m.group(k - 2, k - 1, k)
-                    point = (float(x), float(y), float(z))
-                except ValueError:
-                    pass
-                else:
-                    pose = new(Pose)
-                    set_point(pose, point)
-                    set_z(pose, zx[0])
-                    set_x(pose, zx[1])
-                    cmd = new(cls)
-                    set_pose(cmd, pose)
-                    set_line(cmd, number)
-            elif form == _FLOAT_LINE:
-                try:  # noqa: SIM105 (contextlib.suppress costs more, once per line)
-                    cmd = what(number, float(m.group(k)))
-                except ValueError:  # number characters that are no number: the full path
-                    pass
-            else:
-                cmd = _line_command(m, number)
+        if m is not None:
+            cmd = _line_command(m, number)
         if cmd is None:
             text = raw if raw.endswith("\n") else raw + "\n"
             if body[0] != "M" or not body.startswith("MoveThroughTo"):
