@@ -116,7 +116,7 @@ def _heading(pose: Pose) -> float:
     return math.atan2(pose.x_axis[1], pose.x_axis[0])
 
 
-def _object_rect(ws: Workstation, name: str, world: Pose) -> Rect | None:
+def object_rect(ws: Workstation, name: str, world: Pose) -> Rect | None:
     """The floor rectangle of an object with a boxy shape at ``world`` (None without one)."""
     shape = ws.shape_of(name)
     if shape is None or not shape.length or not shape.width:
@@ -124,7 +124,7 @@ def _object_rect(ws: Workstation, name: str, world: Pose) -> Rect | None:
     return Rect(world.point[0], world.point[1], shape.length / 2, shape.width / 2, _heading(world))
 
 
-def _outline(ws: Workstation, station: str) -> Rect | None:
+def outline(ws: Workstation, station: str) -> Rect | None:
     """The rectangle around the shapes of a station and everything in it, in the station's
     own frame (its angle 0); None if none of them has a boxy shape."""
     back = ws.world_pose(station).inverse()
@@ -133,7 +133,7 @@ def _outline(ws: Workstation, station: str) -> Rect | None:
     for name in (station, *ws.contents(station)):
         if not ws.has_object(name):
             continue
-        rect = _object_rect(ws, name, back.compose(ws.world_pose(name)))
+        rect = object_rect(ws, name, back.compose(ws.world_pose(name)))
         if rect is not None:
             for x, y in rect.corners():
                 xs.append(x)
@@ -146,12 +146,12 @@ def _outline(ws: Workstation, station: str) -> Rect | None:
     )  # fmt: skip
 
 
-def _placed(outline: Rect | None, at: Pose) -> Rect | None:
-    """The outline of a station standing at ``at``."""
-    if outline is None:
+def outline_at(rect: Rect | None, at: Pose) -> Rect | None:
+    """A station's outline (``outline``) on the floor, the station standing at ``at``."""
+    if rect is None:
         return None
-    x, y, _ = at.apply((outline.x, outline.y, 0.0))
-    return Rect(x, y, outline.half_l, outline.half_w, _heading(at))
+    x, y, _ = at.apply((rect.x, rect.y, 0.0))
+    return Rect(x, y, rect.half_l, rect.half_w, _heading(at))
 
 
 def stations(ws: Workstation) -> tuple[str, ...]:
@@ -201,8 +201,8 @@ def vary_workstation(ws: Workstation, variation: Variation) -> Varied:
     replace: dict[str, Node | None] = {}
     # each station is tested against those placed and the others where they still are, so
     # that its own pose, the last resort, is always free
-    outlines = {name: _outline(ws, name) for name in names}
-    where = {name: _placed(outlines[name], ws.world_pose(name)) for name in names}
+    outlines = {name: outline(ws, name) for name in names}
+    where = {name: outline_at(outlines[name], ws.world_pose(name)) for name in names}
     moves: list[Move] = []
     for name in names:
         pose = ws.object(name).pose
@@ -216,7 +216,7 @@ def vary_workstation(ws: Workstation, variation: Variation) -> Varied:
                 dx = rng.uniform(-shift, shift) * scale
                 dy = rng.uniform(-shift, shift) * scale
                 # the station's reference is the workstation: its relative pose is its pose
-                rect = _placed(outlines[name], turned(pose, angle, (dx, dy, 0.0)))
+                rect = outline_at(outlines[name], turned(pose, angle, (dx, dy, 0.0)))
                 if rect is None or not any(rect.overlaps(o) for o in others):
                     move = Move(name, angle, dx, dy)
                     where[name] = rect
@@ -240,7 +240,7 @@ def _turn_parts(
     its new node goes into ``replace``."""
     out: list[Move] = []
     for tray in ws.of_class("PartsTray"):
-        tray_rect = _object_rect(ws, tray.name, ws.world_pose(tray.name))
+        tray_rect = object_rect(ws, tray.name, ws.world_pose(tray.name))
         owner = tray.ref_object
         if owner is not None and not ws.is_a(owner, "PartsTrayWithParts"):
             owner = None
@@ -251,7 +251,7 @@ def _turn_parts(
         ]
         if tray_rect is None or not names:
             continue
-        rects = {n: _object_rect(ws, n, ws.world_pose(n)) for n in names}
+        rects = {n: object_rect(ws, n, ws.world_pose(n)) for n in names}
         for name in names:
             rect = rects[name]
             obj = ws.object(name)

@@ -142,12 +142,16 @@ def load_goal(path: str | Path, *, init: Workstation) -> Goal:
 
 
 @dataclass(frozen=True, slots=True)
-class _Supplies:
+class Supplies:
+    """What an order can take: the kit trays in boxes of empty kit trays and the parts in
+    parts trays, by SKU, in the order an order takes them."""
+
     trays: dict[str, list[str]]  # kit tray SKU -> free kit trays
     parts: dict[str, list[str]]  # part SKU -> free parts
 
 
-def _supplies(ws: Workstation) -> _Supplies:
+def free_supplies(ws: Workstation) -> Supplies:
+    """The kit trays and parts of the workstation an order can take."""
     trays: dict[str, list[str]] = {}
     for box in ws.of_class("LargeBoxWithEmptyKitTrays"):
         for tray in ws.node(box.name).all("KitTrays"):
@@ -163,7 +167,7 @@ def _supplies(ws: Workstation) -> _Supplies:
     # kit trays stacked in a box are taken from the top of the stack down
     for items in trays.values():
         items.sort(key=lambda t: (-round(ws.world_pose(t).point[2], 6), _natural(t)))
-    return _Supplies(trays, parts)
+    return Supplies(trays, parts)
 
 
 def _kit_boxes(ws: Workstation, design: str) -> list[tuple[str, int, int]]:
@@ -400,19 +404,25 @@ def design_named(ws: Workstation, name: str) -> str:
     raise GoalError(f"{what} kit design {name!r} (designs: {known})", name=name)
 
 
+def kit_room(ws: Workstation, design: str) -> int:
+    """How many more kits of a design its boxes (LargeBoxWithKits) take: their Capacity, their
+    grid and layers, less the kits they hold (0 if no box receives the design)."""
+    try:
+        return sum(r.room() for r in _rooms(ws, ws.kit_design(design)))
+    except GoalError:
+        return 0
+
+
 def kits_allowed(ws: Workstation) -> dict[str, tuple[int, str]]:
     """How many kits of each design the supplies and boxes allow, the design alone, and what
     limits it (``kit trays``, a part SKU, ``boxes``)."""
-    supplies = _supplies(ws)
+    supplies = free_supplies(ws)
     out = {}
     for design in ws.kit_designs.values():
         limits = [(len(supplies.trays.get(design.kit_tray_sku, [])), "kit trays")]
         for sku, n in design.part_counts().items():
             limits.append((len(supplies.parts.get(sku, [])) // n, sku))
-        try:
-            limits.append((sum(r.room() for r in _rooms(ws, design)), "boxes"))
-        except GoalError:
-            limits.append((0, "boxes"))
+        limits.append((kit_room(ws, design.name), "boxes"))
         out[design.name] = min(limits, key=lambda limit: limit[0])
     return out
 
@@ -499,7 +509,7 @@ def order_goal(ws: Workstation, order: Mapping[str, int], *, made: Sequence[KitG
         if named.get(design_name, 0) < len(waiting):
             raise GoalError(f"the order has no kit of design {design_name} for {waiting[0][0]}")
     order = {d: n for d, n in named.items() if n > 0 or d in {b[0] for b in begun}}
-    supplies = _supplies(ws)
+    supplies = free_supplies(ws)
     problems: list[str] = []
     rooms_of: dict[str, list[_BoxRoom]] = {}
     for design_name, count in order.items():
