@@ -688,8 +688,6 @@ def kitting_output(problem: Any, *, hints: KittingHints | None = None) -> Planne
 
 def workstation_hints(task: Any, workstation: Any, goal: Any) -> KittingHints:
     """Positions and placement precedences of a generated task, from its workstation and goal."""
-    from kitpipe.assembly.kits import kit_structure
-
     names = task.names
     positions: dict[str, Point] = {}
     for name, symbol in names.pairs:
@@ -698,14 +696,14 @@ def workstation_hints(task: Any, workstation: Any, goal: Any) -> KittingHints:
     counted = task.variant == "counted"
     offsets: dict[tuple[str, str], Point] = {}
     precedences: list[tuple[str, str, str]] = []
-    structures: dict[str, Any] = {}
+    structures: dict[str, list[tuple[str, str]]] = {}
     for kit in goal.kits:
         if not names.has_name(kit.kit):
             continue
         design = workstation.kit_design(kit.design)
         slot_pose = {s.name: s.pose.point for s in design.slots}
         if kit.design not in structures:
-            structures[kit.design] = kit_structure(workstation, kit.design)
+            structures[kit.design] = _resting_order(workstation, kit.design)
         target = {
             slot: (names.symbol(slot) if counted else names.symbol(part))
             for slot, part in kit.parts
@@ -717,10 +715,28 @@ def workstation_hints(task: Any, workstation: Any, goal: Any) -> KittingHints:
                 offsets[(ksym, target[slot])] = tuple(slot_pose.get(slot, (0.0, 0.0, 0.0)))
                 if counted and names.has_name(part) and workstation.has_object(part):
                     positions[target[slot]] = tuple(workstation.world_pose(part).point)
-        for before, after in structures[kit.design].precedences:
+        for before, after in structures[kit.design]:
             if before in target and after in target:
                 precedences.append((ksym, target[before], target[after]))
     return KittingHints(positions, offsets, tuple(precedences))
+
+
+def _resting_order(workstation: Any, design: str) -> list[tuple[str, str]]:
+    """(before, after) slot pairs of a kit design: ``after``'s part rests on ``before``'s.
+
+    Both the pieces in contact (``kit_structure``) and where the goal and the interpreter
+    say each part comes to rest (``resting_slots``): a slot written above the top of the
+    part beneath it, by more than the location tolerance, is where no part stays; its part
+    rests on the part beneath, which must be there first.
+    """
+    from kitpipe.assembly.kits import kit_structure
+    from kitpipe.ontology.goal import resting_slots
+
+    pairs = [(str(b), str(a)) for b, a in kit_structure(workstation, design).precedences]
+    for slot, rest in resting_slots(workstation, workstation.kit_design(design)).items():
+        if rest.on is not None and (rest.on, slot) not in pairs:
+            pairs.append((rest.on, slot))
+    return pairs
 
 
 def plan_task(

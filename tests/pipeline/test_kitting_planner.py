@@ -18,7 +18,7 @@ from kitpipe.ontology.workstation import Workstation
 from kitpipe.pddl import PlanningTask, build_task, parse_pddl, plan_to_steps, render_pddl
 from kitpipe.pddl.up_adapter import make_plan, solve_here
 from kitpipe.pipeline import registry
-from kitpipe.pipeline.kitting_planner import kitting_output, plan_task
+from kitpipe.pipeline.kitting_planner import kitting_output, plan_task, workstation_hints
 from kitpipe.pipeline.results import Status, Step
 from kitpipe.pipeline.solve import kitting_problem, solve_pddl
 from kitpipe.pipeline.up_engines import validate_steps
@@ -187,6 +187,33 @@ def test_parts_resting_on_parts_are_placed_after_them(tmp_path: Path) -> None:
     plain, _, _ = plan_task(build_task(ws, goal))
     first = next(s for s in plain.steps if s[0] == "place-part")
     assert first[2] == "part_a_1"
+
+
+def test_a_part_written_above_the_part_it_rests_on_is_placed_after_it(tmp_path: Path) -> None:
+    # a_1 written 10 mm above b's top (0.15): it lands on b (the goal's and the interpreter's
+    # model, resting_slots), though the two do not touch as written: b is placed first
+    text = NIST_INIT.read_text(encoding="utf-8")
+    text = move_slot(text, "a_1", (0.14, -0.07, 0.16))
+    path = tmp_path / "above.xml"
+    path.write_text(text, encoding="utf-8")
+    ws = load_workstation(path)
+    goal = order_goal(ws, {DESIGN: 1})
+    slot_part = dict(goal.kits[0].parts)
+    below, above = (slot_part[f"part_ref_and_pose_kit_a2b1c1_{s}"] for s in ("b_1", "a_1"))
+    task = build_task(ws, goal)
+    names = task.names
+    pair = (names.symbol(goal.kits[0].kit), names.symbol(below), names.symbol(above))
+    assert pair in workstation_hints(task, ws, goal).precedences
+    for variant in ("classical", "counted"):
+        task = build_task(ws, goal, variant=variant)
+        output, _, _ = plan_task(task, workstation=ws, goal=goal)
+        assert output.status is Status.SOLVED
+        if variant == "classical":
+            placed = [task.names.name(s[2]) for s in output.steps if s[0] == "place-part"]
+        else:
+            slots = [task.names.name(s[5]) for s in output.steps if s[0] == "place-part"]
+            placed = [slot_part[s] for s in slots]
+        assert placed.index(below) < placed.index(above)
 
 
 def pick_travel(ws: Workstation, task: PlanningTask, steps: tuple[Step, ...]) -> float:
