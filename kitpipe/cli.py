@@ -33,7 +33,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "goal": ("kitpipe.ontology.goal_commands", "write the goal state of an order"),
     "vary": (
         "kitpipe.examples.vary_commands",
-        "turn and move a workstation's stations (NIST's test method 1)",
+        "workstations for NIST's test methods 1-3: varied poses, new kit varieties",
     ),
     "evaluate": ("kitpipe.viewer.commands", "simulate a CRCL program and score it like NIST"),
     "view": ("kitpipe.viewer.view_command", "the Kitting Viewer in the browser (g: next command)"),
