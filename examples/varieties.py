@@ -86,6 +86,10 @@ MAX_DESIGNS = 8
 ORDER_DRAWS = 20
 
 
+class NoRoom(UsageError):
+    """No free floor within the robot's reach for a new station."""
+
+
 @dataclass(frozen=True, slots=True)
 class Variety:
     """A workstation with a new kit variety (test method 2)."""
@@ -133,7 +137,8 @@ def several_varieties(
     and their kits; without it one or two of the designs the workstation can build are drawn,
     one or two kits each. Each new variety is for one or two kits. A draw whose new stations
     find no room on the floor is drawn again (up to ``ORDER_DRAWS`` times); UsageError if
-    none fits, or if the order names no design of the workstation."""
+    none fits (``NoRoom``), or if the order names no design of the workstation. A workstation
+    with no design to build gets two new varieties at least."""
     if new is not None and not 1 <= new <= MAX_DESIGNS:
         raise UsageError(f"several varieties have 1 to {MAX_DESIGNS} new kit designs, not {new}")
     given: dict[str, int] | None = None
@@ -149,11 +154,11 @@ def several_varieties(
             raise UsageError(f"an order of several varieties has at most {MAX_KITS} kits")
     rng = random.Random(seed)
     existing = _orderable(ws)
-    failed: UsageError | None = None
+    failed: NoRoom | None = None
     for _ in range(ORDER_DRAWS):
         try:
             return _several(ws, rng, given, new, existing)
-        except UsageError as exc:
+        except NoRoom as exc:  # (other refusals do not depend on the draw)
             failed = exc
     assert failed is not None
     raise failed
@@ -173,6 +178,8 @@ def _several(
         drawn = rng.sample(existing, min(len(existing), rng.randint(1, 2)))
         order = {name: rng.randint(1, 2) for name in drawn}
     count = new if new is not None else rng.randint(1, 2)
+    if not order:  # no existing design to name: two new ones at least
+        count = max(count, 2)
     current = ws
     for _ in range(count):
         kits = rng.randint(1, 2)
@@ -387,7 +394,7 @@ class _Floor:
                     y = area.y - area.half_w + j * 2 * area.half_w / ny
                     if self.free(x, y, half_l, half_w, math.atan2(x_axis[1], x_axis[0])):
                         return Pose((x, y, 0.0), x_axis)
-        raise UsageError(
+        raise NoRoom(
             f"{self.name}: no free floor within the robot's reach for {what} "
             f"({2 * half_l:.3g} x {2 * half_w:.3g})"
         )
