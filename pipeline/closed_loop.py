@@ -184,6 +184,7 @@ class LoopResult:
     planned: int = 0  # the first plan's length
     problems: list[Any] = field(default_factory=list)  # each plan's PDDL (first, then replans)
     executed: list[str] = field(default_factory=list)  # the actions carried out, in order
+    world: Any = None  # the simulated workstation at the end (kitpipe.viewer.world.World)
     #: what each plan was made from (first, then replans): the workstation and the goal
     states: list[tuple[Workstation, Goal]] = field(default_factory=list)
 
@@ -362,7 +363,7 @@ def run_closed_loop(
     end = EndCanon(0)
     sim.execute(end, last=True)
     result.commands.append(end)
-    result.goal = goal
+    result.goal, result.world = goal, sim.world
     result.kits = kit_contents(sim.world, goal)
     wanted = World(goal.state)
     for name in [n for n in wanted.things if n not in sim.world.things and n in initial.things]:
@@ -434,12 +435,14 @@ def _plan_steps(
 def kit_contents(world: Any, goal: Goal) -> list[str]:
     """What each kit of the goal holds in the ``world``: its parts by SKU, against its design's
     count ("kit_1 (kit_design_a2b1c1): 3 of 4 parts: part_a_1, part_b_1, part_c_1; in
-    finished_kit_receiver", or "not made" when its tray holds nothing)."""
+    work_table_1", or "0 of 4 parts, not made" and where its kit tray is)."""
     out: list[str] = []
     for k in goal.kits:
         thing = world.things.get(k.kit)
         if thing is None:
-            out.append(f"{k.kit} ({k.design}): not made")
+            tray = world.things.get(k.kit_tray)
+            where = f"; its kit tray {k.kit_tray} on {tray.ref}" if tray is not None else ""
+            out.append(f"{k.kit} ({k.design}): 0 of {len(k.parts)} parts, not made{where}")
             continue
         parts = sorted(c for c in thing.children if world.things[c].kind == "Part")
         where = _station_of(world, k.kit)

@@ -231,7 +231,25 @@ def fall(sim: Any, name: str) -> str:
     # just above the surface, then released onto it as the simulation releases
     thing.world = frame((x, y, below[1] + 0.01), thing.world[1], (0.0, 0.0, 1.0))
     sim._release(name)
+    tray = world.things[thing.ref]
+    if thing.kind == "Part" and tray.name in sim.dissolved:
+        _reform_supply(sim, tray, thing)
     return below[0].name
+
+
+def _reform_supply(sim: Any, tray: Any, part: Any) -> None:
+    """A part fell into a parts tray whose last part had been taken: the tray is a parts tray
+    with parts again (under its old name), the part located relative to it, as the others
+    were."""
+    world = sim.world
+    supply = sim.dissolved.pop(tray.name)
+    supply.ref, supply.rel, supply.children = tray.ref, tray.rel, []
+    world.add(supply)
+    world.things[tray.ref].children.append(supply.name)
+    world.reparent(tray.name, supply.name)
+    tray.rel = type(tray.rel)((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 0.0, 1.0))
+    world.reparent(part.name, supply.name)
+    world.update_subtree(supply.name, world.things[supply.ref].world)
 
 
 def _carried(world: Any, name: str) -> bool:

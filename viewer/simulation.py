@@ -219,6 +219,8 @@ class Simulator:
         self.index = 0  # commands seen so far
         self.message = ""  # error or warning of the last command
         self.robot_dirty = False  # the robot moved since its poses were last computed
+        #: the parts trays with parts dissolved so far, by their parts tray
+        self.dissolved: dict[str, Thing] = {}
         # the axes the gripper's relative pose was last computed from (to skip recomputing it)
         self._rel_axes: tuple[Vec3 | None, Vec3 | None] = (None, None)
         # what the gripper holds of an object it grips (see _handling)
@@ -1024,6 +1026,7 @@ class Simulator:
         if tray is not None:
             tray.rel = supply.rel
             w.reparent(tray.name, supply.ref)
+            self.dissolved[tray.name] = supply
         parent = w.things[supply.ref]
         if supply.name in parent.children:
             parent.children.remove(supply.name)
