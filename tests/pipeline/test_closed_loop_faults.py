@@ -89,8 +89,9 @@ LANDINGS = (("WorkTable", "table"), ("Kit", "kit"), ("PartsTrayWithParts", "part
 
 
 def test_a_dropped_part_is_taken_again_where_it_lies_or_reported_lost(tmp_path: Path) -> None:
-    """A part that falls onto the kit, a work table or into a parts tray (its supply again if
-    it was emptied) is taken again from there; one on the floor is lost (no action takes it): with no spare part of its SKU the run stops."""
+    """A part that falls onto the kit, onto a work table or into a parts tray (its supply
+    again if it was emptied) is taken again from there; one on the floor is lost (no action
+    takes it): with no spare part of its SKU the run stops."""
     ws = base("a2b1c1")
     seen: set[str] = set()
     for index in actions_of(ws, A2B1C1, "drop-part", tmp_path):
