@@ -369,7 +369,7 @@ def add_fault_options(parser: Any, *, count_default: int) -> None:
     parser.add_argument(
         "--faults",
         metavar="KINDS",
-        type=parse_kinds,
+        type=_argument(parse_kinds),
         help=f"faults drawn at random among these kinds (comma list: {', '.join(FAULT_KINDS)})",
     )
     parser.add_argument(
@@ -382,7 +382,7 @@ def add_fault_options(parser: Any, *, count_default: int) -> None:
     parser.add_argument(
         "--fault",
         action="append",
-        type=parse_fault,
+        type=_argument(parse_fault),
         metavar="KIND:OBJECT:ACTION",
         help="one fault exactly: its kind, its object (empty: the action's own) and the index "
         "of the action carried out (1 the first; actions.txt numbers them); repeatable",
@@ -390,6 +390,19 @@ def add_fault_options(parser: Any, *, count_default: int) -> None:
     parser.add_argument(
         "--seed", type=integer, default=0, metavar="S", help="the faults' seed (default 0)"
     )
+
+
+def _argument(parse: Callable[[str], Any]) -> Callable[[str], Any]:
+    """``parse`` as an argparse type: its UsageError a usage error of the option."""
+    import argparse
+
+    def parsed(text: str) -> Any:
+        try:
+            return parse(text)
+        except UsageError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+
+    return parsed
 
 
 def fault_model(args: Any, *, seed_offset: int = 0) -> FaultModel:

@@ -362,6 +362,7 @@ def _closed_loop_stages(
     faults: Any,
 ) -> RunReport:
     """The closed loop's stages of ``run_job``: the loop, then its records."""
+    from kitpipe.db.commands import change_json
     from kitpipe.pipeline.closed_loop import loop_json, run_closed_loop
     from kitpipe.pipeline.solve import check_planner
     from kitpipe.viewer.crcl import parse_crcl_xml, render_crcl_xml, render_text_crcl
@@ -372,7 +373,7 @@ def _closed_loop_stages(
         result = run_closed_loop(
             ws, order, db, planner=spec.name, faults=faults, timeout_s=timeout_s
         )
-        history = db.history() if hasattr(db, "history") else []
+        history = db.history()
     finally:
         db.close()
     clock.done(
@@ -398,7 +399,8 @@ def _closed_loop_stages(
         files += ["program.crcl", "program.xml"]
         data = result.evaluation.to_json()
         data["closed_loop"] = loop_json(result)
-        _write(out / "history.json", json.dumps([_history_json(h) for h in history], indent=1))
+        unit = ws.meters_per_unit
+        _write(out / "history.json", json.dumps([change_json(h, unit) for h in history], indent=1))
         files.append("history.json")
         if result.outcome == "unrecoverable":
             message = f"unrecoverable after action {result.actions}: {result.reason}"
@@ -417,10 +419,6 @@ def _closed_loop_stages(
         message,
         not_located=result.evaluation.not_located if result.evaluation is not None else (),
     )
-
-
-def _history_json(change: Any) -> Any:
-    return change.to_json() if hasattr(change, "to_json") else change
 
 
 def group_warnings(warnings: Sequence[str], *, shown: int = 3) -> list[str]:
