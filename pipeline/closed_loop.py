@@ -182,6 +182,7 @@ class LoopResult:
     evaluation: Any = None  # the final goal check: kitpipe.viewer.evaluate.Evaluation
     skipped: list[Fault] = field(default_factory=list)  # named faults their action did not allow
     planned: int = 0  # the first plan's length
+    plan_s: float = 0.0  # the time of the first plan (its problem generated and solved)
     problems: list[Any] = field(default_factory=list)  # each plan's PDDL (first, then replans)
     executed: list[str] = field(default_factory=list)  # the actions carried out, in order
     world: Any = None  # the simulated workstation at the end (kitpipe.viewer.world.World)
@@ -247,15 +248,15 @@ def _known(view: StateView, name: str) -> bool:
 
 def _depth_in(view: StateView, name: str) -> int:
     """How many reference objects away from the workstation the database has ``name``."""
-    n = 0
+    seen: set[str] = set()
     current: str | None = name
-    while current is not None and n < 10_000:
+    while current is not None and current not in seen:
+        seen.add(current)
         try:
             current = view.ref_object(current)
         except KitpipeError:
             break
-        n += 1
-    return n
+    return len(seen)
 
 
 def run_closed_loop(
@@ -290,11 +291,13 @@ def run_closed_loop(
     sim = Simulator(World(ws), World(goal.state))
     result = LoopResult("succeeded", "", [], [], [], [], [], 0, goal)
     result.states.append((ws, goal))
+    started = time.perf_counter()
     try:
         steps = _plan_steps(ws, goal, planner, timeout_s, result.problems)
     except _NoPlan as exc:
         result.outcome, result.reason = "no_plan", str(exc)
         return result
+    result.plan_s = time.perf_counter() - started
     result.planned = len(steps)
     interpreter = ActionInterpreter(ws, goal, store, settings)
     for cmd in interpreter.preamble():
@@ -466,6 +469,7 @@ def loop_json(result: LoopResult) -> dict[str, Any]:
         "reason": result.reason,
         "actions": result.actions,
         "planned_actions": result.planned,
+        "plan_time_s": round(result.plan_s, 4),
         "extra_actions": result.actions - result.planned,
         "faults_injected": [str(f) for f in result.faults],
         "faults_detected": [str(f) for f in result.detected],

@@ -37,6 +37,7 @@ STARTUP_LIMIT_S = 120.0  # importing Python, unified-planning and the planner pa
 KILL_GRACE_S = 5.0  # time over the limit given to a planner that honours its own limit
 VALIDATION_LIMIT_S = 120.0
 POLL_S = 0.05
+FIRST_POLL_S = 0.002  # the watch polls this soon first, twice as late each time up to POLL_S
 LOG_TAIL_LINES = 20
 LOG_TAIL_CHARS = 3000
 
@@ -230,10 +231,12 @@ class _ForkedChild:
 
     def wait(self) -> int:
         deadline = time.monotonic() + 30
+        delay = FIRST_POLL_S
         while (code := self.poll()) is None:
             if time.monotonic() > deadline:  # the server is gone without reaping it
                 return -int(signal.SIGKILL)
-            time.sleep(POLL_S)
+            time.sleep(delay)
+            delay = min(POLL_S, 2 * delay)
         return code
 
 
@@ -330,6 +333,7 @@ def _watch(
     launched = time.monotonic()
     started: float | None = None
     searched: float | None = None
+    delay = FIRST_POLL_S
     while proc.poll() is None:
         now = time.monotonic()
         if started is None and (workdir / child.STARTED).exists():
@@ -349,7 +353,8 @@ def _watch(
                 on_wait(SEARCHING, now - started)
             else:
                 on_wait(VALIDATING, now - searched)
-        time.sleep(POLL_S)
+        time.sleep(delay)
+        delay = min(POLL_S, 2 * delay)  # a quick planner's end seen at once, a slow one's soon
     return "", 0.0
 
 

@@ -76,6 +76,7 @@ class TrialRow:
     detected: list[str] = field(default_factory=list)
     design: str = ""  # the order, as DESIGN=N,...
     replan_times_s: list[float] = field(default_factory=list)
+    plan_time_s: float | None = None  # the first plan's
 
     @property
     def recovered(self) -> list[str]:
@@ -94,6 +95,7 @@ class TrialRow:
             "score": self.score,
             "replans": self.replans,
             "replan_times_s": self.replan_times_s,
+            "plan_time_s": self.plan_time_s,
             "extra_actions": self.extra_actions,
             "time_s": round(self.time_s, 3),
         }
@@ -194,6 +196,7 @@ def run_trial(trial: Trial) -> TrialRow:
         row.score = round(result.evaluation.score, 4)
     row.replans = len(result.replans)
     row.replan_times_s = [round(r.time_s, 4) for r in result.replans]
+    row.plan_time_s = round(result.plan_s, 4) if result.planned else None
     row.extra_actions = result.actions - result.planned if result.planned else 0
     row.faults = [str(f) for f in result.faults]
     row.detected = [str(f) for f in result.detected]

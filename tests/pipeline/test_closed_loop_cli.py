@@ -139,7 +139,10 @@ def test_trial_json_and_reports(tmp_path: Path, capsys: pytest.CaptureFixture[st
 
 
 def _same(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    return [{k: v for k, v in r.items() if k not in ("time_s", "replan_times_s")} for r in rows]
+    return [
+        {k: v for k, v in r.items() if k not in ("time_s", "replan_times_s", "plan_time_s")}
+        for r in rows
+    ]
 
 
 def test_trials_in_parallel_give_what_they_give_one_by_one(
