@@ -158,7 +158,7 @@ def init1(
     for i in range(2, tables + 1):
         copy = renamed(table, "work_table_1", f"work_table_{i}")
         copy = relocate(copy, ws.name, Pose((4.0, 1.0 - 1.1 * (i - 1), 0.0)), schema)
-        root = insert_field(root, "WorkTable", copy, schema)
+        root = insert_field(root, "Object", copy, schema)
     for design in designs:
         root = insert_field(root, "KitDesign", design, schema)
     return Workstation(root, schema=schema, source=None)
