@@ -21,6 +21,8 @@ import argparse
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
+    from kitpipe.pipeline.run_commands import add_job_files_options
+
     parser.add_argument("--domain", metavar="FILE", required=True, help="the PDDL domain")
     parser.add_argument("--problem", metavar="FILE", required=True, help="the PDDL problem")
     parser.add_argument(
@@ -35,18 +37,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--order", action="append", metavar="DESIGN=N", help="N kits of DESIGN (with --workstation)"
     )
-    parser.add_argument(
-        "--db", metavar="URL", help="pose database URL (default: kitpipe.db in the output folder)"
-    )
-    parser.add_argument(
-        "--out", metavar="DIR", default="kitpipe-out", help="output folder (default: kitpipe-out)"
-    )
-    parser.add_argument(
-        "--format",
-        choices=("text", "xml"),
-        default="text",
-        help="which written program is evaluated (both are written; default: text)",
-    )
+    add_job_files_options(parser)
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
 
 

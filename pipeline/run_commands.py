@@ -46,18 +46,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "validated instead of running a planner",
     )
     add_planner_option(parser, uses=f"run uses one (default {DEFAULT_RUN_PLANNER}, kitpipe's own)")
-    parser.add_argument(
-        "--db", metavar="URL", help="pose database URL (default: kitpipe.db in the output folder)"
-    )
-    parser.add_argument(
-        "--out", metavar="DIR", default="kitpipe-out", help="output folder (default: kitpipe-out)"
-    )
-    parser.add_argument(
-        "--format",
-        choices=("text", "xml"),
-        default="text",
-        help="which written program is evaluated (both are written; default: text)",
-    )
+    add_job_files_options(parser)
     parser.add_argument("--timeout", type=real, default=60.0, metavar="S", help="planner limit (s)")
     parser.add_argument("--json", action="store_true", help="print report.json's content")
     parser.add_argument(
@@ -77,6 +66,23 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--port", type=integer, default=8080, help="viewer port with --view (default 8080; 0: any)"
+    )
+
+
+def add_job_files_options(parser: argparse.ArgumentParser) -> None:
+    """--db, --out and --format: where the main job keeps its state and files, and which
+    written program it evaluates (run and interpret alike)."""
+    parser.add_argument(
+        "--db", metavar="URL", help="pose database URL (default: kitpipe.db in the output folder)"
+    )
+    parser.add_argument(
+        "--out", metavar="DIR", default="kitpipe-out", help="output folder (default: kitpipe-out)"
+    )
+    parser.add_argument(
+        "--format",
+        choices=("text", "xml"),
+        default="text",
+        help="which written program is evaluated (both are written; default: text)",
     )
 
 
