@@ -32,6 +32,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import statistics
 import subprocess
 import sys
@@ -42,6 +43,7 @@ from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 PARTS = ("methods", "faults", "replan", "run")
+METHODS = (1, 2, 3)
 THREE = {"kit_design_a2b1": 1, "kit_design_peg2gear2": 1, "kit_design_a1peg1gear1": 1}
 
 
@@ -67,12 +69,12 @@ def _median(values: list[float]) -> float | None:
     return statistics.median(values) if values else None
 
 
-def methods(count: int, jobs: int) -> list[dict[str, Any]]:
+def methods(count: int, jobs: int, chosen: tuple[int, ...] = METHODS) -> list[dict[str, Any]]:
     from kitpipe.examples import example_path
 
     a2b1c1 = str(example_path("a2b1c1"))
     out = []
-    for method in (1, 2, 3):
+    for method in chosen:
         data = trials(a2b1c1, {"kit_design_a2b1c1": 1}, method, count, jobs)
         out.append({"workstation": "a2b1c1", **_counts(data)})
     return out
@@ -83,7 +85,7 @@ def _counts(data: dict[str, Any]) -> dict[str, Any]:
     for row in data["rows"]:
         if row["outcome"] != "succeeded":
             # the reason without its numbers: one line per cause
-            cause = " ".join(w for w in row["reason"].split() if not w[:1].isdigit())[:90]
+            cause = re.sub(r"\d+", "N", row["reason"])[:100]
             reasons[f"{row['outcome']}: {cause}"] = reasons.get(f"{row['outcome']}: {cause}", 0) + 1
     return {
         "method": data["method"],
@@ -185,12 +187,14 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=3, help="100-kit runs")
     parser.add_argument("--jobs", type=int, default=2, help="trials in parallel")
     parser.add_argument("--only", default=",".join(PARTS), help=f"some of {','.join(PARTS)}")
+    parser.add_argument("--methods", default="1,2,3", help="which of methods 1-3 to run")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     parts = set(args.only.split(","))
     figures: dict[str, Any] = {"load_average": os.getloadavg()[0]}
     if "methods" in parts:
-        figures["methods"] = methods(args.trials, args.jobs)
+        chosen = tuple(int(m) for m in args.methods.split(","))
+        figures["methods"] = methods(args.trials, args.jobs, chosen)
     if "faults" in parts:
         figures["faults"] = faults(args.trials, args.jobs)
     if "replan" in parts:

@@ -185,6 +185,7 @@ class LoopResult:
     plan_s: float = 0.0  # the time of the first plan (its problem generated and solved)
     problems: list[Any] = field(default_factory=list)  # each plan's PDDL (first, then replans)
     executed: list[str] = field(default_factory=list)  # the actions carried out, in order
+    kits: list[str] = field(default_factory=list)  # what each kit holds at the end (kit_contents)
     world: Any = None  # the simulated workstation at the end (kitpipe.viewer.world.World)
     #: what each plan was made from (first, then replans): the workstation and the goal
     states: list[tuple[Workstation, Goal]] = field(default_factory=list)
@@ -391,7 +392,7 @@ def _reopen(sim: Any) -> list[Any]:
     took nothing, the tool changer after a tool change that took nothing. The commands."""
     from kitpipe.viewer.crcl.model import OpenGripper, OpenToolChanger
 
-    world, out = sim.world, []
+    world, out = sim.world, list[Any]()
     effector = world.robot_effector
     if effector is None and not sim.changer_open:
         out.append(OpenToolChanger())

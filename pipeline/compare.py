@@ -24,7 +24,7 @@ import uuid
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any, Protocol, TypeVar
 
 from kitpipe.errors import PlannerError
 from kitpipe.pipeline import registry
@@ -300,6 +300,9 @@ class LocalBackend:
                 yield futures[future], (error if error is not None else future.result())
 
 
+J = TypeVar("J")
+
+
 class DaskBackend:
     """Runs jobs on an existing Dask distributed cluster (``tcp://HOST:PORT``).
 
@@ -319,9 +322,9 @@ class DaskBackend:
         self.connect_timeout_s = connect_timeout_s
         self.work = work or run_job  # what each task does with its job (a top-level function)
 
-    def run(
-        self, jobs: Sequence[Job], on_start: OnStart | None = None
-    ) -> Iterator[tuple[Job, JobOutcome | BaseException]]:
+    def run(self, jobs: Sequence[J], on_start: OnStart | None = None) -> Iterator[tuple[J, Any]]:
+        """Each job's outcome (what ``work`` returns: a ``JobOutcome`` for ``run_job``) or the
+        exception its task ended with, as they complete."""
         # on_start is not called: a job starts on a worker when the scheduler says so
         try:
             from distributed import Client, as_completed
@@ -338,7 +341,7 @@ class DaskBackend:
             # One submission of all the jobs: the scheduler sees them as one group and queues
             # them, sending a worker about one job per thread at a time: a worker that dies takes
             # only the jobs it was running with it, and only those are counted against it.
-            keys = [f"kitpipe-{batch}-{job.index}" for job in jobs]
+            keys = [f"kitpipe-{batch}-{getattr(job, 'index', n)}" for n, job in enumerate(jobs)]
             submitted = client.map(self.work, list(jobs), key=keys, pure=False)
             futures = dict(zip(submitted, jobs, strict=True))
             for future in as_completed(futures):
