@@ -182,8 +182,11 @@ class LoopResult:
     evaluation: Any = None  # the final goal check: kitpipe.viewer.evaluate.Evaluation
     skipped: list[Fault] = field(default_factory=list)  # named faults their action did not allow
     planned: int = 0  # the first plan's length
+    plan_s: float = 0.0  # the time of the first plan (its problem generated and solved)
     problems: list[Any] = field(default_factory=list)  # each plan's PDDL (first, then replans)
     executed: list[str] = field(default_factory=list)  # the actions carried out, in order
+    kits: list[str] = field(default_factory=list)  # what each kit holds at the end (kit_contents)
+    world: Any = None  # the simulated workstation at the end (kitpipe.viewer.world.World)
     #: what each plan was made from (first, then replans): the workstation and the goal
     states: list[tuple[Workstation, Goal]] = field(default_factory=list)
 
@@ -246,15 +249,15 @@ def _known(view: StateView, name: str) -> bool:
 
 def _depth_in(view: StateView, name: str) -> int:
     """How many reference objects away from the workstation the database has ``name``."""
-    n = 0
+    seen: set[str] = set()
     current: str | None = name
-    while current is not None and n < 10_000:
+    while current is not None and current not in seen:
+        seen.add(current)
         try:
             current = view.ref_object(current)
         except KitpipeError:
             break
-        n += 1
-    return n
+    return len(seen)
 
 
 def run_closed_loop(
@@ -289,11 +292,13 @@ def run_closed_loop(
     sim = Simulator(World(ws), World(goal.state))
     result = LoopResult("succeeded", "", [], [], [], [], [], 0, goal)
     result.states.append((ws, goal))
+    started = time.perf_counter()
     try:
         steps = _plan_steps(ws, goal, planner, timeout_s, result.problems)
     except _NoPlan as exc:
         result.outcome, result.reason = "no_plan", str(exc)
         return result
+    result.plan_s = time.perf_counter() - started
     result.planned = len(steps)
     interpreter = ActionInterpreter(ws, goal, store, settings)
     for cmd in interpreter.preamble():
@@ -362,7 +367,7 @@ def run_closed_loop(
     end = EndCanon(0)
     sim.execute(end, last=True)
     result.commands.append(end)
-    result.goal = goal
+    result.goal, result.world = goal, sim.world
     result.kits = kit_contents(sim.world, goal)
     wanted = World(goal.state)
     for name in [n for n in wanted.things if n not in sim.world.things and n in initial.things]:
@@ -387,7 +392,7 @@ def _reopen(sim: Any) -> list[Any]:
     took nothing, the tool changer after a tool change that took nothing. The commands."""
     from kitpipe.viewer.crcl.model import OpenGripper, OpenToolChanger
 
-    world, out = sim.world, []
+    world, out = sim.world, list[Any]()
     effector = world.robot_effector
     if effector is None and not sim.changer_open:
         out.append(OpenToolChanger())
@@ -434,12 +439,14 @@ def _plan_steps(
 def kit_contents(world: Any, goal: Goal) -> list[str]:
     """What each kit of the goal holds in the ``world``: its parts by SKU, against its design's
     count ("kit_1 (kit_design_a2b1c1): 3 of 4 parts: part_a_1, part_b_1, part_c_1; in
-    finished_kit_receiver", or "not made" when its tray holds nothing)."""
+    work_table_1", or "0 of 4 parts, not made" and where its kit tray is)."""
     out: list[str] = []
     for k in goal.kits:
         thing = world.things.get(k.kit)
         if thing is None:
-            out.append(f"{k.kit} ({k.design}): not made")
+            tray = world.things.get(k.kit_tray)
+            where = f"; its kit tray {k.kit_tray} on {tray.ref}" if tray is not None else ""
+            out.append(f"{k.kit} ({k.design}): 0 of {len(k.parts)} parts, not made{where}")
             continue
         parts = sorted(c for c in thing.children if world.things[c].kind == "Part")
         where = _station_of(world, k.kit)
@@ -463,6 +470,7 @@ def loop_json(result: LoopResult) -> dict[str, Any]:
         "reason": result.reason,
         "actions": result.actions,
         "planned_actions": result.planned,
+        "plan_time_s": round(result.plan_s, 4),
         "extra_actions": result.actions - result.planned,
         "faults_injected": [str(f) for f in result.faults],
         "faults_detected": [str(f) for f in result.detected],

@@ -231,7 +231,25 @@ def fall(sim: Any, name: str) -> str:
     # just above the surface, then released onto it as the simulation releases
     thing.world = frame((x, y, below[1] + 0.01), thing.world[1], (0.0, 0.0, 1.0))
     sim._release(name)
+    tray = world.things[thing.ref]
+    if thing.kind == "Part" and tray.name in sim.dissolved:
+        _reform_supply(sim, tray, thing)
     return below[0].name
+
+
+def _reform_supply(sim: Any, tray: Any, part: Any) -> None:
+    """A part fell into a parts tray whose last part had been taken: the tray is a parts tray
+    with parts again (under its old name), the part located relative to it, as the others
+    were."""
+    world = sim.world
+    supply = sim.dissolved.pop(tray.name)
+    supply.ref, supply.rel, supply.children = tray.ref, tray.rel, []
+    world.add(supply)
+    world.things[tray.ref].children.append(supply.name)
+    world.reparent(tray.name, supply.name)
+    tray.rel = type(tray.rel)((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 0.0, 1.0))
+    world.reparent(part.name, supply.name)
+    world.update_subtree(supply.name, world.things[supply.ref].world)
 
 
 def _carried(world: Any, name: str) -> bool:
@@ -351,7 +369,7 @@ def add_fault_options(parser: Any, *, count_default: int) -> None:
     parser.add_argument(
         "--faults",
         metavar="KINDS",
-        type=parse_kinds,
+        type=_argument(parse_kinds),
         help=f"faults drawn at random among these kinds (comma list: {', '.join(FAULT_KINDS)})",
     )
     parser.add_argument(
@@ -364,7 +382,7 @@ def add_fault_options(parser: Any, *, count_default: int) -> None:
     parser.add_argument(
         "--fault",
         action="append",
-        type=parse_fault,
+        type=_argument(parse_fault),
         metavar="KIND:OBJECT:ACTION",
         help="one fault exactly: its kind, its object (empty: the action's own) and the index "
         "of the action carried out (1 the first; actions.txt numbers them); repeatable",
@@ -372,6 +390,19 @@ def add_fault_options(parser: Any, *, count_default: int) -> None:
     parser.add_argument(
         "--seed", type=integer, default=0, metavar="S", help="the faults' seed (default 0)"
     )
+
+
+def _argument(parse: Callable[[str], Any]) -> Callable[[str], Any]:
+    """``parse`` as an argparse type: its UsageError a usage error of the option."""
+    import argparse
+
+    def parsed(text: str) -> Any:
+        try:
+            return parse(text)
+        except UsageError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+
+    return parsed
 
 
 def fault_model(args: Any, *, seed_offset: int = 0) -> FaultModel:
