@@ -227,6 +227,20 @@ def test_new_things_stand_and_lie_clear_of_the_others(name: str, seed: int) -> N
     assert_laid_out(ws, several_varieties(ws, seed)[0])
 
 
+@pytest.mark.parametrize("seed", range(2))
+@pytest.mark.parametrize("name", ["two_tables", "tower", "nist2", "two_designs"])
+def test_on_other_workstations_too(tmp_path: Path, name: str, seed: int) -> None:
+    # several work tables (Objects of class WorkTable), a stacked design, two designs
+    ws = base(name)
+    assert_laid_out(ws, new_variety(ws, seed, kits=2).workstation)
+    made, _ = several_varieties(ws, seed)
+    assert_laid_out(ws, made)
+    for suffix in (".xml", ".owl"):
+        write_workstation(made, tmp_path / f"several{suffix}")
+        again = check_workstation(load_workstation(tmp_path / f"several{suffix}"))
+        assert {o.name for o in again.objects} == {o.name for o in made.objects}
+
+
 def grips(ws: Workstation, effector: str, sku: str) -> bool:
     """Whether ``effector`` grips and lifts a part of ``sku`` as the generator promises."""
     node = ws.node(effector)
