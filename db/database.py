@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import gc
 import json
+import weakref
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any
@@ -22,6 +23,7 @@ from kitpipe.db import history, swap, updates
 from kitpipe.db.engine import (
     DEFAULT_URL,
     Backend,
+    HeldConnection,
     database_error,
     in_transaction,
     open_backend,
@@ -69,6 +71,7 @@ class PoseDatabase:
         self.backend: Backend = open_backend(url)
         self.mapping: Mapping = mapping_for(schema or load_schema())
         self._state: tuple[str, int] | None = None  # (workstation name, root id) once checked
+        self._held: weakref.WeakSet[HeldConnection] = weakref.WeakSet()
 
     @property
     def url(self) -> str:
@@ -76,7 +79,16 @@ class PoseDatabase:
         return self.backend.shown
 
     def close(self) -> None:
+        for held in list(self._held):
+            held.close()
         self.backend.engine.dispose()
+
+    def held_connection(self) -> HeldConnection:
+        """A connection kept for a series of write transactions (one per ``run``), given back
+        by its ``close``, when it is garbage-collected, or when the database is closed."""
+        held = HeldConnection(self.backend)
+        self._held.add(held)
+        return held
 
     def __enter__(self) -> PoseDatabase:
         return self

@@ -8,8 +8,10 @@ every URL shown is masked and every error text is scrubbed of the password.
 
 from __future__ import annotations
 
+import contextlib
 import re
 import time
+import weakref
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -140,7 +142,18 @@ def _sqlite_transactions(engine: Engine, *, wal: bool) -> None:
         if options.get("kitpipe_bulk"):
             # a whole load replaces every row: no per-row foreign key checks (on again at checkin)
             conn.exec_driver_sql("PRAGMA foreign_keys=OFF")
-        conn.exec_driver_sql("BEGIN IMMEDIATE" if options.get("kitpipe_write") else "BEGIN")
+        # on the driver's connection as it is (a statement run by SQLAlchemy costs as much
+        # again as the whole transaction of a small plan action); its errors become
+        # SQLAlchemy's, as from any statement
+        sql = "BEGIN IMMEDIATE" if options.get("kitpipe_write") else "BEGIN"
+        driver = conn.connection.driver_connection
+        error_class = conn.dialect.loaded_dbapi.Error
+        try:
+            driver.execute(sql)  # type: ignore[union-attr]
+        except error_class as error:
+            raise exc.DBAPIError.instance(
+                sql, (), error, error_class, dialect=conn.dialect
+            ) from error
 
 
 def _is_retryable(error: exc.DBAPIError, dialect: str) -> bool:
@@ -218,6 +231,64 @@ def in_transaction(
         except exc.SQLAlchemyError as error:
             raise database_error(error, backend) from None
     raise AssertionError("unreachable")  # pragma: no cover
+
+
+class HeldConnection:
+    """One connection kept for a series of write transactions (a plan's actions, one each).
+
+    ``run(work)`` is ``in_transaction(backend, work)`` without a pool checkout, a check-in and
+    a new ``Connection`` per transaction: each call is still its own transaction (begun, then
+    committed, or rolled back on any error, deadlocks retried). After an error the connection
+    is given back and the next call takes a fresh one. ``close()`` gives it back; so does the
+    garbage collector when the holder goes, and ``PoseDatabase.close``.
+    """
+
+    def __init__(self, backend: Backend) -> None:
+        self.backend = backend
+        self._held: list[Connection] = []  # (shared with the finalizer, which holds no self)
+        self._finalizer = weakref.finalize(self, _close_held, self._held)
+
+    def _connection(self) -> Connection:
+        if not self._held:
+            conn = self.backend.engine.connect()
+            if self.backend.dialect == "mysql":
+                # writers lock what they read; no gap locks, fewer deadlocks
+                conn = conn.execution_options(isolation_level="READ COMMITTED")
+            else:
+                conn = conn.execution_options(kitpipe_write=True, kitpipe_bulk=False)
+            self._held.append(conn)
+        return self._held[0]
+
+    def run(self, work: Callable[[Connection], T]) -> T:
+        """Run ``work`` in one transaction on the held connection; commit, or roll back."""
+        for attempt in range(RETRIES + 1):
+            try:
+                conn = self._connection()
+                try:
+                    with conn.begin():
+                        return work(conn)
+                except BaseException:
+                    self.close()  # a fresh connection for the next transaction
+                    raise
+            except exc.DBAPIError as error:
+                if attempt < RETRIES and _is_retryable(error, self.backend.dialect):
+                    time.sleep(0.01 * (attempt + 1))
+                    continue
+                raise database_error(error, self.backend) from None
+            except exc.SQLAlchemyError as error:
+                raise database_error(error, self.backend) from None
+        raise AssertionError("unreachable")  # pragma: no cover
+
+    def close(self) -> None:
+        """Give the connection back to the pool (a later ``run`` takes another)."""
+        _close_held(self._held)
+
+
+def _close_held(held: list[Connection]) -> None:
+    while held:
+        conn = held.pop()
+        with contextlib.suppress(exc.SQLAlchemyError):  # a broken one is dropped all the same
+            conn.close()
 
 
 def sqlite_path(backend: Backend) -> Path | None:

@@ -88,8 +88,7 @@ def run_driver_sql(view: PoseView, sql: str, params: Any) -> DriverRows:
     Errors become SQLAlchemy's DBAPIError (as ``Connection.execute`` raises them), so that the
     transaction's retry on deadlock and its error messages work as for any statement.
     """
-    cursor = view._driver_cursor()
-    dbapi_error = view.conn.dialect.loaded_dbapi.Error
+    cursor = view._cursor or view._driver_cursor()
     try:
         if isinstance(params, list):
             cursor.executemany(sql, params)
@@ -98,12 +97,18 @@ def run_driver_sql(view: PoseView, sql: str, params: Any) -> DriverRows:
         description = cursor.description
         if description is None:
             return DriverRows([])
-        row_type = _row_type(tuple(d[0] for d in description))
-        return DriverRows([row_type(*row) for row in cursor.fetchall()])
-    except dbapi_error as error:
+        make = _ROW_MAKERS.get(sql)
+        if make is None:  # (a statement's columns are always the same)
+            row_type: Any = _row_type(tuple(d[0] for d in description))
+            make = _ROW_MAKERS[sql] = row_type._make
+        return DriverRows(list(map(make, cursor.fetchall())))
+    except view._dbapi_error as error:
         raise sa.exc.DBAPIError.instance(
-            sql, params, error, dbapi_error, dialect=view.conn.dialect
+            sql, params, error, view._dbapi_error, dialect=view.conn.dialect
         ) from error
+
+
+_ROW_MAKERS: dict[str, Any] = {}  # what makes the rows of each statement's answers
 
 
 def pose_from(values: Any, columns: tuple[str, ...]) -> Pose | None:
@@ -174,6 +179,7 @@ class _ViewSql:
         obj_cols = ", ".join(q(c.name) for c in mapping.obj.columns)
         self.object = f"SELECT {obj_cols} FROM {table} WHERE {q('name')} = {m}"
         self.node_id = f"SELECT {q('id')} FROM {node} WHERE {q('name')} = {m}"
+        self.ref_object = f"SELECT {q('ref_object')} FROM {table} WHERE {q('name')} = {m}"
         self.children = (
             f"SELECT {q('name')} FROM {table} WHERE {q('ref_object')} = {m} ORDER BY {q('node_id')}"
         )
@@ -236,6 +242,7 @@ class PoseView:
         self._children_sql = self._sql.children
         self._contents_sql = self._sql.contents
         self._cursor: Any = None
+        self._dbapi_error: type[Exception] = conn.dialect.loaded_dbapi.Error
         # world poses this view has read or written (one transaction: nothing else writes them)
         self._known: dict[str, Pose] = {}
 
@@ -250,6 +257,15 @@ class PoseView:
                 )
             raise self._missing(name)
         return object_pose_of(row)
+
+    def ref_object(self, name: str) -> str | None:
+        """The object's reference object (``object_pose(name).ref_object``, in one column)."""
+        row = run_driver_sql(self, self._sql.ref_object, (name,)).first()
+        if row is None:
+            if name == self.workstation:
+                return name
+            raise self._missing(name)
+        return row[0]
 
     def world_pose(self, name: str) -> Pose:
         """The object's pose in the workstation frame."""
@@ -316,14 +332,17 @@ class PoseView:
     # ---- containment ---------------------------------------------------------------------
     def children(self, name: str) -> tuple[str, ...]:
         """The objects located relative to ``name`` (their RefObject is ``name``)."""
-        self._require(name)
         found = run_driver_sql(self, self._children_sql, (name,)).scalars()
+        if not found:  # (objects located relative to it: it is there)
+            self._require(name)
         return tuple(n for n in found if n != name)
 
     def contents(self, name: str) -> tuple[str, ...]:
         """Every object inside ``name``: located relative to it, directly or through others."""
-        self._require(name)
-        return tuple(run_driver_sql(self, self._contents_sql, (name, name)).scalars())
+        found = run_driver_sql(self, self._contents_sql, (name, name)).scalars()
+        if not found:  # (objects inside it: it is there)
+            self._require(name)
+        return tuple(found)
 
     def holder_of(self, end_effector: str) -> str | None:
         """The end effector holder the end effector rests in, or None (the robot has it)."""

@@ -120,7 +120,26 @@ class Statements:
             + ", ".join(f"{q(c)} = {m}" for c in WORLD_COLUMNS)
             + f" WHERE {q('node_id')} = {m}"
         )
+        self.node_id_by_name = f"SELECT {q('id')} FROM {node} WHERE {q('name')} = {m}"
+        self.detach = f"UPDATE {node} SET {q('parent_id')} = NULL WHERE {q('id')} = {m}"
+        meta = preparer.format_table(mapping.meta)
+        self.next_id = f"SELECT {q('value')} FROM {meta} WHERE {q('key')} = {m}{lock}"
+        self.set_next_id = f"UPDATE {meta} SET {q('value')} = {m} WHERE {q('key')} = {m}"
+        self.insert_object = (
+            f"INSERT INTO {obj} ({obj_cols}) VALUES ({', '.join([m] * len(self.obj_columns))})"
+        )
+        self.count_field = (
+            f"SELECT count(*) FROM {node} WHERE {q('parent_id')} = {m} AND {q('field')} = {m}"
+        )
+        self.others_through = (
+            f"SELECT {q('name')} FROM {obj} WHERE {q('ref_object')} = {m} AND {q('name')} != {m}"
+        )
+        self.node_class = f"SELECT {q('id')}, {q('cls')} FROM {node} WHERE {q('id')} = {m}"
+        self._node_classes_in = (
+            f"SELECT {q('id')}, {q('cls')} FROM {node} WHERE {q('parent_id')} IN "
+        )
         self._set_data: dict[tuple[str, tuple[str, ...]], str] = {}
+        self._delete_in: dict[tuple[str, str], str] = {}
         self._update_object: dict[tuple[str, ...], str] = {}
 
     def marks(self, count: int) -> str:
@@ -133,6 +152,20 @@ class Statements:
     def through(self, count: int) -> str:
         """The objects located relative to ``count`` named objects, locked."""
         return f"{self.located_through}{self.marks(count)}{self.lock}"
+
+    def node_classes_in(self, count: int) -> str:
+        """(id, class) of the nodes whose parent is one of ``count`` node ids."""
+        return f"{self._node_classes_in}{self.marks(count)}"
+
+    def delete_in(self, table: sa.Table, column: str, count: int) -> str:
+        """DELETE of a table's rows whose ``column`` is one of ``count`` values."""
+        key = (table.name, column)
+        head = self._delete_in.get(key)
+        if head is None:
+            head = self._delete_in[key] = (
+                f"DELETE FROM {self._format_table(table)} WHERE {self._q(column)} IN "
+            )
+        return f"{head}{self.marks(count)}"
 
     def set_data(self, cls: str, elements: tuple[str, ...]) -> str:
         """UPDATE of single-valued data fields of a class's table, by node id."""
@@ -219,12 +252,10 @@ def _check_version(row: Any, expected: int | None) -> None:
 
 def _allocate_ids(view: PoseView, count: int) -> int:
     """Reserve ``count`` new node ids; the first one."""
-    meta = view.mapping.meta
-    current = view.conn.execute(
-        sa.select(meta.c.value).where(meta.c.key == "next_id").with_for_update()
-    ).scalar()
+    st = statements(view)
+    current = _run(view, st.next_id, ("next_id",)).scalar()
     first = int(current or 1)
-    view.conn.execute(meta.update().where(meta.c.key == "next_id").values(value=str(first + count)))
+    _run(view, st.set_next_id, (str(first + count), "next_id"))
     return first
 
 
@@ -247,16 +278,17 @@ def _insert_tree(view: PoseView, node: Node, parent_id: int, element: str, posit
 
 def _subtree_ids(view: PoseView, root_id: int, *, keep: int | None = None) -> list[tuple[int, str]]:
     """(id, class) of a node and everything below it, except the subtree of ``keep``."""
-    node = view.mapping.node
+    st = statements(view)
     out: list[tuple[int, str]] = []
     level = [root_id]
-    first = view.conn.execute(sa.select(node.c.id, node.c.cls).where(node.c.id == root_id)).first()
+    first = _run(view, st.node_class, (root_id,)).first()
     if first is not None:
         out.append((first.id, first.cls))
     while level:
-        rows = view.conn.execute(
-            sa.select(node.c.id, node.c.cls).where(node.c.parent_id.in_(level))
-        ).all()
+        rows = []
+        for start in range(0, len(level), _IN_BATCH):
+            chunk = tuple(level[start : start + _IN_BATCH])
+            rows += _run(view, st.node_classes_in(len(chunk)), chunk).all()
         rows = [r for r in rows if r.id != keep]
         out.extend((r.id, r.cls) for r in rows)
         level = [r.id for r in rows]
@@ -269,13 +301,20 @@ def _delete_nodes(view: PoseView, nodes: list[tuple[int, str]]) -> None:
     for node_id, cls in nodes:
         by_class.setdefault(cls, []).append(node_id)
     ids = [n for n, _ in nodes]
+    st = statements(view)
+
+    def delete(table: sa.Table, column: str, values: list[int]) -> None:
+        for start in range(0, len(values), _IN_BATCH):
+            chunk = tuple(values[start : start + _IN_BATCH])
+            _run(view, st.delete_in(table, column, len(chunk)), chunk)
+
     for cls, class_ids in by_class.items():
         ct = mapping.class_table(cls)
         for link in ct.lists.values():
-            view.conn.execute(link.delete().where(link.c.node_id.in_(class_ids)))
-        view.conn.execute(ct.table.delete().where(ct.table.c.node_id.in_(class_ids)))
-    view.conn.execute(mapping.obj.delete().where(mapping.obj.c.node_id.in_(ids)))
-    view.conn.execute(mapping.node.delete().where(mapping.node.c.id.in_(ids)))
+            delete(link, "node_id", class_ids)
+        delete(ct.table, "node_id", class_ids)
+    delete(mapping.obj, "node_id", ids)
+    delete(mapping.node, "id", ids)
 
 
 def _set_data(view: PoseView, node_id: int, cls: str, values: dict[str, str]) -> None:
@@ -705,8 +744,8 @@ def _wrap(
     ``inner_row``, which goes into its ``field`` (pose identity); ``values`` its other fields.
     The changes, for the history."""
     schema = view.mapping.schema
-    node = view.mapping.node
-    if view.conn.execute(sa.select(node.c.id).where(node.c.name == name)).first() is not None:
+    st = statements(view)
+    if _run(view, st.node_id_by_name, (name,)).first() is not None:
         raise DatabaseError("the name is already used", name=name)
     inner = str(inner_row.name)
     inner_node = _node_by_id(view, inner_row.node_id)
@@ -746,39 +785,30 @@ def _wrap(
         container, element = found
         position = None
     if position is None:
-        last = view.conn.execute(
-            sa.select(sa.func.max(node.c.position)).where(
-                node.c.parent_id == container.id, node.c.field == element
-            )
-        ).scalar()
+        last = _run(view, st.last_position, (container.id, element)).scalar()
         position = 0 if last is None else int(last) + 1
     # free the inner object's place, then put the new one there and the inner one in it
-    view.conn.execute(node.update().where(node.c.id == inner_row.node_id).values(parent_id=None))
+    _run(view, st.detach, (inner_row.node_id,))
     rows = _insert_tree(view, new_node, container.id, element, position)
     new_id = rows.ids[name]
     if parent is not None and container.id != parent.id:
         _order_remove(view, parent.id, inner_node.field, inner_node.position)
         _order_add(view, container.id, element)
-    view.conn.execute(
-        node.update()
-        .where(node.c.id == inner_row.node_id)
-        .values(parent_id=new_id, field=field, position=0)
-    )
+    _run(view, st.reparent, (new_id, field, 0, inner_row.node_id))
     enclosing = _enclosing_object(view, container)
-    view.conn.execute(
-        view.mapping.obj.insert().values(
-            node_id=new_id,
-            name=name,
-            cls=cls,
-            ref_object=ref,
-            location_cls=loc_cls,
-            sku=None,
-            parent=enclosing,
-            version=0,
-            **pose_values(local, POSE_COLUMNS),
-            **pose_values(world, WORLD_COLUMNS),
-        )
-    )
+    columns: dict[str, Any] = {
+        "node_id": new_id,
+        "name": name,
+        "cls": cls,
+        "ref_object": ref,
+        "location_cls": loc_cls,
+        "sku": None,
+        "parent": enclosing,
+        "version": 0,
+        **pose_values(local, POSE_COLUMNS),
+        **pose_values(world, WORLD_COLUMNS),
+    }
+    _run(view, st.insert_object, tuple(columns[c] for c in st.obj_columns))
     inner_loc_cls = _set_location(view, inner_row.node_id, inner, name, IDENTITY, None)
     _update_object(
         view,
@@ -808,10 +838,8 @@ def remove_parts_tray(view: PoseView, name: str, *, expected_version: int | None
     _check_version(row, expected_version)
     if not schema.is_a(row.cls, "PartsTrayWithParts"):
         raise DatabaseError(f"{name} is a {row.cls}, not a PartsTrayWithParts", name=name)
-    node = view.mapping.node
-    parts = view.conn.execute(
-        sa.select(sa.func.count()).where(node.c.parent_id == row.node_id, node.c.field == "Part")
-    ).scalar()
+    st = statements(view)
+    parts = _run(view, st.count_field, (row.node_id, "Part")).scalar()
     if parts:
         raise DatabaseError(
             f"still holds {parts} part(s); only an emptied one can be removed", name=name
@@ -820,12 +848,7 @@ def remove_parts_tray(view: PoseView, name: str, *, expected_version: int | None
     if tray_node is None or tray_node.name is None:
         raise DatabaseError("has no PartsTray", name=name)
     tray = str(tray_node.name)
-    obj = view.mapping.obj
-    others = (
-        view.conn.execute(sa.select(obj.c.name).where(obj.c.ref_object == name, obj.c.name != tray))
-        .scalars()
-        .all()
-    )
+    others = _run(view, st.others_through, (name, tray)).scalars()
     if others:
         raise DatabaseError(f"{', '.join(others)} still located relative to it", name=name)
     tray_row = _object_row(view, tray)
@@ -859,13 +882,13 @@ def remove_parts_tray(view: PoseView, name: str, *, expected_version: int | None
         version=tray_row.version + 1,
         **pose_values(new_local, POSE_COLUMNS),
     )
-    view.conn.execute(node.update().where(node.c.id == tray_row.node_id).values(parent_id=None))
+    _run(view, st.detach, (tray_row.node_id,))
     _delete_nodes(view, _subtree_ids(view, row.node_id, keep=tray_row.node_id))
     if parent is not None and in_place:
-        view.conn.execute(
-            node.update()
-            .where(node.c.id == tray_row.node_id)
-            .values(parent_id=parent.id, field=supply_node.field, position=supply_node.position)
+        _run(
+            view,
+            st.reparent,
+            (parent.id, supply_node.field, supply_node.position, tray_row.node_id),
         )
     elif found is not None:
         if parent is not None:

@@ -1,9 +1,10 @@
 """The interpreter's state store over kitpipe's pose database: one transaction per plan action.
 
 Reads go through the database's ``PoseView``; changes through ``kitpipe.db.updates`` (move an
-object, create a kit, remove an emptied PartsTrayWithParts), all on the action's connection,
+object, create a kit, remove an emptied PartsTrayWithParts), all in the action's transaction,
 so an action's changes are committed together or not at all, each recorded in the pose history
-with the plan step it belongs to.
+with the plan step it belongs to. The store keeps one connection for its transactions (no pool
+checkout per action).
 """
 
 from __future__ import annotations
@@ -14,7 +15,6 @@ from typing import TypeVar
 from sqlalchemy.engine import Connection
 
 from kitpipe.db import PoseDatabase, PoseView, updates
-from kitpipe.db.engine import in_transaction
 from kitpipe.interpreter.state import StateView
 from kitpipe.ontology.pose import Pose
 
@@ -34,7 +34,7 @@ class _DatabaseView:
         return self.view.world_poses(tuple(names))
 
     def ref_object(self, name: str) -> str | None:
-        return self.view.object_pose(name).ref_object
+        return self.view.ref_object(name)
 
     def children(self, name: str) -> tuple[str, ...]:
         return self.view.children(name)
@@ -60,10 +60,16 @@ class DatabaseStore:
         with db.view() as view:
             self._workstation = view.workstation
             self._root_id = view.root_id
+        # one connection for all the transactions (given back when the store goes)
+        self._writer = db.held_connection()
 
     def transact(self, work: Callable[[StateView], T], *, action: int | None = None) -> T:
         def run(conn: Connection) -> T:
             view = PoseView(conn, self.db.mapping, self._workstation, self._root_id, action=action)
             return work(_DatabaseView(view))
 
-        return in_transaction(self.db.backend, run)
+        return self._writer.run(run)
+
+    def close(self) -> None:
+        """Give the store's connection back (a later transaction takes another)."""
+        self._writer.close()
