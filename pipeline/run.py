@@ -277,11 +277,11 @@ def _run_stages(
     finally:
         db.close()
     program = interpretation.program
-    from kitpipe.viewer.crcl import parse_crcl_xml, render_crcl_xml, render_text_crcl
+    from kitpipe.viewer.crcl import render_crcl_xml, render_text_crcl, validate_crcl_xml
 
     _write(out / "program.crcl", render_text_crcl(program))
     xml_text = render_crcl_xml(program)
-    parse_crcl_xml(xml_text, source=str(shown / "program.xml"))  # validates against the XSD
+    validate_crcl_xml(xml_text, source=str(shown / "program.xml"))  # against the XSD
     _write(out / "program.xml", xml_text)
     files += ["program.crcl", "program.xml"]
     clock.done(
@@ -364,7 +364,7 @@ def _closed_loop_stages(
     """The closed loop's stages of ``run_job``: the loop, then its records."""
     from kitpipe.pipeline.closed_loop import loop_json, run_closed_loop
     from kitpipe.pipeline.solve import check_planner
-    from kitpipe.viewer.crcl import parse_crcl_xml, render_crcl_xml, render_text_crcl
+    from kitpipe.viewer.crcl import render_crcl_xml, render_text_crcl, validate_crcl_xml
 
     spec = check_planner(planner)
     db = _open_database(db_url, out, files)
@@ -393,7 +393,7 @@ def _closed_loop_stages(
     if result.outcome != "no_plan":
         _write(out / "program.crcl", render_text_crcl(result.commands))
         xml_text = render_crcl_xml(result.commands)
-        parse_crcl_xml(xml_text, source=str(shown / "program.xml"))  # validates against the XSD
+        validate_crcl_xml(xml_text, source=str(shown / "program.xml"))  # against the XSD
         _write(out / "program.xml", xml_text)
         files += ["program.crcl", "program.xml"]
         data = result.evaluation.to_json()

@@ -27,6 +27,7 @@ from kitpipe.viewer.crcl.xml import (
     load_crcl_xml,
     parse_crcl_xml,
     render_crcl_xml,
+    validate_crcl_xml,
     write_crcl_xml,
 )
 
@@ -84,6 +85,7 @@ __all__ = [
     "parse_text_crcl",
     "render_command",
     "render_crcl_xml",
+    "validate_crcl_xml",
     "render_pose",
     "render_text_crcl",
     "write_crcl_xml",

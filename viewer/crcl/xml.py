@@ -193,8 +193,13 @@ def _middle(el: etree._Element) -> Command:
     return Unreadable(kind.removesuffix("Type"), "not simulated by the Kitting Viewer", line=line)
 
 
-def parse_crcl_xml(text: str | bytes, *, source: str | None = None) -> CrclProgram:
-    """Read and validate a CRCL XML program."""
+def validate_crcl_xml(text: str | bytes, *, source: str | None = None) -> None:
+    """Check a CRCL XML program as ``parse_crcl_xml`` does (well-formed, no DOCTYPE, valid
+    against CRCLProgramInstance.xsd), without making its commands; CrclParseError if not."""
+    _validated_root(text, source)
+
+
+def _validated_root(text: str | bytes, source: str | None) -> etree._Element:
     data = text.encode("utf-8") if isinstance(text, str) else text
     try:
         root = etree.fromstring(data, _parser())
@@ -214,6 +219,12 @@ def parse_crcl_xml(text: str | bytes, *, source: str | None = None) -> CrclProgr
             path=source,
             line=err.line,
         )
+    return root
+
+
+def parse_crcl_xml(text: str | bytes, *, source: str | None = None) -> CrclProgram:
+    """Read and validate a CRCL XML program."""
+    root = _validated_root(text, source)
     commands: list[Command] = []
     for el in root:
         tag = _local(el.tag)
