@@ -243,6 +243,7 @@ class PoseView:
         self._contents_sql = self._sql.contents
         self._cursor: Any = None
         self._dbapi_error: type[Exception] = conn.dialect.loaded_dbapi.Error
+        self.update_sql: Any = None  # kitpipe.db.updates' statements, once asked for
         # world poses this view has read or written (one transaction: nothing else writes them)
         self._known: dict[str, Pose] = {}
 

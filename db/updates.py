@@ -20,6 +20,7 @@ axes in another, and does not read back what it has just written.
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -199,22 +200,23 @@ _IN_BATCH = 500  # names per IN (...) list
 
 
 def statements(view: PoseView) -> Statements:
-    """The statements for the view's mapping and dialect (written once)."""
+    """The statements for the view's mapping and dialect (written once; kept by the view)."""
+    found: Statements | None = view.update_sql
+    if found is not None:
+        return found
     dialect = view.conn.dialect
     key = (id(view.mapping), dialect.name, str(dialect.paramstyle))
     found = _STATEMENTS.get(key)
     if found is None or found.mapping is not view.mapping:
         found = _STATEMENTS[key] = Statements(view.mapping, dialect)
+    view.update_sql = found
     return found
 
 
-def _run(view: PoseView, sql: str, params: Any) -> DriverRows:
-    """Run a statement on the view's driver cursor (a list of parameter tuples: executemany).
-
-    The driver's errors become SQLAlchemy's DBAPIError, as from ``Connection.execute``, so
-    that a deadlock is retried and a message shown without parameters.
-    """
-    return run_driver_sql(view, sql, params)
+#: Run a statement on the view's driver cursor (a list of parameter tuples: executemany). The
+#: driver's errors become SQLAlchemy's DBAPIError, as from ``Connection.execute``, so that a
+#: deadlock is retried and a message shown without parameters.
+_run: Callable[[PoseView, str, Any], DriverRows] = run_driver_sql
 
 
 # ---- reading with locks ---------------------------------------------------------------------
