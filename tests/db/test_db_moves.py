@@ -178,3 +178,34 @@ def test_sqlite_foreign_keys_are_on_again_after_a_bulk_load(tmp_path, nist_init)
         assert in_transaction(db.backend, foreign_keys, bulk=True) == 0
         assert in_transaction(db.backend, foreign_keys) == 1
         assert in_transaction(db.backend, foreign_keys, write=False) == 1
+
+
+def test_a_store_keeps_one_connection_each_action_its_own_transaction(db: PoseDatabase) -> None:
+    pool = db.backend.engine.pool
+    store = DatabaseStore(db)
+    moved = Pose((0.5, 0.5, 1.0))
+
+    def move_robot(view):  # type: ignore[no-untyped-def]
+        view.move("robot_1", "kitting_workstation_1", moved)
+
+    store.transact(move_robot, action=1)
+    held = pool.checkedout()  # type: ignore[attr-defined]
+    store.transact(lambda view: view.world_pose("robot_1"), action=2)
+    assert pool.checkedout() == held  # type: ignore[attr-defined]  # the same connection
+
+    def fail(view):  # type: ignore[no-untyped-def]
+        view.move("part_a_1", "tray_gripper", Pose((0.0, 0.0, -0.1)))
+        raise DatabaseError("an action failing after a move")
+
+    with pytest.raises(DatabaseError, match="failing after a move"):
+        store.transact(fail, action=3)
+    # the failed action left nothing; the one before it stays; the next takes a fresh connection
+    assert db.object_pose("part_a_1").ref_object == "part_a_supply"
+    assert db.object_pose("robot_1").pose == moved
+    assert store.transact(lambda view: view.world_pose("robot_1"), action=4) == moved
+    assert [(c.action, c.object) for c in db.history()] == [(1, "robot_1")]
+    store.close()
+    assert pool.checkedout() == 0  # type: ignore[attr-defined]
+    store.transact(lambda view: view.world_pose("robot_1"))  # a closed store opens another
+    db.close()  # and the database's close gives it back
+    assert pool.checkedout() == 0  # type: ignore[attr-defined]
