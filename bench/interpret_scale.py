@@ -22,8 +22,13 @@ Figures:
 With ``--old-tree DIR`` each measurement runs in a fresh process twice: once with
 ``kitpipe.interpreter`` and ``kitpipe.db`` taken from DIR (a checkout of an older commit, e.g.
 ``git worktree add /tmp/old HEAD``), everything else from this tree, then with this tree alone;
-the figures are printed side by side with their ratios. The load average is printed as well:
-the machine is shared.
+the figures are printed side by side with their ratios. With ``--rounds N`` the pair is run N
+times, old and new in turn (so that both see the same drift of a shared machine), and each
+figure is the median of its N runs (in memory: of each run's median); the interpretation time
+through SQLite of each run is printed too. The load average is printed as well: the machine
+is shared.
+
+    .venv/bin/python bench/interpret_scale.py --old-tree /tmp/old --kits 10 --rounds 5
 """
 
 from __future__ import annotations
@@ -187,6 +192,30 @@ def _measure(args: argparse.Namespace) -> dict[str, Any]:
     }
 
 
+def _medians(runs: list[dict[str, Any]]) -> dict[str, Any]:
+    """One result whose figures are the medians of those of ``runs`` (same kits in each)."""
+
+    def median_of(rows: list[dict[str, Any]]) -> dict[str, Any]:
+        out = dict(rows[0])
+        for key, value in rows[0].items():
+            if isinstance(value, float):
+                out[key] = statistics.median(row[key] for row in rows)
+        if "median_s" in out:
+            out["runs"] = sum(row["runs"] for row in rows)
+        return out
+
+    first = runs[0]
+    return {
+        "interpreter_from": first["interpreter_from"],
+        "memory": [
+            median_of([run["memory"][i] for run in runs]) for i in range(len(first["memory"]))
+        ],
+        "database": (
+            median_of([run["database"] for run in runs]) if first["database"] is not None else None
+        ),
+    }
+
+
 def _print(label: str, result: dict[str, Any]) -> None:
     print(f"{label}: interpreter from {result['interpreter_from']}")
     for row in result["memory"]:
@@ -215,16 +244,32 @@ def main() -> None:
     parser.add_argument("--old-json", type=Path, default=None, help="old figures saved by --save")
     parser.add_argument("--save", type=Path, default=None, help="write the figures as JSON")
     parser.add_argument("--new", action=argparse.BooleanOptionalAction, default=True)
+    parser.add_argument(
+        "--rounds", type=int, default=1, help="runs of each tree, in turn (figures: medians)"
+    )
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
         print(json.dumps(_measure(args)))
         return
     print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
-    old = _child(args, args.old_tree) if args.old_tree is not None else None
+    olds: list[dict[str, Any]] = []
+    news: list[dict[str, Any]] = []
+    for _ in range(max(1, args.rounds)):
+        if args.old_tree is not None:
+            olds.append(_child(args, args.old_tree))
+        if args.new:
+            news.append(_child(args, None))
+    old = _medians(olds) if olds else None
     if args.old_json is not None:
         old = json.loads(args.old_json.read_text(encoding="utf-8"))["old"]
-    new = _child(args, None) if args.new else None
+    new = _medians(news) if news else None
+    if args.rounds > 1:
+        for label, runs in (("old", olds), ("new", news)):
+            seconds = [run["database"]["interpret_s"] for run in runs if run["database"]]
+            if seconds:
+                each = ", ".join(f"{x:.2f}" for x in seconds)
+                print(f"{label} sqlite interpretation, each run: {each} s")
     print(f"load average after:  {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     if args.save is not None:
         args.save.write_text(json.dumps({"old": old, "new": new}, indent=1), encoding="utf-8")
