@@ -10,9 +10,11 @@ from __future__ import annotations
 
 import gc
 import json
+import uuid
 import weakref
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from dataclasses import dataclass
 from typing import Any
 
 import sqlalchemy as sa
@@ -39,8 +41,18 @@ from kitpipe.db.mapping import (
     mapping_for,
 )
 from kitpipe.db.queries import ObjectPose, PoseView, pose_values
-from kitpipe.db.store import Rows, assemble, read_all, tree_rows
+from kitpipe.db.store import (
+    Rows,
+    assemble_all,
+    build_node,
+    read_all,
+    read_nodes,
+    read_subtrees,
+    tops_of,
+    tree_rows,
+)
 from kitpipe.errors import DatabaseError
+from kitpipe.ontology.node import Node
 from kitpipe.ontology.pose import Pose
 from kitpipe.ontology.schema import KittingSchema, load_schema
 from kitpipe.ontology.workstation import KitDesign, Shape, Slot, Workstation
@@ -64,6 +76,19 @@ def _gc_paused() -> Iterator[None]:
             gc.enable()
 
 
+@dataclass
+class _Read:
+    """A workstation as ``PoseDatabase.workstation`` read it: of which load, the history's
+    last id then, the root's children by node id and the root child each named node is in."""
+
+    load_id: str | None  # kp_meta's load_id: which load it read
+    root_id: int
+    last: int
+    root: Node
+    tops: dict[int, Node]
+    top_of: dict[str, int]
+
+
 class PoseDatabase:
     """A workstation's objects and poses in SQL."""
 
@@ -71,6 +96,7 @@ class PoseDatabase:
         self.backend: Backend = open_backend(url)
         self.mapping: Mapping = mapping_for(schema or load_schema())
         self._state: tuple[str, int] | None = None  # (workstation name, root id) once checked
+        self._last_read: _Read | None = None  # what workstation() read last
         self._held: weakref.WeakSet[HeldConnection] = weakref.WeakSet()
 
     @property
@@ -182,6 +208,7 @@ class PoseDatabase:
                 {"key": "root_id", "value": "1"},
                 {"key": "next_id", "value": str(len(rows.nodes) + 1)},
                 {"key": "source", "value": ws.source or ""},
+                {"key": "load_id", "value": uuid.uuid4().hex},  # another load, another id
             ]
             rows.extra = [(mapping.obj, objects), (mapping.meta, meta_rows)]
             total = rows.count()
@@ -196,7 +223,7 @@ class PoseDatabase:
                 count = in_transaction(
                     self.backend, lambda conn: self._replace(conn, rows, total, progress), bulk=True
                 )
-        self._state = None
+        self._state = self._last_read = None
         return count
 
     def _replace(self, conn: Connection, rows: Rows, total: int, progress: Progress | None) -> int:
@@ -240,7 +267,7 @@ class PoseDatabase:
             conn.execute(self.mapping.meta.insert(), [{"key": k, "value": meta[k]} for k in kept])
 
         in_transaction(self.backend, work)
-        self._state = None
+        self._state = self._last_read = None
 
     def _prepare_tables(self, conn: Connection) -> int:
         """Create the tables; drop those of another ontology or format version (and shadow
@@ -296,14 +323,77 @@ class PoseDatabase:
         return out
 
     def workstation(self) -> Workstation:
-        """The workstation as the database holds it now."""
+        """The workstation as the database holds it now.
+
+        Read whole the first time; after that, the objects the history says have changed
+        since the last read are read again with whatever encloses them (the root's children
+        they are in, before and now), and the root's own row and children: what did not
+        change is the same node as before (a closed loop reads the workstation after every
+        departure; on the large example a whole read takes 0.1-0.3 s, this 10-30 ms)."""
 
         def work(conn: Connection) -> Workstation:
             _, root_id = self._check(conn)
-            root = assemble(self.mapping, read_all(conn, self.mapping), root_id)
-            return Workstation(root, schema=self.mapping.schema, source=self.url)
+            meta, hist = self.mapping.meta, self.mapping.history
+            load_id = conn.execute(sa.select(meta.c.value).where(meta.c.key == "load_id")).scalar()
+            last = conn.execute(sa.select(sa.func.max(hist.c.id))).scalar() or 0
+            read = self._last_read
+            # the history since the last read says what changed, if it is that read's load
+            # still (another load, here or by another connection, has another id)
+            same = read is not None and load_id is not None and read.load_id == load_id
+            if read is None or not same or read.root_id != root_id:
+                read = self._read_whole(conn, root_id, load_id)
+            elif last > read.last:
+                read = self._read_changed(conn, read)
+            read.last = last
+            self._last_read = read
+            return Workstation(read.root, schema=self.mapping.schema, source=self.url)
 
         return in_transaction(self.backend, work, write=False)
+
+    def _read_whole(self, conn: Connection, root_id: int, load_id: str | None) -> _Read:
+        rows = read_all(conn, self.mapping)
+        built = assemble_all(self.mapping, rows, root_id)
+        tops = {i for i, r in rows.nodes.items() if r.parent_id == root_id}
+        root = built[root_id]
+        return _Read(load_id, root_id, 0, root, {i: built[i] for i in tops}, tops_of(rows, tops))
+
+    def _read_changed(self, conn: Connection, read: _Read) -> _Read:
+        mapping = self.mapping
+        node, hist = mapping.node, mapping.history
+        root_id = read.root_id
+        names = conn.execute(
+            sa.select(hist.c.object).where(hist.c.id > read.last).distinct()
+        ).scalars()
+        dirty: set[int] = set()
+        for name in names:
+            if name in read.top_of:  # where it was
+                dirty.add(read.top_of[name])
+            found = conn.execute(
+                sa.select(node.c.id, node.c.parent_id).where(node.c.name == name)
+            ).first()
+            while found is not None and found.parent_id not in (None, root_id):
+                found = conn.execute(
+                    sa.select(node.c.id, node.c.parent_id).where(node.c.id == found.parent_id)
+                ).first()
+            if found is not None and found.parent_id == root_id:  # where it is
+                dirty.add(found.id)
+        own = read_nodes(conn, mapping, [root_id])
+        children: dict[str, list[tuple[int, int]]] = {}
+        kids = conn.execute(
+            sa.select(node.c.id, node.c.field, node.c.position).where(node.c.parent_id == root_id)
+        ).all()
+        for kid in kids:
+            children.setdefault(kid.field, []).append((kid.position, kid.id))
+        again = [k.id for k in kids if k.id in dirty or k.id not in read.tops]
+        rows = read_subtrees(conn, mapping, again)
+        redone = set(again)
+        tops = {k.id: read.tops[k.id] for k in kids if k.id not in redone}
+        for top in again:
+            tops[top] = assemble_all(mapping, rows, top)[top]
+        top_of = {n: t for n, t in read.top_of.items() if t in tops and t not in redone}
+        top_of.update(tops_of(rows, redone))
+        root = build_node(mapping, own, root_id, children, tops)
+        return _Read(read.load_id, root_id, read.last, root, tops, top_of)
 
     # ---- queries -----------------------------------------------------------------------
     @contextmanager

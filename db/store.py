@@ -279,6 +279,26 @@ def read_all(conn: Connection, mapping: Mapping) -> NodeRows:
     return out
 
 
+def read_nodes(conn: Connection, mapping: Mapping, ids: Sequence[int]) -> NodeRows:
+    """The given nodes alone (not what is nested in them), with their data values."""
+    out = NodeRows()
+    node = mapping.node
+    for chunk in _chunks(ids):
+        for row in conn.execute(sa.select(node).where(node.c.id.in_(chunk))):
+            out.nodes[row.id] = row
+    _read_classes(conn, mapping, out)
+    return out
+
+
+def _read_classes(conn: Connection, mapping: Mapping, out: NodeRows) -> None:
+    """The data values of the nodes of ``out``."""
+    by_class: dict[str, list[int]] = {}
+    for row in out.nodes.values():
+        by_class.setdefault(row.cls, []).append(row.id)
+    for cls, ids in by_class.items():
+        _read_class(conn, mapping.class_table(cls), out, ids)
+
+
 def read_subtrees(conn: Connection, mapping: Mapping, root_ids: Sequence[int]) -> NodeRows:
     """The nodes under (and including) the given nodes, with their data values."""
     out = NodeRows()
@@ -294,11 +314,7 @@ def read_subtrees(conn: Connection, mapping: Mapping, root_ids: Sequence[int]) -
                 out.nodes[row.id] = row
                 found.append(row.id)
         level = found
-    by_class: dict[str, list[int]] = {}
-    for row in out.nodes.values():
-        by_class.setdefault(row.cls, []).append(row.id)
-    for cls, ids in by_class.items():
-        _read_class(conn, mapping.class_table(cls), out, ids)
+    _read_classes(conn, mapping, out)
     return out
 
 
@@ -343,6 +359,11 @@ def _chunks(ids: Sequence[int]) -> Iterator[list[int]]:
 
 def assemble(mapping: Mapping, rows: NodeRows, root_id: int) -> Node:
     """The node tree rooted at ``root_id``."""
+    return assemble_all(mapping, rows, root_id)[root_id]
+
+
+def assemble_all(mapping: Mapping, rows: NodeRows, root_id: int) -> dict[int, Node]:
+    """The node tree rooted at ``root_id``: every node of it, by id."""
     children: dict[int, dict[str, list[tuple[int, int]]]] = {}
     for row in rows.nodes.values():
         if row.parent_id is not None and row.parent_id in rows.nodes:
@@ -359,17 +380,39 @@ def assemble(mapping: Mapping, rows: NodeRows, root_id: int) -> Node:
             for items in children.get(node_id, {}).values():
                 stack.extend((child, False) for _, child in items)
             continue
-        built[node_id] = _build(mapping, rows, node_id, children.get(node_id, {}), built)
-    return built[root_id]
+        built[node_id] = build_node(mapping, rows, node_id, children.get(node_id, {}), built)
+    return built
 
 
-def _build(
+def tops_of(rows: NodeRows, tops: set[int]) -> dict[str, int]:
+    """Each named node of ``rows`` in a subtree rooted at one of ``tops``: that root's id."""
+    nodes = rows.nodes
+    found: dict[int, int | None] = {t: t for t in tops}
+    out: dict[str, int] = {}
+    for node_id, row in nodes.items():
+        path: list[int] = []
+        current: int | None = node_id
+        while current is not None and current not in found:
+            path.append(current)
+            parent = nodes.get(current)
+            current = parent.parent_id if parent is not None else None
+        top = found.get(current) if current is not None else None
+        for n in path:
+            found[n] = top
+        if top is not None and row.name is not None:
+            out[row.name] = top
+    return out
+
+
+def build_node(
     mapping: Mapping,
     rows: NodeRows,
     node_id: int,
     children: dict[str, list[tuple[int, int]]],
     built: dict[int, Node],
 ) -> Node:
+    """One node of ``rows`` whose children (``children``: field -> (position, id)) are built
+    already (``built``)."""
     row = rows.nodes[node_id]
     values: dict[str, list[tuple[int, Value]]] = {}
     for element, items in rows.data.get(node_id, {}).items():

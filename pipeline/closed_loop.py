@@ -286,25 +286,28 @@ def run_closed_loop(
     settings = settings or MotionSettings()
     model = faults or FaultModel()
     db.load(ws)
+    # the world is the simulator's, made from the file; what the robot knows of it, and plans
+    # from, is the database's
+    known = db.workstation()
     store = DatabaseStore(db)
-    goal = order_goal(ws, order)
+    goal = order_goal(known, order)
     initial = World(ws)
     sim = Simulator(World(ws), World(goal.state))
     result = LoopResult("succeeded", "", [], [], [], [], [], 0, goal)
-    result.states.append((ws, goal))
+    result.states.append((known, goal))
     started = time.perf_counter()
     try:
-        steps = _plan_steps(ws, goal, planner, timeout_s, result.problems)
+        steps = _plan_steps(known, goal, planner, timeout_s, result.problems)
     except _NoPlan as exc:
         result.outcome, result.reason = "no_plan", str(exc)
         return result
     result.plan_s = time.perf_counter() - started
     result.planned = len(steps)
-    interpreter = ActionInterpreter(ws, goal, store, settings)
+    interpreter = ActionInterpreter(known, goal, store, settings)
     for cmd in interpreter.preamble():
         sim.execute(cmd)
         result.commands.append(cmd)
-    now, index = ws, 0
+    now, index = known, 0
     while True:
         drawn = sum(1 for f in result.faults if f not in model.named)
         scheduled = model.schedule(steps, index + 1, drawn)

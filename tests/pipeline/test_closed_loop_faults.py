@@ -30,8 +30,12 @@ A2B1C1 = {"kit_design_a2b1c1": 1}
 
 
 def loop(ws: Workstation, order: dict[str, int], faults: FaultModel, tmp: Path) -> LoopResult:
-    with PoseDatabase(f"sqlite:///{tmp / 'poses.db'}") as db:
+    url = f"sqlite:///{tmp / 'poses.db'}"
+    with PoseDatabase(url) as db:
         result = run_closed_loop(ws, order, db, faults=faults)
+        # what the loop read last, again only in part, is what a whole read gives
+        with PoseDatabase(url) as whole:
+            assert db.workstation().root == whole.workstation().root
         # the database says what the world shows, object for object, at the end too
         names = [o.name for o in db.workstation().objects]
         left = DatabaseStore(db).transact(
