@@ -329,7 +329,7 @@ class PoseDatabase:
         since the last read are read again with whatever encloses them (the root's children
         they are in, before and now), and the root's own row and children: what did not
         change is the same node as before (a closed loop reads the workstation after every
-        departure; on the large example a whole read takes 0.1-0.3 s, this 10-30 ms)."""
+        departure; on the large example a whole read takes 0.1-0.3 s, this 0.05-0.1 s)."""
 
         def work(conn: Connection) -> Workstation:
             _, root_id = self._check(conn)
