@@ -169,3 +169,17 @@ def test_trials_on_a_dask_cluster(capsys: pytest.CaptureFixture[str]) -> None:
     code, here, err = run(argv, capsys)
     assert _same(there["rows"]) == _same(here["rows"])
     assert there["faults_recovered"] == 2
+
+
+@pytest.mark.parametrize("method", [2, 3])
+def test_trials_of_new_varieties(method: int, capsys: pytest.CaptureFixture[str]) -> None:
+    code, data, err = run(
+        ["trial", "--method", str(method), "--trials", "2", "--seed", "5"], capsys
+    )
+    assert code == 0, err
+    assert data["succeeded"] == 2 and data["method"] == method
+    orders = [row["order"] for row in data["rows"]]
+    for order in orders:  # a design the workstation did not have before
+        assert any(d.split("=")[0] != "kit_design_a2b1c1" for d in order.split(","))
+    if method == 3:
+        assert all(len(order.split(",")) >= 2 for order in orders)
