@@ -362,7 +362,9 @@ def execute_with(sim: Any, commands: Sequence[Any], fault: Fault | None, step: A
 # --- the command line ----------------------------------------------------------------------------
 
 
-def add_fault_options(parser: Any, *, count_default: int) -> None:
+def add_fault_options(
+    parser: Any, *, count_default: int, seed_help: str = "the faults' seed (default 0)"
+) -> None:
     """--faults KINDS, --fault-count N, --fault KIND:OBJECT:ACTION and --seed S."""
     from kitpipe.args import integer
 
@@ -387,9 +389,7 @@ def add_fault_options(parser: Any, *, count_default: int) -> None:
         help="one fault exactly: its kind, its object (empty: the action's own) and the index "
         "of the action carried out (1 the first; actions.txt numbers them); repeatable",
     )
-    parser.add_argument(
-        "--seed", type=integer, default=0, metavar="S", help="the faults' seed (default 0)"
-    )
+    parser.add_argument("--seed", type=integer, default=0, metavar="S", help=seed_help)
 
 
 def _argument(parse: Callable[[str], Any]) -> Callable[[str], Any]:

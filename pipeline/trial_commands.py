@@ -40,7 +40,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="; ".join(f"{n}: {name}" for n, name in METHODS.items()),
     )
     parser.add_argument("--trials", type=integer, default=10, metavar="T", help="how many trials")
-    add_fault_options(parser, count_default=1)
+    add_fault_options(
+        parser,
+        count_default=1,
+        seed_help="trial i's seed is S + i: its workstation's and its faults' (default 0)",
+    )
     add_planner_option(parser, uses="trial uses one (default kitting, kitpipe's own)")
     parser.add_argument("--timeout", type=real, default=60.0, metavar="S", help="planner limit (s)")
     parser.add_argument("--jobs", type=integer, default=1, metavar="N", help="trials in parallel")
