@@ -124,8 +124,11 @@ def test_no_plan_in_time_exits_1_with_a_report(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     (tmp_path / "program.crcl").write_text("stale")  # an earlier run's file is removed
-    # Fast Downward cannot even start in 10 ms (the default planner, kitting, plans in less)
-    argv = ["run", "--planner", "fast-downward", "--timeout", "0.01", "--out", str(tmp_path)]
+    # Fast Downward cannot even start in 10 ms (the default planner, kitting, plans in less);
+    # on 50 kits its translator alone takes seconds, so that a limit's timer that fires late, on
+    # a loaded machine, still fires long before a plan
+    argv = ["run", "large", "--order", "kit_design_a2b1c1=50", "--planner", "fast-downward"]
+    argv += ["--timeout", "0.01", "--out", str(tmp_path)]
     code = main(argv)
     assert code == 1
     report = json.loads((tmp_path / "report.json").read_text())
