@@ -132,7 +132,7 @@ def time_read(path: Path) -> Times:
 
 
 def time_parse(path: Path, compat: bool) -> tuple[Times, int]:
-    from kitpipe.viewer.crcl import iter_program
+    from kitpipe.crcl import iter_program
 
     start = _clocks()
     n = sum(1 for _ in iter_program(path, compat=compat))
@@ -140,8 +140,8 @@ def time_parse(path: Path, compat: bool) -> tuple[Times, int]:
 
 
 def time_evaluate(path: Path, compat: bool, kernel: bool = True) -> tuple[Times, int]:
+    from kitpipe.crcl import iter_program
     from kitpipe.viewer import simulation
-    from kitpipe.viewer.crcl import iter_program
     from kitpipe.viewer.evaluate import evaluate
 
     if kernel and simulation.KERNEL is None:

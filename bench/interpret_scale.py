@@ -52,6 +52,7 @@ SUBPACKAGES = (
     "pddl",
     "pipeline",
     "interpreter",
+    "crcl",
     "viewer",
     "assembly",
     "examples",
@@ -70,7 +71,7 @@ def _plan(ws: Any, goal: Any) -> tuple[Any, ...]:
 
 
 def _digest(program: Any) -> str:
-    from kitpipe.viewer.crcl import render_text_crcl
+    from kitpipe.crcl import render_text_crcl
 
     return hashlib.sha256(render_text_crcl(program).encode("utf-8")).hexdigest()[:16]
 

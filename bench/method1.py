@@ -44,6 +44,7 @@ def families() -> dict[str, tuple[Callable[[], Any], dict[str, int]]]:
 
 def trial(ws: Any, order: dict[str, int]) -> dict[str, Any]:
     """One run: goal, plan, program, both evaluations."""
+    from kitpipe.crcl import parse_text_crcl, render_text_crcl
     from kitpipe.interpreter import MemoryStore, interpret_plan
     from kitpipe.ontology.goal import order_goal
     from kitpipe.pddl import PlanStep
@@ -53,7 +54,6 @@ def trial(ws: Any, order: dict[str, int]) -> dict[str, Any]:
         solve_pddl,
         steps_in_ontology_names,
     )
-    from kitpipe.viewer.crcl import parse_text_crcl, render_text_crcl
     from kitpipe.viewer.evaluate import evaluate
 
     started = time.perf_counter()

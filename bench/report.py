@@ -74,9 +74,9 @@ def baseline_modules(rev: str, folder: Path) -> Path:
 # ---------------------------------------------------------------- in the fresh process
 def _playback(run_dir: Path) -> Any:
     """The evaluated playback of the run's program, built as ``kitpipe run`` builds it."""
+    from kitpipe.crcl import load_program
     from kitpipe.examples import resolve_workstation
     from kitpipe.ontology import load_workstation
-    from kitpipe.viewer.crcl import load_program
     from kitpipe.viewer.playback import Playback, ViewInputs
 
     ws = load_workstation(resolve_workstation(None))

@@ -51,6 +51,7 @@ def bases(with_families: bool) -> dict[str, tuple[Callable[[], Any], dict[str, i
 
 def trial(ws: Any, order: dict[str, int], method: int, seed: int) -> tuple[str, float, str]:
     """(outcome, score, reason) of one trial."""
+    from kitpipe.crcl import parse_text_crcl, render_text_crcl
     from kitpipe.errors import UsageError
     from kitpipe.examples.varieties import new_variety, several_varieties
     from kitpipe.examples.vary import Variation, vary_workstation
@@ -63,7 +64,6 @@ def trial(ws: Any, order: dict[str, int], method: int, seed: int) -> tuple[str, 
         solve_pddl,
         steps_in_ontology_names,
     )
-    from kitpipe.viewer.crcl import parse_text_crcl, render_text_crcl
     from kitpipe.viewer.evaluate import evaluate
 
     if seed % 2:

@@ -21,6 +21,25 @@ from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
+from kitpipe.crcl.model import (
+    CloseGripper,
+    CloseToolChanger,
+    Command,
+    CrclProgram,
+    EndCanon,
+    InitCanon,
+    Message,
+    MoveThroughTo,
+    MoveTo,
+    OpenGripper,
+    OpenToolChanger,
+    SetEndPointTolerance,
+    SetIntermediatePointTolerance,
+    SetLengthUnits,
+    SetRelativeAcceleration,
+    SetRelativeSpeed,
+)
+from kitpipe.crcl.model import Pose as CrclPose
 from kitpipe.errors import InterpretationError, KitpipeError
 from kitpipe.interpreter.geometry import (
     Box,
@@ -45,25 +64,6 @@ from kitpipe.ontology.goal import Goal, Rest, resting_slots
 from kitpipe.ontology.node import Node
 from kitpipe.ontology.pose import IDENTITY, Pose, Vec3
 from kitpipe.ontology.workstation import Shape, Slot, Workstation
-from kitpipe.viewer.crcl.model import (
-    CloseGripper,
-    CloseToolChanger,
-    Command,
-    CrclProgram,
-    EndCanon,
-    InitCanon,
-    Message,
-    MoveThroughTo,
-    MoveTo,
-    OpenGripper,
-    OpenToolChanger,
-    SetEndPointTolerance,
-    SetIntermediatePointTolerance,
-    SetLengthUnits,
-    SetRelativeAcceleration,
-    SetRelativeSpeed,
-)
-from kitpipe.viewer.crcl.model import Pose as CrclPose
 
 DOWN: Vec3 = (0.0, 0.0, -1.0)
 #: the gripper's X axis at every grasp: the Kitting Viewer's CloseGripper attaches an object

@@ -115,7 +115,7 @@ def execute(
     """Interpret and execute ``steps`` action by action on ``simulator`` (a fresh one of the
     workstation if None), sensing after each action; the state ``store`` holds must be that
     of ``ws``. Returns the executed commands and every departure sensed."""
-    from kitpipe.viewer.crcl.model import EndCanon
+    from kitpipe.crcl.model import EndCanon
     from kitpipe.viewer.simulation import Simulator
     from kitpipe.viewer.world import World
 
@@ -275,10 +275,10 @@ def run_closed_loop(
     the simulated workstation with the ``faults`` injected, sense after every action, and on a
     departure write the sensed state into the pose database ``db`` (loaded here with ``ws``),
     plan again from the database's state with ``planner`` and go on from where the robot is."""
+    from kitpipe.crcl.model import EndCanon
     from kitpipe.errors import GoalError
     from kitpipe.interpreter.db_store import DatabaseStore
     from kitpipe.ontology.goal import order_goal
-    from kitpipe.viewer.crcl.model import EndCanon
     from kitpipe.viewer.evaluate import goal_check
     from kitpipe.viewer.simulation import Simulator
     from kitpipe.viewer.world import World
@@ -393,7 +393,7 @@ def _sensed(
 def _reopen(sim: Any) -> list[Any]:
     """Open what closed on nothing, before the robot goes on: the gripper after a grasp that
     took nothing, the tool changer after a tool change that took nothing. The commands."""
-    from kitpipe.viewer.crcl.model import OpenGripper, OpenToolChanger
+    from kitpipe.crcl.model import OpenGripper, OpenToolChanger
 
     world, out = sim.world, list[Any]()
     effector = world.robot_effector

@@ -266,7 +266,7 @@ def _carried(world: Any, name: str) -> bool:
 def _cut(cmd: Any, at: float, start: tuple[float, float, float]) -> tuple[list[Any], list[Any]]:
     """A move from ``start`` cut at the fraction ``at`` of its way (along its poses): the move
     up to the point where the part falls, and the move from there on (none at the end)."""
-    from kitpipe.viewer.crcl.model import MoveThroughTo, Pose
+    from kitpipe.crcl.model import MoveThroughTo, Pose
 
     poses = list(cmd.poses) if isinstance(cmd, MoveThroughTo) else [cmd.pose]
     points = [start, *(p.point for p in poses)]
@@ -288,7 +288,7 @@ def _cut(cmd: Any, at: float, start: tuple[float, float, float]) -> tuple[list[A
 
 
 def _through(poses: list[Any]) -> Any:
-    from kitpipe.viewer.crcl.model import MoveThroughTo, MoveTo
+    from kitpipe.crcl.model import MoveThroughTo, MoveTo
 
     return MoveThroughTo(tuple(poses)) if len(poses) > 1 else MoveTo(poses[0])
 
@@ -296,7 +296,7 @@ def _through(poses: list[Any]) -> Any:
 def execute_with(sim: Any, commands: Sequence[Any], fault: Fault | None, step: Any) -> list[Any]:
     """Execute one action's ``commands`` on ``sim`` with ``fault`` (or none); the commands as
     the robot carried them out (a transfer cut where a part fell is two moves)."""
-    from kitpipe.viewer.crcl.model import (
+    from kitpipe.crcl.model import (
         CloseGripper,
         CloseToolChanger,
         MoveThroughTo,

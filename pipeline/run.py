@@ -277,7 +277,7 @@ def _run_stages(
     finally:
         db.close()
     program = interpretation.program
-    from kitpipe.viewer.crcl import render_crcl_xml, render_text_crcl, validate_crcl_xml
+    from kitpipe.crcl import render_crcl_xml, render_text_crcl, validate_crcl_xml
 
     _write(out / "program.crcl", render_text_crcl(program))
     xml_text = render_crcl_xml(program)
@@ -290,7 +290,7 @@ def _run_stages(
     )
 
     # 6. evaluation, of the program as written in the chosen format
-    from kitpipe.viewer.crcl import load_program
+    from kitpipe.crcl import load_program
     from kitpipe.viewer.playback import Playback, ViewInputs
 
     written_name = "program.crcl" if program_format == "text" else "program.xml"
@@ -362,10 +362,10 @@ def _closed_loop_stages(
     faults: Any,
 ) -> RunReport:
     """The closed loop's stages of ``run_job``: the loop, then its records."""
+    from kitpipe.crcl import render_crcl_xml, render_text_crcl, validate_crcl_xml
     from kitpipe.db.commands import change_json
     from kitpipe.pipeline.closed_loop import loop_json, run_closed_loop
     from kitpipe.pipeline.solve import check_planner
-    from kitpipe.viewer.crcl import render_crcl_xml, render_text_crcl, validate_crcl_xml
 
     spec = check_planner(planner)
     db = _open_database(db_url, out, files)

@@ -87,10 +87,10 @@ _LABELS = (
 def run(args: argparse.Namespace) -> int:
     """Evaluate the program; exit 0 whatever the score."""
     from kitpipe.cli import print_json
+    from kitpipe.crcl import iter_program
     from kitpipe.errors import EvaluationError, UsageError
     from kitpipe.examples import resolve_workstation
     from kitpipe.ontology import load_workstation
-    from kitpipe.viewer.crcl import iter_program
     from kitpipe.viewer.evaluate import evaluate
     from kitpipe.viewer.scoring import DEFAULT_SCORING, load_scoring
 

@@ -18,9 +18,9 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass
 
+from kitpipe.crcl.model import Command
 from kitpipe.errors import EvaluationError
 from kitpipe.ontology import Workstation
-from kitpipe.viewer.crcl.model import Command
 from kitpipe.viewer.scoring import DEFAULT_SCORING, Scoring
 from kitpipe.viewer.simulation import ROBOT_MAX_SPEED, PhaseOneMetrics, Simulator
 from kitpipe.viewer.world import BASIC, MOVABLE, TINYVAL, Thing, World, distance

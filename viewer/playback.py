@@ -19,10 +19,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, cast
 
+from kitpipe.crcl import load_program, render_command
+from kitpipe.crcl.model import Command, MoveStraightTo, MoveThroughTo, MoveTo
 from kitpipe.errors import EvaluationError
 from kitpipe.ontology import Workstation, load_workstation
-from kitpipe.viewer.crcl import load_program, render_command
-from kitpipe.viewer.crcl.model import Command, MoveStraightTo, MoveThroughTo, MoveTo
 from kitpipe.viewer.evaluate import Evaluation, Factors, GoalCheck, Metrics, evaluate
 from kitpipe.viewer.scoring import DEFAULT_SCORING, Scoring, load_scoring
 from kitpipe.viewer.simulation import ROBOT_MAX_ACCEL, ROBOT_MAX_SPEED, PhaseOneMetrics, Simulator

@@ -23,7 +23,7 @@ import jinja2
 from markupsafe import Markup
 
 from kitpipe import files
-from kitpipe.viewer.crcl import render_command
+from kitpipe.crcl import render_command
 from kitpipe.viewer.playback import METRIC_LABELS, Playback, ViewInputs, format_metric
 from kitpipe.viewer.render import Pictures, encode_png
 from kitpipe.viewer.scene import stage_of

@@ -19,8 +19,7 @@ from dataclasses import dataclass
 from itertools import islice
 from typing import Any, NoReturn
 
-from kitpipe.errors import EvaluationError
-from kitpipe.viewer.crcl.model import (
+from kitpipe.crcl.model import (
     CloseGripper,
     CloseToolChanger,
     Command,
@@ -47,7 +46,8 @@ from kitpipe.viewer.crcl.model import (
     StopMotion,
     Unreadable,
 )
-from kitpipe.viewer.crcl.text import USUAL_X, USUAL_Z, TextFile, iter_text_crcl
+from kitpipe.crcl.text import USUAL_X, USUAL_Z, TextFile, iter_text_crcl
+from kitpipe.errors import EvaluationError
 from kitpipe.viewer.world import (
     IDENTITY,
     TINYVAL,

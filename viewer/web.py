@@ -39,8 +39,8 @@ from pathlib import Path
 from typing import Any, cast
 
 from kitpipe import files
+from kitpipe.crcl import render_command
 from kitpipe.errors import ViewerError
-from kitpipe.viewer.crcl import render_command
 from kitpipe.viewer.playback import (
     METRIC_LABELS,
     PHASE_ONE_KEYS,

@@ -57,7 +57,7 @@ def test_an_axis_with_a_subnormal_component(tmp_path: Path, kind: str) -> None:
     if kind == "xml":
         assert run_cli(["evaluate", "--commands", str(path), "--init", str(INIT), "--goal",
                         str(GOAL), "--json"]).code == 0  # fmt: skip
-        from kitpipe.viewer.crcl import parse_text_crcl, render_crcl_xml
+        from kitpipe.crcl import parse_text_crcl, render_crcl_xml
 
         path = tmp_path / "program.xml"
         path.write_text(render_crcl_xml(parse_text_crcl(text)))

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
+from kitpipe.crcl import parse_text_crcl
 from kitpipe.ontology import load_workstation
-from kitpipe.viewer.crcl import parse_text_crcl
 from kitpipe.viewer.playback import Playback, ViewInputs
 from kitpipe.viewer.report import render_report
 from tests.conftest import NIST_EXAMPLES, ROOT

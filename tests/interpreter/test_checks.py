@@ -15,6 +15,7 @@ from pathlib import Path
 
 import pytest
 
+from kitpipe.crcl import parse_text_crcl, render_text_crcl
 from kitpipe.errors import InterpretationError
 from kitpipe.examples import example_path
 from kitpipe.examples.vary import Variation, vary_workstation
@@ -32,7 +33,6 @@ from kitpipe.pipeline.solve import (
     solve_pddl,
     steps_in_ontology_names,
 )
-from kitpipe.viewer.crcl import parse_text_crcl, render_text_crcl
 from kitpipe.viewer.simulation import Simulator
 from kitpipe.viewer.world import World
 from tests.conftest import NIST_EXAMPLES

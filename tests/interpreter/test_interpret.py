@@ -11,11 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from kitpipe.errors import InterpretationError
-from kitpipe.interpreter import MemoryStore, MotionSettings, interpret, interpret_plan
-from kitpipe.ontology import load_goal, load_workstation
-from kitpipe.pddl import PlanStep
-from kitpipe.viewer.crcl import (
+from kitpipe.crcl import (
     CloseGripper,
     CloseToolChanger,
     EndCanon,
@@ -33,6 +29,10 @@ from kitpipe.viewer.crcl import (
     render_crcl_xml,
     render_text_crcl,
 )
+from kitpipe.errors import InterpretationError
+from kitpipe.interpreter import MemoryStore, MotionSettings, interpret, interpret_plan
+from kitpipe.ontology import load_goal, load_workstation
+from kitpipe.pddl import PlanStep
 from kitpipe.viewer.evaluate import evaluate
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "interpreter"

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import pytest
 
+from kitpipe.crcl import render_crcl_xml, render_text_crcl
 from kitpipe.examples import example_path
 from kitpipe.examples.generate import build_workstation, large_spec
 from kitpipe.interpreter import MemoryStore, MotionSettings, interpret_plan
@@ -32,7 +33,6 @@ from kitpipe.ontology import load_goal, load_workstation
 from kitpipe.ontology.goal import Goal, order_goal
 from kitpipe.ontology.workstation import Workstation
 from kitpipe.pddl import PlanStep
-from kitpipe.viewer.crcl import render_crcl_xml, render_text_crcl
 from tests.conftest import NIST_EXAMPLES
 
 # the settings of test_interpret's hand-computed poses: plan order kept, tray at the origin

@@ -9,13 +9,13 @@ from pathlib import Path
 
 import pytest
 
+from kitpipe.crcl import parse_text_crcl, render_text_crcl
 from kitpipe.db import PoseDatabase
 from kitpipe.examples.vary import Variation, vary_workstation
 from kitpipe.interpreter import MemoryStore
 from kitpipe.interpreter.db_store import DatabaseStore
 from kitpipe.ontology.goal import order_goal
 from kitpipe.pipeline.closed_loop import execute, sense
-from kitpipe.viewer.crcl import parse_text_crcl, render_text_crcl
 from kitpipe.viewer.evaluate import evaluate
 from tests.interpreter.test_checks import plan
 from tests.pipeline.test_test_method_1 import base
@@ -44,7 +44,7 @@ def test_the_database_equals_the_world_after_every_action(
 
 
 def render_text_crcl_of(commands: list[object]) -> str:
-    from kitpipe.viewer.crcl.model import CrclProgram
+    from kitpipe.crcl.model import CrclProgram
 
     return render_text_crcl(CrclProgram(tuple(commands), source=None, format="text"))  # type: ignore[arg-type]
 

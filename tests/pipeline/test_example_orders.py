@@ -15,6 +15,7 @@ from pathlib import Path
 
 import pytest
 
+from kitpipe.crcl import parse_text_crcl, render_text_crcl
 from kitpipe.errors import GoalError
 from kitpipe.examples import example_path
 from kitpipe.interpreter import MemoryStore, interpret_plan
@@ -29,7 +30,6 @@ from kitpipe.pipeline.solve import (
     solve_pddl,
     steps_in_ontology_names,
 )
-from kitpipe.viewer.crcl import parse_text_crcl, render_text_crcl
 from kitpipe.viewer.evaluate import Evaluation, evaluate
 
 #: every design of three_designs, as many kits of each as its supplies allow (two kit trays

@@ -14,9 +14,9 @@ from pathlib import Path
 import pytest
 
 from kitpipe.cli import main
+from kitpipe.crcl import load_crcl_xml, load_text_crcl
 from kitpipe.examples import example_path
 from kitpipe.ontology import load_workstation
-from kitpipe.viewer.crcl import load_crcl_xml, load_text_crcl
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 COMMANDS1_SCORE = 76.386926  # NIST's hand-written commands1, default scoring
@@ -261,8 +261,8 @@ def test_a_program_that_misses_the_goal_says_so_everywhere_and_exits_1(
     html = (out / "report.html").read_text()
     assert '<p id="verdict" class="verdict">goal not met: 1 of 13' in html
     # the program's own errors are named too, with their lines
+    from kitpipe.crcl import parse_text_crcl
     from kitpipe.pipeline.run import goal_not_met_message
-    from kitpipe.viewer.crcl import parse_text_crcl
     from kitpipe.viewer.playback import Playback, ViewInputs
 
     init = load_workstation(nist_init_xml)

@@ -21,6 +21,7 @@ from functools import cache
 
 import pytest
 
+from kitpipe.crcl import parse_text_crcl, render_text_crcl
 from kitpipe.examples import example_path
 from kitpipe.examples.vary import Variation, vary_workstation
 from kitpipe.interpreter import MemoryStore, interpret_plan
@@ -34,7 +35,6 @@ from kitpipe.pipeline.solve import (
     solve_pddl,
     steps_in_ontology_names,
 )
-from kitpipe.viewer.crcl import parse_text_crcl, render_text_crcl
 from kitpipe.viewer.evaluate import Evaluation, evaluate
 from tests.workstations import FAMILIES
 

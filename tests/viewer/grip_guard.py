@@ -46,8 +46,7 @@ import sys
 from pathlib import Path
 from random import Random
 
-from kitpipe.ontology import Workstation, load_workstation
-from kitpipe.viewer.crcl.model import (
+from kitpipe.crcl.model import (
     CloseGripper,
     CloseToolChanger,
     Command,
@@ -66,6 +65,7 @@ from kitpipe.viewer.crcl.model import (
     SetLengthUnits,
     SetRelativeSpeed,
 )
+from kitpipe.ontology import Workstation, load_workstation
 from kitpipe.viewer.simulation import Simulator
 from kitpipe.viewer.world import World
 

@@ -17,12 +17,12 @@ from typing import Any
 
 import pytest
 
+from kitpipe.crcl import TextFile, iter_program, iter_text_crcl
+from kitpipe.crcl import text as crcl_text
 from kitpipe.errors import EvaluationError
 from kitpipe.ontology import load_workstation
 from kitpipe.viewer import _kernel as kernel
 from kitpipe.viewer import simulation
-from kitpipe.viewer.crcl import TextFile, iter_program, iter_text_crcl
-from kitpipe.viewer.crcl import text as crcl_text
 from kitpipe.viewer.evaluate import evaluate
 from kitpipe.viewer.simulation import Simulator
 from kitpipe.viewer.world import World

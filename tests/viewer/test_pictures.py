@@ -15,10 +15,10 @@ import pytest
 from numpy.typing import NDArray
 
 from kitpipe.cli import main
+from kitpipe.crcl import load_program
 from kitpipe.examples import example_path
 from kitpipe.examples.vary import Variation, vary_workstation
 from kitpipe.ontology import Workstation, load_workstation
-from kitpipe.viewer.crcl import load_program
 from kitpipe.viewer.playback import Playback, ViewInputs, load_inputs
 from kitpipe.viewer.render import (
     LABEL_FILL,

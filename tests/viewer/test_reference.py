@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
+from kitpipe.crcl import iter_program, load_program
 from kitpipe.ontology import load_workstation
-from kitpipe.viewer.crcl import iter_program, load_program
 from kitpipe.viewer.evaluate import evaluate
 from kitpipe.viewer.scoring import load_scoring
 from tests.conftest import NIST_EXAMPLES, NIST_KITTING

@@ -15,9 +15,9 @@ from pathlib import Path
 
 import pytest
 
+from kitpipe.crcl import parse_text_crcl
 from kitpipe.errors import EvaluationError
 from kitpipe.ontology import load_workstation
-from kitpipe.viewer.crcl import parse_text_crcl
 from kitpipe.viewer.evaluate import Evaluation, evaluate
 from kitpipe.viewer.simulation import Simulator
 from kitpipe.viewer.world import World
@@ -442,8 +442,8 @@ def test_release_in_mid_air_is_a_warning_documented_and_stops_the_2013_program(i
 def test_white_space_last_line_without_line_break_is_a_command_for_2013(
     init, tmp_path, kernel, monkeypatch
 ) -> None:
+    from kitpipe.crcl import iter_program
     from kitpipe.viewer import simulation
-    from kitpipe.viewer.crcl import iter_program
 
     if not kernel:
         monkeypatch.setattr(simulation, "KERNEL", None)
@@ -471,7 +471,7 @@ def test_an_axis_off_by_less_than_the_smallest_normal_number_turns_nothing(
     init, goal, compat
 ) -> None:
     # the cross product of (0,0,-1) and (0,1e-320,-1) underflows when squared
-    from kitpipe.viewer.crcl import parse_crcl_xml, render_crcl_xml
+    from kitpipe.crcl import parse_crcl_xml, render_crcl_xml
 
     text = HEADER + move(0.25, 0, 1.9, "{0,1e-320,-1},{1,0,0}") + "EndCanon(0)\n"
     m = run(init, goal, text, compat=compat).metrics

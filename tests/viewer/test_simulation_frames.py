@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import pytest
 
+from kitpipe.crcl import parse_text_crcl
 from kitpipe.ontology import load_workstation
-from kitpipe.viewer.crcl import parse_text_crcl
 from kitpipe.viewer.evaluate import evaluate
 from kitpipe.viewer.simulation import Simulator
 from kitpipe.viewer.world import World

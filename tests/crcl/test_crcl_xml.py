@@ -5,8 +5,7 @@ from __future__ import annotations
 import pytest
 from lxml import etree
 
-from kitpipe.errors import CrclParseError
-from kitpipe.viewer.crcl import (
+from kitpipe.crcl import (
     CloseGripper,
     EndCanon,
     InitCanon,
@@ -22,7 +21,8 @@ from kitpipe.viewer.crcl import (
     parse_text_crcl,
     render_crcl_xml,
 )
-from kitpipe.viewer.crcl.xml import crcl_program_schema
+from kitpipe.crcl.xml import crcl_program_schema
+from kitpipe.errors import CrclParseError
 from tests.conftest import NIST_EXAMPLES
 
 NIST = NIST_EXAMPLES

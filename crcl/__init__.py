@@ -9,11 +9,10 @@ from __future__ import annotations
 from collections.abc import Iterator
 from pathlib import Path
 
-from kitpipe.errors import CrclParseError
-from kitpipe.viewer.crcl.model import *  # noqa: F403
-from kitpipe.viewer.crcl.model import Command, CrclProgram
-from kitpipe.viewer.crcl.model import __all__ as _model_all
-from kitpipe.viewer.crcl.text import (
+from kitpipe.crcl.model import *  # noqa: F403
+from kitpipe.crcl.model import Command, CrclProgram
+from kitpipe.crcl.model import __all__ as _model_all
+from kitpipe.crcl.text import (
     TextFile,
     iter_text_crcl,
     load_text_crcl,
@@ -23,13 +22,14 @@ from kitpipe.viewer.crcl.text import (
     render_text_crcl,
     write_text_crcl,
 )
-from kitpipe.viewer.crcl.xml import (
+from kitpipe.crcl.xml import (
     load_crcl_xml,
     parse_crcl_xml,
     render_crcl_xml,
     validate_crcl_xml,
     write_crcl_xml,
 )
+from kitpipe.errors import CrclParseError
 
 
 def detect_format(head: str | bytes) -> str:

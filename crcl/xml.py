@@ -1,7 +1,7 @@
 """CRCL XML programs (standard schema 2019Sep24, ``CRCLProgram``): reader and writer.
 
 This module is the one place where lxml meets CRCL XML. Programs are validated against
-``CRCLProgramInstance.xsd`` (shipped in ``kitpipe/viewer/schemas``) and mapped onto the same
+``CRCLProgramInstance.xsd`` (shipped in ``kitpipe/crcl/schemas``) and mapped onto the same
 command model as text CRCL:
 
 * ``SetEndEffector`` with ``Setting`` 1 is ``CloseGripper`` (grip) and 0 is ``OpenGripper``,
@@ -27,9 +27,7 @@ from pathlib import Path
 from lxml import etree
 
 from kitpipe import files
-from kitpipe.errors import CrclParseError
-from kitpipe.ontology.nist_xml import DOCTYPE_REFUSED, doctype_line, xml_error_text
-from kitpipe.viewer.crcl.model import (
+from kitpipe.crcl.model import (
     CloseGripper,
     CloseToolChanger,
     Command,
@@ -56,6 +54,8 @@ from kitpipe.viewer.crcl.model import (
     StopMotion,
     Unreadable,
 )
+from kitpipe.errors import CrclParseError
+from kitpipe.ontology.nist_xml import DOCTYPE_REFUSED, doctype_line, xml_error_text
 
 XSI = "http://www.w3.org/2001/XMLSchema-instance"
 _XSI_TYPE = f"{{{XSI}}}type"
@@ -70,7 +70,7 @@ def _parser() -> etree.XMLParser:
 @cache
 def crcl_program_schema() -> etree.XMLSchema:
     """The CRCLProgramInstance.xsd schema (with its included files)."""
-    path = resources.files("kitpipe.viewer").joinpath("schemas", "CRCLProgramInstance.xsd")
+    path = resources.files("kitpipe.crcl").joinpath("schemas", "CRCLProgramInstance.xsd")
     with resources.as_file(path) as file:
         doc = etree.parse(str(file), _parser())
         return etree.XMLSchema(doc)

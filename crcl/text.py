@@ -31,8 +31,7 @@ from pathlib import Path
 from typing import Any, Protocol
 
 from kitpipe import files
-from kitpipe.errors import CrclParseError
-from kitpipe.viewer.crcl.model import (
+from kitpipe.crcl.model import (
     CloseGripper,
     CloseToolChanger,
     Command,
@@ -60,6 +59,7 @@ from kitpipe.viewer.crcl.model import (
     StopMotion,
     Unreadable,
 )
+from kitpipe.errors import CrclParseError
 
 _NUM = r"[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?"
 _INT = r"[-+]?\d+"

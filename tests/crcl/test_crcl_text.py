@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from kitpipe.viewer.crcl import (
+from kitpipe.crcl import (
     CloseGripper,
     Dwell,
     EndCanon,
