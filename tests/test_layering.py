@@ -1,0 +1,236 @@
+"""The one-way rule of the architecture (see README's layout): a stage imports the shared
+modules and earlier stages, never a later stage, never the command line, never the embedded
+examples.
+
+Every module of the package is read with ``ast`` (nothing is imported), and every
+``kitpipe.*`` import in it is collected, at the top of the module and inside functions alike.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+#: folder of each package of kitpipe (pyproject.toml's package-dir)
+FOLDERS = {
+    "kitpipe": "kitpipe",
+    "kitpipe.ontology": "ontology",
+    "kitpipe.db": "db",
+    "kitpipe.pddl": "pddl",
+    "kitpipe.pipeline": "pipeline",
+    "kitpipe.interpreter": "interpreter",
+    "kitpipe.crcl": "crcl",
+    "kitpipe.viewer": "viewer",
+    "kitpipe.assembly": "assembly",
+    "kitpipe.examples": "examples",
+}
+
+#: the stages, each one allowed to import only those before it. The data flows ontology → db
+#: → pddl → (planners) → interpreter → crcl → viewer. The CRCL stage is the program model
+#: and its readers and writers, which the interpreter writes with and the viewer reads with:
+#: both import it, it imports neither. The assembly sequencers are planner backends. The
+#: pipeline is last: it is the one place that calls several stages (the planner registry, the
+#: main job, the closed loop, the comparisons and trials), and no stage calls it.
+STAGES = (
+    "ontology",
+    "db",
+    "pddl",
+    "assembly",
+    "crcl",
+    "interpreter",
+    "viewer",
+    "pipeline",
+)
+
+#: the command line: kitpipe.cli and its helpers, and each command's module in its stage's
+#: folder (commands.py, *_commands.py, *_command.py); they may import anything, no stage
+#: module may import them
+CLI = ("kitpipe.cli", "kitpipe.__main__", "kitpipe.completion", "kitpipe.args")
+
+#: the embedded example workstations and their generators, for the command line and the tests
+EXAMPLES = "kitpipe.examples"
+
+#: imports that break the rule today, each with its reason: (importing module, imported)
+EXCEPTIONS = {
+    # the compiled Feed of numbered lines, which the text reader uses when it is built, lives
+    # in the evaluator's one C kernel (viewer/_kernel.c), whose simulation reads its buffer
+    ("kitpipe.crcl.text", "kitpipe.viewer._kernel"),
+    # the assembly planners implement the planner registry's interface, whose result types
+    # (PlannerOutput, Status) are the pipeline's
+    ("kitpipe.assembly.planners", "kitpipe.pipeline.results"),
+    # the main job takes an embedded example's name for its workstation
+    ("kitpipe.pipeline.run", "kitpipe.examples"),
+    # the main job's closed-loop records use the JSON of `kitpipe db history`'s changes
+    ("kitpipe.pipeline.run", "kitpipe.db.commands"),
+    # the trials (NIST's test methods 1 to 3) vary the workstation with the examples' generators
+    ("kitpipe.pipeline.trials", "kitpipe.examples.vary"),
+    ("kitpipe.pipeline.trials", "kitpipe.examples.varieties"),
+    # --faults, --fault-count, --fault and --seed, added by the closed loop's own module
+    ("kitpipe.pipeline.faults", "kitpipe.args"),
+}
+
+
+def modules() -> dict[str, Path]:
+    """Every module of the package, by its dotted name."""
+    found: dict[str, Path] = {}
+    for package, folder in FOLDERS.items():
+        base = ROOT / folder
+        for path in sorted([*base.rglob("*.py"), *base.rglob("_*.c")]):
+            parts = path.relative_to(base).with_suffix("").parts
+            if parts[-1] == "__init__":
+                parts = parts[:-1]
+            found[".".join((package, *parts))] = path
+    return found
+
+
+def kitpipe_imports(name: str, source: str, *, package: bool = False) -> set[str]:
+    """The ``kitpipe.*`` modules (or names in them) that the module ``name`` (a package's
+    ``__init__`` when ``package``) imports, anywhere in its ``source``."""
+    here = name.split(".") if package else name.split(".")[:-1]
+    found: set[str] = set()
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            found.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            module = node.module or ""
+            if node.level:  # relative: from the package ``level - 1`` above this one
+                base = here[: len(here) - (node.level - 1)]
+                module = ".".join([*base, *([module] if module else [])])
+            # ``from kitpipe import files``, ``from kitpipe.viewer import _kernel``: modules
+            # imported by their names; ``resolved`` cuts the other names off
+            found.update(module if a.name == "*" else f"{module}.{a.name}" for a in node.names)
+    return {m for m in found if m == "kitpipe" or m.startswith("kitpipe.")}
+
+
+def resolved(imported: set[str], known: set[str]) -> set[str]:
+    """The modules of ``imported``: each dotted name cut to the longest known module it is in
+    (``kitpipe.crcl.model.MoveTo`` is ``kitpipe.crcl.model``)."""
+    found = set()
+    for name in imported:
+        parts = name.split(".")
+        while len(parts) > 1 and ".".join(parts) not in known:
+            parts.pop()
+        found.add(".".join(parts) if ".".join(parts) in known else name)
+    return found
+
+
+def is_cli(module: str) -> bool:
+    last = module.rpartition(".")[2]
+    return (
+        any(module == c or module.startswith(c + ".") for c in CLI)
+        or last == "commands"
+        or last.endswith(("_commands", "_command"))
+    )
+
+
+def stage_of(module: str) -> str | None:
+    parts = module.split(".")
+    if len(parts) > 1 and parts[1] in STAGES:
+        return parts[1]
+    return None
+
+
+def is_examples(module: str) -> bool:
+    return module == EXAMPLES or module.startswith(EXAMPLES + ".")
+
+
+def breaches(sources: dict[str, tuple[str, bool]]) -> list[str]:
+    """Each import of ``sources`` (module name → its text, whether it is a package's
+    ``__init__``) that breaks the rule, except the listed ones."""
+    found = []
+    known = set(sources)
+    for name, (source, package) in sorted(sources.items()):
+        stage = stage_of(name)
+        if is_cli(name) or is_examples(name):
+            continue  # the command line and the examples may use every stage
+        for imported in sorted(resolved(kitpipe_imports(name, source, package=package), known)):
+            if (name, imported) in EXCEPTIONS:
+                continue
+            if is_cli(imported):
+                found.append(f"{name} imports the command line's {imported}")
+            elif is_examples(imported):
+                found.append(f"{name} imports the examples' {imported}")
+            elif stage is None:
+                # the shared modules (kitpipe.errors, kitpipe.files, ...) import no stage
+                if stage_of(imported) is not None:
+                    found.append(f"the shared {name} imports the stage {imported}")
+            else:
+                other = stage_of(imported)
+                if other is not None and STAGES.index(other) > STAGES.index(stage):
+                    found.append(f"{name} ({stage}) imports the later stage {imported}")
+    return found
+
+
+def package_sources() -> dict[str, tuple[str, bool]]:
+    return {
+        name: (
+            path.read_text(encoding="utf-8") if path.suffix == ".py" else "",
+            path.name == "__init__.py",
+        )
+        for name, path in modules().items()
+    }
+
+
+def test_every_stage_folder_is_read() -> None:
+    sources = package_sources()
+    for stage in STAGES:
+        assert f"kitpipe.{stage}" in sources
+    assert "kitpipe.crcl.model" in sources and "kitpipe.viewer.simulation" in sources
+    # the rule sees imports inside functions too
+    imported = kitpipe_imports("kitpipe.pipeline.faults", sources["kitpipe.pipeline.faults"][0])
+    assert "kitpipe.crcl.model" in resolved(imported, set(sources))
+
+
+def test_no_stage_imports_a_later_stage_the_command_line_or_the_examples() -> None:
+    assert breaches(package_sources()) == []
+
+
+def test_every_exception_is_still_needed() -> None:
+    sources = package_sources()
+    for importer, imported in sorted(EXCEPTIONS):
+        source, package = sources[importer]
+        modules = resolved(kitpipe_imports(importer, source, package=package), set(sources))
+        assert imported in modules, (importer, imported)
+
+
+@pytest.mark.parametrize(
+    ("name", "line", "kind"),
+    [
+        ("kitpipe.interpreter.interpret", "from kitpipe.viewer import simulation", "later stage"),
+        ("kitpipe.crcl.model", "    from kitpipe.viewer.playback import Playback", "later stage"),
+        ("kitpipe.ontology.workstation", "import kitpipe.pddl", "later stage"),
+        ("kitpipe.viewer.scene", "from kitpipe.cli import print_json", "command line"),
+        ("kitpipe.db.store", "from kitpipe.ontology.commands import x", "command line"),
+        ("kitpipe.viewer.world", "from kitpipe.pipeline.run_commands import x", "command line"),
+        (
+            "kitpipe.interpreter.state",
+            "from kitpipe.examples import resolve_workstation",
+            "examples",
+        ),
+        ("kitpipe.errors", "from kitpipe.crcl import CrclProgram", "shared"),
+        ("kitpipe.crcl.text", "from ..viewer.simulation import Simulator", "later stage"),
+    ],
+)
+def test_a_breach_is_found(name: str, line: str, kind: str) -> None:
+    sources = package_sources()
+    source, package = sources[name]
+    body = f"def f() -> None:\n{line}\n" if line.startswith(" ") else line + "\n"
+    found = breaches({**sources, name: (source + "\n" + body, package)})
+    assert len(found) == 1 and kind in found[0], found
+
+
+def test_the_command_line_and_the_allowed_imports_are_no_breach() -> None:
+    sources = package_sources()
+    extra = {
+        "kitpipe.viewer.simulation": "from kitpipe.crcl.model import MoveTo\n",
+        "kitpipe.pipeline.run": "from kitpipe.viewer.evaluate import evaluate\n",
+        "kitpipe.viewer.commands": "from kitpipe.examples import resolve_workstation\n",
+        "kitpipe.cli": "import kitpipe.pipeline.run\n",
+    }
+    for name, line in extra.items():
+        source, package = sources[name]
+        assert breaches({**sources, name: (source + line, package)}) == []
