@@ -76,33 +76,6 @@ def pose_json(
     }
 
 
-def location_json(location: Any, meters_per_unit: float) -> dict[str, Any] | None:
-    """A history row's old or new location as JSON; lengths in meters (None: no location)."""
-    if location is None:
-        return None
-    pose = location.pose
-    return {
-        "ref_object": location.ref_object,
-        "point": [c * meters_per_unit for c in pose.point] if pose is not None else None,
-        "x_axis": list(pose.x_axis) if pose is not None else None,
-        "z_axis": list(pose.z_axis) if pose is not None else None,
-    }
-
-
-def change_json(change: Any, meters_per_unit: float) -> dict[str, Any]:
-    """One ``kitpipe db history --json`` change."""
-    return {
-        "id": change.id,
-        "action": change.action,
-        "at": change.at.isoformat(timespec="microseconds").replace("+00:00", "Z"),
-        "kind": change.kind,
-        "object": change.object,
-        "old": location_json(change.old, meters_per_unit),
-        "new": location_json(change.new, meters_per_unit),
-        "version": change.version,
-    }
-
-
 def _history_line(data: dict[str, Any]) -> str:
     def where(location: dict[str, Any] | None, missing: str) -> str:
         if location is None:
@@ -187,6 +160,7 @@ def _vec(v: list[float]) -> str:
 def _history(db: Any, args: argparse.Namespace) -> int:
     from kitpipe.cli import EXIT_OK, print_json
     from kitpipe.db import LENGTH_TO_METERS
+    from kitpipe.db.history import change_json
     from kitpipe.errors import DatabaseError
 
     changes = db.history(name=args.object, action=args.action)

@@ -140,3 +140,31 @@ def _change(values: Any) -> PoseChange:
         version=values["version"],
         at=at.replace(tzinfo=UTC),
     )
+
+
+def location_json(location: Any, meters_per_unit: float) -> dict[str, Any] | None:
+    """A history row's old or new location as JSON; lengths in meters (None: no location)."""
+    if location is None:
+        return None
+    pose = location.pose
+    return {
+        "ref_object": location.ref_object,
+        "point": [c * meters_per_unit for c in pose.point] if pose is not None else None,
+        "x_axis": list(pose.x_axis) if pose is not None else None,
+        "z_axis": list(pose.z_axis) if pose is not None else None,
+    }
+
+
+def change_json(change: Any, meters_per_unit: float) -> dict[str, Any]:
+    """One change as JSON (``kitpipe db history --json``, a closed-loop run's history.json);
+    lengths in meters."""
+    return {
+        "id": change.id,
+        "action": change.action,
+        "at": change.at.isoformat(timespec="microseconds").replace("+00:00", "Z"),
+        "kind": change.kind,
+        "object": change.object,
+        "old": location_json(change.old, meters_per_unit),
+        "new": location_json(change.new, meters_per_unit),
+        "version": change.version,
+    }

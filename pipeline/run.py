@@ -363,7 +363,7 @@ def _closed_loop_stages(
 ) -> RunReport:
     """The closed loop's stages of ``run_job``: the loop, then its records."""
     from kitpipe.crcl import render_crcl_xml, render_text_crcl, validate_crcl_xml
-    from kitpipe.db.commands import change_json
+    from kitpipe.db.history import change_json
     from kitpipe.pipeline.closed_loop import loop_json, run_closed_loop
     from kitpipe.pipeline.solve import check_planner
 

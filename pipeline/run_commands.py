@@ -58,7 +58,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="execute action by action on the simulated workstation, sense after each, plan "
         "again from the pose database after a departure (with --faults/--fault injected)",
     )
-    from kitpipe.pipeline.faults import add_fault_options
+    from kitpipe.pipeline.fault_commands import add_fault_options
 
     add_fault_options(parser, count_default=1)
     parser.add_argument(
@@ -134,7 +134,7 @@ def _stream(args: argparse.Namespace) -> Any:
 
 
 def _faults(args: argparse.Namespace) -> Any:
-    from kitpipe.pipeline.faults import fault_model
+    from kitpipe.pipeline.fault_commands import fault_model
 
     return fault_model(args) if getattr(args, "closed_loop", False) else None
 

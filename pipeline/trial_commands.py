@@ -20,7 +20,7 @@ from kitpipe.args import integer, real
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    from kitpipe.pipeline.faults import add_fault_options
+    from kitpipe.pipeline.fault_commands import add_fault_options
     from kitpipe.pipeline.planner_option import add_planner_option
     from kitpipe.pipeline.trials import METHODS
 

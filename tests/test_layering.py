@@ -64,13 +64,9 @@ EXCEPTIONS = {
     ("kitpipe.assembly.planners", "kitpipe.pipeline.results"),
     # the main job takes an embedded example's name for its workstation
     ("kitpipe.pipeline.run", "kitpipe.examples"),
-    # the main job's closed-loop records use the JSON of `kitpipe db history`'s changes
-    ("kitpipe.pipeline.run", "kitpipe.db.commands"),
     # the trials (NIST's test methods 1 to 3) vary the workstation with the examples' generators
     ("kitpipe.pipeline.trials", "kitpipe.examples.vary"),
     ("kitpipe.pipeline.trials", "kitpipe.examples.varieties"),
-    # --faults, --fault-count, --fault and --seed, added by the closed loop's own module
-    ("kitpipe.pipeline.faults", "kitpipe.args"),
 }
 
 
