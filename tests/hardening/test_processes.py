@@ -58,6 +58,9 @@ def start(argv: list[str], tmp_path: Path) -> tuple[subprocess.Popen[str], str, 
         text=True,
         env=env,
         cwd=tmp_path,
+        # SIGHUP as a terminal's process has it, even when the tests run under nohup (kitpipe
+        # keeps an ignored SIGHUP ignored, as nohup asks)
+        preexec_fn=lambda: signal.signal(signal.SIGHUP, signal.SIG_DFL),
     )
     return proc, mark, tmp
 
