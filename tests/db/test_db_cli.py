@@ -9,10 +9,9 @@ import pytest
 
 from kitpipe.cli import main
 from kitpipe.ontology import Workstation, load_workstation, write_workstation
+from tests.conftest import NIST_EXAMPLES
 
-INIT = (
-    Path(__file__).resolve().parents[3] / "shared/reference/nist/examples/kittingInstancesInit1.xml"
-)
+INIT = NIST_EXAMPLES / "kittingInstancesInit1.xml"
 
 
 def test_load_pose_dump(db_url: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

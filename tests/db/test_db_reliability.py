@@ -14,11 +14,10 @@ import sqlalchemy as sa
 from kitpipe.db import PoseDatabase, database
 from kitpipe.ontology import Pose
 from kitpipe.ontology.workstation import Workstation
+from tests.conftest import NIST_EXAMPLES
 
 WORKER = Path(__file__).with_name("db_worker.py")
-INIT = (
-    Path(__file__).resolve().parents[3] / "shared/reference/nist/examples/kittingInstancesInit1.xml"
-)
+INIT = NIST_EXAMPLES / "kittingInstancesInit1.xml"
 
 
 def _worker(*args: str) -> subprocess.Popen[str]:

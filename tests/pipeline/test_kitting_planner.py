@@ -22,10 +22,10 @@ from kitpipe.pipeline.kitting_planner import kitting_output, plan_task, workstat
 from kitpipe.pipeline.results import Status, Step
 from kitpipe.pipeline.solve import kitting_problem, solve_pddl
 from kitpipe.pipeline.up_engines import validate_steps
+from tests.conftest import NIST_EXAMPLES
 
 DESIGN = "kit_design_a2b1c1"
-NIST_INIT = Path(__file__).resolve().parents[3] / "shared" / "reference" / "nist" / "examples"
-NIST_INIT = NIST_INIT / "kittingInstancesInit1.xml"
+NIST_INIT = NIST_EXAMPLES / "kittingInstancesInit1.xml"
 
 # One kit of four parts, by hand: take, place and make the kit tray (3), change to the part
 # gripper (detach, attach: 2), four parts of look, take, place (12), change back (2), take the

@@ -68,8 +68,9 @@ from kitpipe.crcl.model import (
 from kitpipe.ontology import Workstation, load_workstation
 from kitpipe.viewer.simulation import Simulator
 from kitpipe.viewer.world import World
+from tests.conftest import NIST_EXAMPLES
 
-NIST = Path(__file__).resolve().parents[2].parent / "shared/reference/nist/examples"
+NIST = NIST_EXAMPLES
 PROGRAMS = 30
 KITTING = 4
 COMMANDS = 150
