@@ -162,6 +162,18 @@ def move_slot(text: str, suffix: str, point: tuple[float, float, float]) -> str:
     return new
 
 
+def placed_parts(ws: Workstation, goal: Goal, variant: str) -> list[str]:
+    """The parts in the order the kitting planner's plan places them (in either variant)."""
+    slot_part = dict(goal.kits[0].parts)
+    task = build_task(ws, goal, variant=variant)
+    output, _, _ = plan_task(task, workstation=ws, goal=goal)
+    assert output.status is Status.SOLVED
+    if variant == "classical":
+        return [task.names.name(s[2]) for s in output.steps if s[0] == "place-part"]
+    slots = [task.names.name(s[5]) for s in output.steps if s[0] == "place-part"]
+    return [slot_part[s] for s in slots]
+
+
 def test_parts_resting_on_parts_are_placed_after_them(tmp_path: Path) -> None:
     # part b (0.15 high) stays at (0.14, -0.07, 0); c goes on b's top, a_1 on c's top
     text = NIST_INIT.read_text(encoding="utf-8")
@@ -174,14 +186,7 @@ def test_parts_resting_on_parts_are_placed_after_them(tmp_path: Path) -> None:
     slot_part = dict(goal.kits[0].parts)
     tower = [slot_part[f"part_ref_and_pose_kit_a2b1c1_{s}"] for s in ("b_1", "c_1", "a_1")]
     for variant in ("classical", "counted"):
-        task = build_task(ws, goal, variant=variant)
-        output, _, _ = plan_task(task, workstation=ws, goal=goal)
-        assert output.status is Status.SOLVED
-        if variant == "classical":
-            placed = [task.names.name(s[2]) for s in output.steps if s[0] == "place-part"]
-        else:
-            slots = [task.names.name(s[5]) for s in output.steps if s[0] == "place-part"]
-            placed = [slot_part[s] for s in slots]
+        placed = placed_parts(ws, goal, variant)
         assert [p for p in placed if p in tower] == tower
     # without the workstation the PDDL says nothing about stacking: goal order (a_1 first)
     plain, _, _ = plan_task(build_task(ws, goal))
@@ -205,14 +210,7 @@ def test_a_part_written_above_the_part_it_rests_on_is_placed_after_it(tmp_path: 
     pair = (names.symbol(goal.kits[0].kit), names.symbol(below), names.symbol(above))
     assert pair in workstation_hints(task, ws, goal).precedences
     for variant in ("classical", "counted"):
-        task = build_task(ws, goal, variant=variant)
-        output, _, _ = plan_task(task, workstation=ws, goal=goal)
-        assert output.status is Status.SOLVED
-        if variant == "classical":
-            placed = [task.names.name(s[2]) for s in output.steps if s[0] == "place-part"]
-        else:
-            slots = [task.names.name(s[5]) for s in output.steps if s[0] == "place-part"]
-            placed = [slot_part[s] for s in slots]
+        placed = placed_parts(ws, goal, variant)
         assert placed.index(below) < placed.index(above)
 
 
