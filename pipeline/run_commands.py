@@ -30,14 +30,7 @@ from kitpipe.pipeline.run import DEFAULT_RUN_PLANNER
 def configure(parser: argparse.ArgumentParser) -> None:
     from kitpipe.pipeline.planner_option import add_planner_option
 
-    parser.add_argument(
-        "workstation",
-        nargs="?",
-        help="workstation file or embedded example name (default: a2b1c1, one kit)",
-    )
-    parser.add_argument(
-        "--order", action="append", metavar="DESIGN=N", help="N kits of DESIGN (repeatable)"
-    )
+    add_job_options(parser)
     parser.add_argument("--goal", metavar="FILE", help="goal-state file (instead of --order)")
     parser.add_argument(
         "--plan",
@@ -66,6 +59,19 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--port", type=integer, default=8080, help="viewer port with --view (default 8080; 0: any)"
+    )
+
+
+def add_job_options(parser: argparse.ArgumentParser) -> None:
+    """The workstation (a file or an example's name, a2b1c1 by default) and --order: what the
+    main job builds (run and trial alike)."""
+    parser.add_argument(
+        "workstation",
+        nargs="?",
+        help="workstation file or embedded example name (default: a2b1c1, one kit)",
+    )
+    parser.add_argument(
+        "--order", action="append", metavar="DESIGN=N", help="N kits of DESIGN (repeatable)"
     )
 
 

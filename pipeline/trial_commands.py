@@ -22,16 +22,10 @@ from kitpipe.args import integer, real
 def configure(parser: argparse.ArgumentParser) -> None:
     from kitpipe.pipeline.fault_commands import add_fault_options
     from kitpipe.pipeline.planner_option import add_planner_option
+    from kitpipe.pipeline.run_commands import add_job_options
     from kitpipe.pipeline.trials import METHODS
 
-    parser.add_argument(
-        "workstation",
-        nargs="?",
-        help="workstation file or embedded example name (default: a2b1c1, one kit)",
-    )
-    parser.add_argument(
-        "--order", action="append", metavar="DESIGN=N", help="N kits of DESIGN (repeatable)"
-    )
+    add_job_options(parser)
     parser.add_argument(
         "--method",
         type=integer,
