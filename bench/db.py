@@ -27,9 +27,11 @@ from contextlib import ExitStack
 from pathlib import Path
 
 from kitpipe.db import PoseDatabase
-from kitpipe.db.synthetic import scale_up
 from kitpipe.ontology import Workstation, load_workstation
 from kitpipe.ontology.validate import check_workstation
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the tests' helpers
+from tests.db.synthetic import scale_up
 
 NIST_INIT = (
     Path(__file__).resolve().parents[2] / "shared/reference/nist/examples/kittingInstancesInit1.xml"
@@ -104,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
         folder = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="kitpipe-bench-")))
         backends = {"sqlite file": f"sqlite:///{folder / 'bench.db'}", "sqlite memory": "sqlite://"}
         if not args.no_mariadb:
-            from kitpipe.db.testserver import throwaway_mariadb
+            from tests.db.mariadb_server import throwaway_mariadb
 
             server = stack.enter_context(throwaway_mariadb())
             backends["mariadb"] = server.create_database("kitpipe_bench")

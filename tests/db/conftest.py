@@ -24,7 +24,7 @@ _counter = itertools.count()
 
 @pytest.fixture(scope="session")
 def mariadb_server() -> Iterator[object]:
-    from kitpipe.db.testserver import memory_folder, throwaway_mariadb
+    from tests.db.mariadb_server import memory_folder, throwaway_mariadb
 
     try:  # its files in memory if there is room: DDL is what takes MariaDB's time in tests
         context = throwaway_mariadb(parent=memory_folder())

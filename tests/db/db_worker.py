@@ -13,8 +13,9 @@ import sys
 import time
 from pathlib import Path
 
+from synthetic import scale_up
+
 from kitpipe.db import PoseDatabase, database
-from kitpipe.db.synthetic import scale_up
 from kitpipe.ontology import Pose, load_workstation
 
 

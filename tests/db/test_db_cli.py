@@ -120,7 +120,7 @@ def test_wrong_credentials(
 
 
 def test_unreachable_server(capsys: pytest.CaptureFixture[str]) -> None:
-    from kitpipe.db.testserver import free_port
+    from tests.db.mariadb_server import free_port
 
     url = f"mysql+pymysql://kitpipe:S3cretPass@127.0.0.1:{free_port()}/kitpipe"
     assert main(["db", "pose", "x", "--db", url]) == 3

@@ -4,18 +4,18 @@ from __future__ import annotations
 
 import pytest
 
-from kitpipe.db import testserver
 from kitpipe.errors import DatabaseError
+from tests.db import mariadb_server as servers
 
 
 def test_missing_binaries_name_the_package(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(testserver, "SEARCH", ())
+    monkeypatch.setattr(servers, "SEARCH", ())
     monkeypatch.setenv("PATH", "")
     with pytest.raises(DatabaseError, match="install Debian's mariadb-server"):
-        testserver.binaries()
+        servers.binaries()
 
 
-def test_the_server_listens_on_loopback_only(mariadb_server: testserver.Server) -> None:
+def test_the_server_listens_on_loopback_only(mariadb_server: servers.Server) -> None:
     import pymysql
 
     conn = pymysql.connect(
