@@ -15,6 +15,7 @@ import pytest
 
 from kitpipe import __version__
 from kitpipe.cli import build_parser, main
+from kitpipe.cli.common import planner_names
 from kitpipe.pipeline import registry
 from kitpipe.pipeline.compare import CSV_FIELDS, Row, default_planners, parse_csv, render_csv
 from kitpipe.pipeline.compare_report import (
@@ -24,7 +25,6 @@ from kitpipe.pipeline.compare_report import (
     render_markdown,
     write_reports,
 )
-from kitpipe.pipeline.planner_option import planner_names
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "pipeline"
 PNG = b"\x89PNG\r\n\x1a\n"

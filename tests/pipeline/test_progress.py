@@ -25,7 +25,7 @@ from typing import IO
 import pytest
 
 from kitpipe.cli import main
-from kitpipe.pipeline.progress import BAR_WIDTH, JobsProgress, wanted
+from kitpipe.cli.progress import BAR_WIDTH, JobsProgress, wanted
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "pipeline"
 COLUMNS = 100

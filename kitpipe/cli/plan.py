@@ -14,12 +14,18 @@ from __future__ import annotations
 
 import argparse
 
-from kitpipe.args import integer, real
+from kitpipe.cli.common import (
+    EXIT_FAILED,
+    EXIT_OK,
+    add_planner_option,
+    integer,
+    one_planner,
+    print_json,
+    real,
+)
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    from kitpipe.pipeline.planner_option import add_planner_option
-
     parser.add_argument(
         "workstation", nargs="?", help="workstation file or embedded example name (a2b1c1, ...)"
     )
@@ -81,9 +87,7 @@ def run(args: argparse.Namespace) -> int:
     import sys
     from pathlib import Path
 
-    from kitpipe.cli import EXIT_FAILED, EXIT_OK, print_json
-    from kitpipe.pipeline.planner_option import one_planner
-    from kitpipe.pipeline.progress import PlannerProgress, wanted
+    from kitpipe.cli.progress import PlannerProgress, wanted
     from kitpipe.pipeline.results import render_plan
     from kitpipe.pipeline.solve import (
         DEFAULT_PLANNER,
@@ -158,7 +162,6 @@ def _check_plan(args: argparse.Namespace) -> int:
     import sys
     from pathlib import Path
 
-    from kitpipe.cli import EXIT_FAILED, EXIT_OK, print_json
     from kitpipe.pipeline.solve import check_plan_file, load_pddl_problem
 
     checked = check_plan_file(args.check, load_pddl_problem(Path(args.domain), Path(args.problem)))

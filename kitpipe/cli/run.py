@@ -21,15 +21,24 @@ from it (docs/closed-loop.md).
 from __future__ import annotations
 
 import argparse
-from typing import Any
 
-from kitpipe.args import integer, real
+from kitpipe.cli.common import (
+    EXIT_FAILED,
+    EXIT_OK,
+    add_fault_options,
+    add_job_files_options,
+    add_job_options,
+    add_planner_option,
+    integer,
+    main_job,
+    one_planner,
+    output_stream,
+    real,
+)
 from kitpipe.pipeline.run import DEFAULT_RUN_PLANNER
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    from kitpipe.pipeline.planner_option import add_planner_option
-
     add_job_options(parser)
     parser.add_argument("--goal", metavar="FILE", help="goal-state file (instead of --order)")
     parser.add_argument(
@@ -51,8 +60,6 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="execute action by action on the simulated workstation, sense after each, plan "
         "again from the pose database after a departure (with --faults/--fault injected)",
     )
-    from kitpipe.pipeline.fault_commands import add_fault_options
-
     add_fault_options(parser, count_default=1)
     parser.add_argument(
         "--host", default="127.0.0.1", help="viewer address with --view (default 127.0.0.1)"
@@ -62,40 +69,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def add_job_options(parser: argparse.ArgumentParser) -> None:
-    """The workstation (a file or an example's name, a2b1c1 by default) and --order: what the
-    main job builds (run and trial alike)."""
-    parser.add_argument(
-        "workstation",
-        nargs="?",
-        help="workstation file or embedded example name (default: a2b1c1, one kit)",
-    )
-    parser.add_argument(
-        "--order", action="append", metavar="DESIGN=N", help="N kits of DESIGN (repeatable)"
-    )
-
-
-def add_job_files_options(parser: argparse.ArgumentParser) -> None:
-    """--db, --out and --format: where the main job keeps its state and files, and which
-    written program it evaluates (run and interpret alike)."""
-    parser.add_argument(
-        "--db", metavar="URL", help="pose database URL (default: kitpipe.db in the output folder)"
-    )
-    parser.add_argument(
-        "--out", metavar="DIR", default="kitpipe-out", help="output folder (default: kitpipe-out)"
-    )
-    parser.add_argument(
-        "--format",
-        choices=("text", "xml"),
-        default="text",
-        help="which written program is evaluated (both are written; default: text)",
-    )
-
-
 def run(args: argparse.Namespace) -> int:
-    from kitpipe.cli import EXIT_FAILED, EXIT_OK
     from kitpipe.errors import UsageError
-    from kitpipe.pipeline.planner_option import one_planner
 
     # main_job takes one planner's name, as kitpipe interpret gives it
     args.planner = one_planner(args.planner, default=DEFAULT_RUN_PLANNER, command="run")
@@ -123,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
     if args.view:
         from kitpipe.viewer.web import KittingViewer, serve
 
-        stream = _stream(args)
+        stream = output_stream(args)
 
         def announce(viewer: KittingViewer) -> None:
             print(f"Kitting Viewer: {viewer.url}  (g: next command, Ctrl-C: stop)", file=stream)
@@ -131,65 +106,3 @@ def run(args: argparse.Namespace) -> int:
 
         serve(report.playback, host=args.host, port=args.port, dump_dir=args.out, on_ready=announce)
     return EXIT_OK if report.status == "ok" else EXIT_FAILED
-
-
-def _stream(args: argparse.Namespace) -> Any:
-    import sys
-
-    return sys.stderr if args.json else sys.stdout
-
-
-def _faults(args: argparse.Namespace) -> Any:
-    from kitpipe.pipeline.fault_commands import fault_model
-
-    return fault_model(args) if getattr(args, "closed_loop", False) else None
-
-
-def main_job(args: argparse.Namespace, *, command: str) -> Any:
-    """The main job with the command line's arguments (one planner), its stages, metrics or
-    JSON printed as they come, the planner's progress on a terminal; the report (its status
-    not ok: one line on standard error)."""
-    import sys
-
-    from kitpipe.cli import print_json
-    from kitpipe.ontology.goal import parse_order
-    from kitpipe.pipeline.progress import PlannerProgress, wanted
-    from kitpipe.pipeline.run import Stage, group_warnings, loop_lines, metric_lines, run_job
-
-    stream = _stream(args)
-    progress = PlannerProgress(args.planner, args.timeout, enabled=wanted(json=args.json))
-
-    def show(stage: Stage) -> None:
-        progress.clear()
-        print(f"{stage.name:<10} {stage.seconds:7.3f} s  {stage.summary}", file=stream, flush=True)
-
-    with progress:
-        report = run_job(
-            args.workstation,
-            order=parse_order(args.order) if args.order else None,
-            goal_path=args.goal,
-            planner=args.planner,
-            db_url=args.db,
-            out_dir=args.out,
-            program_format=args.format,
-            timeout_s=args.timeout,
-            on_stage=show,
-            plan_path=args.plan,
-            on_wait=progress,
-            closed_loop=_faults(args),
-        )
-    if args.json:
-        print_json(report.to_json())
-    else:
-        total = sum(s.seconds for s in report.stages)
-        print(f"{'total':<10} {total:7.3f} s  files in {args.out}/")
-        if report.evaluation is not None:
-            for line in loop_lines(report.evaluation.get("closed_loop") or {}):
-                print(line)
-            for line in metric_lines(report.evaluation):
-                print(line)
-        for line in group_warnings(report.warnings):
-            print(f"warning: {line}")
-    if report.status != "ok":
-        print(f"kitpipe {command}: {report.message}", file=sys.stderr)
-    return report

@@ -9,6 +9,8 @@ import argparse
 import sys
 from typing import Any
 
+from kitpipe.cli.common import EXIT_OK, print_json
+
 DB_HELP = (
     "database URL: sqlite:///FILE (default sqlite:///kitpipe.db in the current folder), "
     "sqlite:// (memory), mysql+pymysql://user:password@host:port/db, or a SQLite file path"
@@ -92,7 +94,6 @@ def _history_line(data: dict[str, Any]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from kitpipe.cli import EXIT_OK, print_json
     from kitpipe.db import DEFAULT_URL, LENGTH_TO_METERS, PoseDatabase
     from kitpipe.db.engine import sqlite_path
     from kitpipe.errors import DatabaseError
@@ -158,7 +159,6 @@ def _vec(v: list[float]) -> str:
 
 
 def _history(db: Any, args: argparse.Namespace) -> int:
-    from kitpipe.cli import EXIT_OK, print_json
     from kitpipe.db import LENGTH_TO_METERS
     from kitpipe.db.history import change_json
     from kitpipe.errors import DatabaseError

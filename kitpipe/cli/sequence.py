@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from kitpipe.args import integer, real
+from kitpipe.cli.common import EXIT_FAILED, EXIT_OK, integer, print_json, real
 
 ALGORITHM_CHOICES = ("ihs", "backtracking", "astar", "optimal", "distance")
 
@@ -68,7 +68,6 @@ def configure(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from kitpipe.assembly.formats import load_structure
     from kitpipe.assembly.solve import sequence
-    from kitpipe.cli import EXIT_FAILED, EXIT_OK, print_json
     from kitpipe.errors import UsageError
 
     if args.robots < 1:

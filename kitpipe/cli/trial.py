@@ -16,13 +16,20 @@ from __future__ import annotations
 
 import argparse
 
-from kitpipe.args import integer, real
+from kitpipe.cli.common import (
+    EXIT_FAILED,
+    EXIT_OK,
+    add_fault_options,
+    add_job_options,
+    add_planner_option,
+    integer,
+    one_planner,
+    print_json,
+    real,
+)
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    from kitpipe.pipeline.fault_commands import add_fault_options
-    from kitpipe.pipeline.planner_option import add_planner_option
-    from kitpipe.pipeline.run_commands import add_job_options
     from kitpipe.pipeline.trials import METHODS
 
     add_job_options(parser)
@@ -54,13 +61,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from kitpipe.cli import EXIT_FAILED, EXIT_OK, print_json
+    from kitpipe.cli.progress import JobsProgress, wanted
     from kitpipe.errors import UsageError
     from kitpipe.examples import resolve_workstation
     from kitpipe.ontology import load_workstation
     from kitpipe.ontology.goal import design_named, parse_order
-    from kitpipe.pipeline.planner_option import one_planner
-    from kitpipe.pipeline.progress import JobsProgress, wanted
     from kitpipe.pipeline.run import DEFAULT_RUN_PLANNER, default_order
     from kitpipe.pipeline.solve import check_planner
     from kitpipe.pipeline.trials import (

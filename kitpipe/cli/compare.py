@@ -22,12 +22,10 @@ from __future__ import annotations
 import argparse
 import re
 
-from kitpipe.args import integer, real
+from kitpipe.cli.common import EXIT_OK, add_planner_option, integer, planner_names, print_json, real
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    from kitpipe.pipeline.planner_option import add_planner_option
-
     parser.add_argument(
         "workstation", nargs="?", help="workstation file or embedded example name (a2b1c1, ...)"
     )
@@ -163,7 +161,7 @@ def _scatter(text: str | None, planners: list[str]) -> tuple[str, str] | None:
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from kitpipe.cli import EXIT_OK, print_json
+    from kitpipe.cli.progress import JobsProgress, wanted
     from kitpipe.errors import UsageError
     from kitpipe.pipeline.compare import (
         Backend,
@@ -178,8 +176,6 @@ def run(args: argparse.Namespace) -> int:
         make_jobs,
     )
     from kitpipe.pipeline.compare_report import write_reports
-    from kitpipe.pipeline.planner_option import planner_names
-    from kitpipe.pipeline.progress import JobsProgress, wanted
     from kitpipe.pipeline.solve import check_planner, kitting_problem, load_pddl_problem
 
     _check_usage(args)

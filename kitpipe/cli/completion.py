@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import argparse
 
+from kitpipe.cli.common import EXIT_OK
+
 SHELLS = ("bash", "zsh", "tcsh")
 
 
@@ -19,7 +21,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import shtab
 
-    from kitpipe.cli import EXIT_OK, build_parser
+    from kitpipe.cli import build_parser
 
     print(shtab.complete(build_parser(), shell=args.shell), end="")
     return EXIT_OK

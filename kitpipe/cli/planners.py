@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from kitpipe.cli.common import EXIT_OK, print_json
+
 
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
@@ -13,7 +15,6 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from kitpipe.cli import EXIT_OK, print_json
     from kitpipe.pipeline.registry import planners
 
     specs = [s for s in planners() if s.available or not args.available]

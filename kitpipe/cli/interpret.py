@@ -19,10 +19,10 @@ from __future__ import annotations
 
 import argparse
 
+from kitpipe.cli.common import EXIT_FAILED, EXIT_OK, add_job_files_options, main_job, print_json
+
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    from kitpipe.pipeline.run_commands import add_job_files_options
-
     parser.add_argument("--domain", metavar="FILE", required=True, help="the PDDL domain")
     parser.add_argument("--problem", metavar="FILE", required=True, help="the PDDL problem")
     parser.add_argument(
@@ -45,9 +45,7 @@ def run(args: argparse.Namespace) -> int:
     import sys
     from pathlib import Path
 
-    from kitpipe.cli import EXIT_FAILED, EXIT_OK, print_json
     from kitpipe.errors import UsageError
-    from kitpipe.pipeline.run_commands import main_job
     from kitpipe.pipeline.solve import check_plan_file, load_pddl_problem
 
     if args.workstation is None and (args.goal or args.order):

@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from kitpipe.args import integer
-from kitpipe.viewer.commands import add_evaluation_arguments
+from kitpipe.cli.common import add_evaluation_arguments, integer, load_playback, print_json
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -39,11 +38,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Render the scene after command N into the file."""
-    from kitpipe.cli import print_json
     from kitpipe.errors import UsageError, ViewerError
     from kitpipe.viewer.playback import windows_text
     from kitpipe.viewer.render import Pictures, image_format, render_windows, write_image
-    from kitpipe.viewer.view_command import load_playback
 
     try:
         image_format(args.out)

@@ -1,61 +1,45 @@
-"""The ``kitpipe`` command: one subcommand per stage, each handled by its own module.
+"""The ``kitpipe`` command: the dispatcher of its subcommands, each handled by its own module.
 
-Each command module defines ``configure(parser)`` (its arguments) and ``run(args) -> int``.
-Command modules keep heavy imports inside ``run`` so that ``kitpipe --help`` stays fast.
+The command ``NAME`` is the module ``kitpipe.cli.NAME``, which defines ``configure(parser)``
+(its arguments) and ``run(args) -> int``; what several commands share is in
+``kitpipe.cli.common``. Command modules keep heavy imports inside ``run`` so that ``kitpipe
+--help`` stays fast. No stage imports the command line.
 
-Exit codes: 0 ok, 1 no plan / check failed, 2 usage, 3 input or output error, 4 internal error
-(a defect of kitpipe's).
+Exit codes (``EXIT_*`` in ``kitpipe.cli.common``): 0 ok, 1 no plan / check failed, 2 usage, 3
+input or output error, 4 internal error (a defect of kitpipe's).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
-import json
 import os
 import sys
 from collections.abc import Sequence
-from typing import Any, NoReturn, Protocol, cast
+from typing import NoReturn, Protocol, cast
 
 from kitpipe import __version__
+from kitpipe.cli.common import EXIT_INPUT, EXIT_INTERNAL, EXIT_USAGE
 from kitpipe.errors import KitpipeError, UsageError, one_line
 from kitpipe.termination import Terminated, handling_signals
 
-EXIT_OK = 0
-EXIT_FAILED = 1
-EXIT_USAGE = 2
-EXIT_INPUT = 3
-EXIT_INTERNAL = 4  # a defect of kitpipe's, not of its input
-
-# name -> (module defining configure/run, one-line help)
-COMMANDS: dict[str, tuple[str, str]] = {
-    "inspect": ("kitpipe.ontology.commands", "load a workstation file and summarise it"),
-    "goal": ("kitpipe.ontology.goal_commands", "write the goal state of an order"),
-    "vary": (
-        "kitpipe.examples.vary_commands",
-        "workstations for NIST's test methods 1-3: varied poses, new kit varieties",
-    ),
-    "evaluate": ("kitpipe.viewer.commands", "simulate a CRCL program and score it like NIST"),
-    "view": ("kitpipe.viewer.view_command", "the Kitting Viewer in the browser (g: next command)"),
-    "render": ("kitpipe.viewer.render_command", "image of the workstation after command N"),
-    "sequence": ("kitpipe.assembly.commands", "sequence the assembly of a structure for k robots"),
-    "db": (
-        "kitpipe.db.commands",
-        "the pose database: load a workstation, dump it, query a pose, its history",
-    ),
-    "plan": ("kitpipe.pipeline.plan_commands", "plan a kitting order or any PDDL with a planner"),
-    "run": ("kitpipe.pipeline.run_commands", "the main job: goal → plan → CRCL → score"),
-    "interpret": (
-        "kitpipe.pipeline.interpret_commands",
-        "a plan from any planner: validate it, then make it a scored CRCL program",
-    ),
-    "trial": (
-        "kitpipe.pipeline.trial_commands",
-        "NIST's test methods: many trials in closed loop, faults injected and recovered",
-    ),
-    "planners": ("kitpipe.pipeline.planners_commands", "list the planners and what they support"),
-    "compare": ("kitpipe.pipeline.compare_commands", "compare planners on problems"),
-    "completion": ("kitpipe.completion", "print a shell completion script (bash, zsh, tcsh)"),
+# name -> one-line help; the command's module is kitpipe.cli.<name>
+COMMANDS: dict[str, str] = {
+    "inspect": "load a workstation file and summarise it",
+    "goal": "write the goal state of an order",
+    "vary": "workstations for NIST's test methods 1-3: varied poses, new kit varieties",
+    "evaluate": "simulate a CRCL program and score it like NIST",
+    "view": "the Kitting Viewer in the browser (g: next command)",
+    "render": "image of the workstation after command N",
+    "sequence": "sequence the assembly of a structure for k robots",
+    "db": "the pose database: load a workstation, dump it, query a pose, its history",
+    "plan": "plan a kitting order or any PDDL with a planner",
+    "run": "the main job: goal → plan → CRCL → score",
+    "interpret": "a plan from any planner: validate it, then make it a scored CRCL program",
+    "trial": "NIST's test methods: many trials in closed loop, faults injected and recovered",
+    "planners": "list the planners and what they support",
+    "compare": "compare planners on problems",
+    "completion": "print a shell completion script (bash, zsh, tcsh)",
 }
 
 
@@ -105,8 +89,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"kitpipe {__version__}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks of errors")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name, (module_name, help_text) in COMMANDS.items():
-        module = cast(CommandModule, importlib.import_module(module_name))
+    for name, help_text in COMMANDS.items():
+        module = cast(CommandModule, importlib.import_module(f"{__name__}.{name}"))
         command_parser = sub.add_parser(
             name, help=help_text, description=help_text, formatter_class=_Help
         )
@@ -116,12 +100,6 @@ def build_parser() -> argparse.ArgumentParser:
         module.configure(command_parser)
         command_parser.set_defaults(_module=module)
     return parser
-
-
-def print_json(data: Any) -> None:
-    """Print data as JSON on standard output (the format of every ``--json`` option)."""
-    json.dump(data, sys.stdout, indent=2, sort_keys=False)
-    sys.stdout.write("\n")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -185,7 +163,3 @@ def entry() -> None:
         sys.stderr.flush()
         os._exit(code)
     sys.exit(code)
-
-
-if __name__ == "__main__":
-    entry()

@@ -6,6 +6,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from kitpipe.cli.common import EXIT_FAILED, EXIT_OK, print_json
+
 
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
@@ -50,7 +52,6 @@ def summary(ws: Any) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from kitpipe.cli import EXIT_FAILED, EXIT_OK, print_json
     from kitpipe.examples import resolve_workstation
     from kitpipe.ontology import load_workstation
 
@@ -78,8 +79,6 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _print_summary(args: argparse.Namespace, ws: Any) -> None:
-    from kitpipe.cli import print_json
-
     data = summary(ws)
     if args.json:
         print_json(data)

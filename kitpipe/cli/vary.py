@@ -16,6 +16,8 @@ import argparse
 import math
 from typing import TYPE_CHECKING
 
+from kitpipe.cli.common import EXIT_OK, print_json
+
 if TYPE_CHECKING:
     from kitpipe.ontology.workstation import Workstation
 
@@ -124,7 +126,6 @@ def _write(args: argparse.Namespace, ws: Workstation) -> None:
 
 
 def _method_1(args: argparse.Namespace, ws: Workstation) -> int:
-    from kitpipe.cli import EXIT_OK, print_json
     from kitpipe.errors import UsageError
     from kitpipe.examples.vary import Turn, Variation, vary_workstation
 
@@ -172,7 +173,6 @@ def _method_1(args: argparse.Namespace, ws: Workstation) -> int:
 
 
 def _methods_2_3(args: argparse.Namespace, ws: Workstation) -> int:
-    from kitpipe.cli import EXIT_OK, print_json
     from kitpipe.examples.varieties import new_variety, several_varieties
     from kitpipe.ontology.goal import parse_order
 

@@ -3,13 +3,8 @@
 from __future__ import annotations
 
 import argparse
-from typing import TYPE_CHECKING
 
-from kitpipe.args import integer, real
-from kitpipe.viewer.commands import add_evaluation_arguments
-
-if TYPE_CHECKING:
-    from kitpipe.viewer.playback import Playback
+from kitpipe.cli.common import add_evaluation_arguments, integer, load_playback, print_json, real
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -42,32 +37,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def load_playback(args: argparse.Namespace) -> Playback:
-    """The playback of the arguments' inputs (errors exactly as ``kitpipe evaluate`` gives)."""
-    from kitpipe.errors import UsageError
-    from kitpipe.examples import resolve_workstation
-    from kitpipe.viewer.playback import Playback, load_inputs
-
-    if args.tolerance_mm < 0:
-        raise UsageError(f"--tolerance-mm must not be negative (got {args.tolerance_mm})")
-    inputs = load_inputs(
-        args.commands,
-        resolve_workstation(args.init),
-        resolve_workstation(args.goal, "goal"),
-        args.scoring,
-        interchangeable=args.interchangeable,
-        tolerance_mm=args.tolerance_mm,
-        compat=args.compat == "kittingviewer-2013",
-        timing=args.timing,
-    )
-    return Playback(inputs)
-
-
 def run(args: argparse.Namespace) -> int:
     """Serve the viewer until interrupted (Ctrl-C)."""
     import sys
 
-    from kitpipe.cli import print_json
     from kitpipe.errors import UsageError
     from kitpipe.viewer.web import KittingViewer, serve
 

@@ -7,52 +7,7 @@ import contextlib
 import json
 
 from kitpipe import files
-from kitpipe.args import real
-
-
-def add_evaluation_arguments(parser: argparse.ArgumentParser) -> None:
-    """The inputs and options shared with ``kitpipe evaluate`` (NIST's -c -i -g -s -e -t)."""
-    parser.add_argument(
-        "--commands",
-        required=True,
-        metavar="FILE",
-        help="CRCL program: NIST text CRCL or CRCL XML (detected)",
-    )
-    parser.add_argument(
-        "--init",
-        required=True,
-        metavar="FILE",
-        help="initial workstation state (or an example name)",
-    )
-    parser.add_argument(
-        "--goal", required=True, metavar="FILE", help="goal workstation state (or an example name)"
-    )
-    parser.add_argument(
-        "--scoring", metavar="FILE", help="scoring file (scoreKitting.xsd); default: NIST's"
-    )
-    parser.add_argument(
-        "--interchangeable",
-        action="store_true",
-        help="parts of one SKU and kits of one design may swap goal positions",
-    )
-    parser.add_argument(
-        "--tolerance-mm",
-        type=real,
-        default=0.2,
-        metavar="X",
-        help="location tolerance in millimeters (default 0.2)",
-    )
-    parser.add_argument(
-        "--compat",
-        choices=["kittingviewer-2013"],
-        help="reproduce the 2013 program where it departs from its documentation",
-    )
-    parser.add_argument(
-        "--timing",
-        choices=["nist", "trapezoid"],
-        default="nist",
-        help="execution time model (default: NIST's constant speed)",
-    )
+from kitpipe.cli.common import add_evaluation_arguments, print_json
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -86,7 +41,6 @@ _LABELS = (
 
 def run(args: argparse.Namespace) -> int:
     """Evaluate the program; exit 0 whatever the score."""
-    from kitpipe.cli import print_json
     from kitpipe.crcl import iter_program
     from kitpipe.errors import EvaluationError, UsageError
     from kitpipe.examples import resolve_workstation

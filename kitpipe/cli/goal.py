@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from kitpipe.cli.common import EXIT_OK, print_json
+
 
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
@@ -26,7 +28,6 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from kitpipe.cli import EXIT_OK, print_json
     from kitpipe.examples import resolve_workstation
     from kitpipe.ontology import load_workstation, order_goal, parse_order, write_workstation
     from kitpipe.ontology.nist_xml import render_kitting_xml
