@@ -46,10 +46,10 @@ STAGES = (
     "pipeline",
 )
 
-#: the command line: kitpipe.cli and its helpers, and each command's module in its stage's
-#: folder (commands.py, *_commands.py, *_command.py); they may import anything, no stage
-#: module may import them
-CLI = ("kitpipe.cli", "kitpipe.__main__", "kitpipe.completion", "kitpipe.args")
+#: the command line: the package kitpipe.cli (its dispatcher, one module per command, the
+#: helpers they share) and ``python -m kitpipe``; they may import anything, no stage module and
+#: no shared module may import them
+CLI = ("kitpipe.cli", "kitpipe.__main__")
 
 #: the embedded example workstations and their generators, for the command line and the tests
 EXAMPLES = "kitpipe.examples"
@@ -115,12 +115,7 @@ def resolved(imported: set[str], known: set[str]) -> set[str]:
 
 
 def is_cli(module: str) -> bool:
-    last = module.rpartition(".")[2]
-    return (
-        any(module == c or module.startswith(c + ".") for c in CLI)
-        or last == "commands"
-        or last.endswith(("_commands", "_command"))
-    )
+    return any(module == c or module.startswith(c + ".") for c in CLI)
 
 
 def stage_of(module: str) -> str | None:
@@ -200,8 +195,10 @@ def test_every_exception_is_still_needed() -> None:
         ("kitpipe.crcl.model", "    from kitpipe.viewer.playback import Playback", "later stage"),
         ("kitpipe.ontology.workstation", "import kitpipe.pddl", "later stage"),
         ("kitpipe.viewer.scene", "from kitpipe.cli import print_json", "command line"),
-        ("kitpipe.db.store", "from kitpipe.ontology.commands import x", "command line"),
-        ("kitpipe.viewer.world", "from kitpipe.pipeline.run_commands import x", "command line"),
+        ("kitpipe.db.store", "from kitpipe.cli.common import integer", "command line"),
+        ("kitpipe.viewer.world", "    from kitpipe.cli.run import run", "command line"),
+        ("kitpipe.pipeline.run", "import kitpipe.cli.common", "command line"),
+        ("kitpipe.files", "from kitpipe.cli import main", "command line"),
         (
             "kitpipe.interpreter.state",
             "from kitpipe.examples import resolve_workstation",
@@ -224,9 +221,22 @@ def test_the_command_line_and_the_allowed_imports_are_no_breach() -> None:
     extra = {
         "kitpipe.viewer.simulation": "from kitpipe.crcl.model import MoveTo\n",
         "kitpipe.pipeline.run": "from kitpipe.viewer.evaluate import evaluate\n",
-        "kitpipe.viewer.commands": "from kitpipe.examples import resolve_workstation\n",
+        "kitpipe.cli.evaluate": "from kitpipe.examples import resolve_workstation\n",
         "kitpipe.cli": "import kitpipe.pipeline.run\n",
+        "kitpipe.cli.common": "from kitpipe.viewer.playback import Playback\n",
     }
     for name, line in extra.items():
         source, package = sources[name]
         assert breaches({**sources, name: (source + line, package)}) == []
+
+
+def test_each_command_is_the_module_of_its_name_in_the_command_line_package() -> None:
+    from kitpipe.cli import COMMANDS
+
+    sources = package_sources()
+    commands = {n.rpartition(".")[2] for n in sources if n.startswith("kitpipe.cli.")}
+    # beside the commands: what they share, the progress lines, ``python -m kitpipe.cli``
+    assert commands - set(COMMANDS) == {"common", "progress", "__main__"}
+    assert set(COMMANDS) <= commands
+    # and no command module is left in a stage's folder
+    assert not [n for n in sources if n.rpartition(".")[2].endswith(("commands", "_command"))]
