@@ -168,7 +168,8 @@ def fault_model(args: Any, *, seed_offset: int = 0) -> FaultModel:
 
 
 def add_evaluation_arguments(parser: argparse.ArgumentParser) -> None:
-    """The inputs and options shared with ``kitpipe evaluate`` (NIST's -c -i -g -s -e -t)."""
+    """The inputs and options of ``kitpipe evaluate``, ``view`` and ``render`` (NIST's -c -i -g -s
+    -e -t)."""
     parser.add_argument(
         "--commands",
         required=True,
