@@ -12,13 +12,16 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-Vec3 = tuple[float, float, float]
+if TYPE_CHECKING:  # annotations only: importing kitpipe.ontology would slow `kitpipe sequence`
+    from kitpipe.ontology.pose import Vec3
+
 Vec2 = tuple[float, float]
 
 
 @dataclass(frozen=True)
-class Box:
+class OrientedBox:
     """A box of the given size, placed by its bottom-centre frame (unit, orthogonal axes)."""
 
     name: str
@@ -80,7 +83,9 @@ def overlap_depth(a: Sequence[Vec2], b: Sequence[Vec2]) -> float:
     return best
 
 
-def resting_pairs(boxes: Sequence[Box], *, tolerance: float | None = None) -> list[tuple[str, str]]:
+def resting_pairs(
+    boxes: Sequence[OrientedBox], *, tolerance: float | None = None
+) -> list[tuple[str, str]]:
     """Pairs (support, piece): ``piece`` rests on ``support``.
 
     ``tolerance`` is the largest gap between the faces still counted as contact (default 2 %

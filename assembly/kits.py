@@ -6,7 +6,7 @@ a part whose footprint lies on another part's top rests on it and must be placed
 
 from __future__ import annotations
 
-from kitpipe.assembly.geometry import Box, resting_pairs
+from kitpipe.assembly.geometry import OrientedBox, resting_pairs
 from kitpipe.assembly.model import Piece, Structure
 from kitpipe.assembly.solve import SequenceResult, sequence
 from kitpipe.errors import SequencingError
@@ -41,7 +41,9 @@ def kit_structure(
                 "and height",
                 name=slot.name,
             )
-        boxes.append(Box(slot.name, pose.point, pose.x_axis, pose.z_axis, length, width, height))
+        boxes.append(
+            OrientedBox(slot.name, pose.point, pose.x_axis, pose.z_axis, length, width, height)
+        )
         storage = None
         if kit_tray:
             stock = supply.get(slot.sku, [])

@@ -15,7 +15,7 @@ from __future__ import annotations
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 
-Vec3 = tuple[float, float, float]
+from kitpipe.ontology.pose import Vec3
 
 LENGTH_UNITS = ("meter", "millimeter", "inch")
 ANGLE_UNITS = ("degree", "radian")

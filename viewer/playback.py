@@ -23,10 +23,11 @@ from kitpipe.crcl import load_program, render_command
 from kitpipe.crcl.model import Command, MoveStraightTo, MoveThroughTo, MoveTo
 from kitpipe.errors import EvaluationError
 from kitpipe.ontology import Workstation, load_workstation
+from kitpipe.ontology.pose import Vec3
 from kitpipe.viewer.evaluate import Evaluation, Factors, GoalCheck, Metrics, evaluate
 from kitpipe.viewer.scoring import DEFAULT_SCORING, Scoring, load_scoring
 from kitpipe.viewer.simulation import ROBOT_MAX_ACCEL, ROBOT_MAX_SPEED, PhaseOneMetrics, Simulator
-from kitpipe.viewer.world import MM_PER_UNIT, Box, Vec3, World
+from kitpipe.viewer.world import MM_PER_UNIT, BoxShape, World
 
 #: object kinds that are made of other objects and have no geometry of their own
 COMPOSITE = frozenset(
@@ -130,7 +131,7 @@ class Body:
     point: Vec3
     x_axis: Vec3
     z_axis: Vec3
-    box: Box | None  # its boxy shape (mm), None if it has none or is composite
+    box: BoxShape | None  # its boxy shape (mm), None if it has none or is composite
     length: float = 0.0  # end effectors: distance from the quill to the controlled point
 
 
@@ -233,7 +234,7 @@ class Playback:
             for n, (check, r) in enumerate(zip(self.evaluation.checks, phase_two, strict=True), 1)
         )
         factor = MM_PER_UNIT.get(inputs.init.length_unit, 1000.0)
-        self._shapes: dict[str, Box] = {}
+        self._shapes: dict[str, BoxShape] = {}
         for obj in inputs.init.objects:
             shape = inputs.init.shape_of(obj.name)
             if (
@@ -243,7 +244,7 @@ class Playback:
                 and shape.width is not None
                 and shape.height is not None
             ):
-                self._shapes[obj.name] = Box(
+                self._shapes[obj.name] = BoxShape(
                     shape.length * factor,
                     shape.width * factor,
                     shape.height * factor,
@@ -342,7 +343,7 @@ class Playback:
         return self._step
 
     # ---------------------------------------------------------------- snapshots
-    def _box(self, name: str, kind: str, sku: str | None, world: World) -> Box | None:
+    def _box(self, name: str, kind: str, sku: str | None, world: World) -> BoxShape | None:
         if kind in COMPOSITE:
             return None
         if sku is not None:

@@ -31,6 +31,7 @@ from PIL import ImageDraw, ImageFont
 from kitpipe import files
 from kitpipe.errors import ViewerError
 from kitpipe.ontology import Workstation
+from kitpipe.ontology.pose import Vec3
 from kitpipe.viewer.playback import Step
 from kitpipe.viewer.scene import (
     FLOOR_COLOR,
@@ -47,7 +48,6 @@ from kitpipe.viewer.scene import (
     label_targets,
     stage_of,
 )
-from kitpipe.viewer.world import Vec3
 
 Image = NDArray[np.uint8]
 

@@ -25,8 +25,9 @@ from dataclasses import dataclass
 
 from kitpipe.ontology import Workstation
 from kitpipe.ontology.goal import kits_in
+from kitpipe.ontology.pose import Vec3
 from kitpipe.viewer.playback import COMPOSITE, Body, Step
-from kitpipe.viewer.world import Box, Vec3
+from kitpipe.viewer.world import BoxShape
 
 Rgb = tuple[int, int, int]
 Matrix = tuple[Vec3, Vec3, Vec3]  # rows
@@ -217,7 +218,7 @@ def slerp(a: Matrix, b: Matrix, s: float) -> Matrix:
     return matrix_of((q[0] / n, q[1] / n, q[2] / n, q[3] / n))
 
 
-def box_pieces(box: Box) -> tuple[Piece, ...]:
+def box_pieces(box: BoxShape) -> tuple[Piece, ...]:
     """The boxes of a boxy shape (mm in, m out): solid with a top, else floor and four walls."""
     length, width, height = box.length / 1000, box.width / 1000, box.height / 1000
     if box.has_top:

@@ -41,6 +41,7 @@ from typing import Any, cast
 from kitpipe import files
 from kitpipe.crcl import render_command
 from kitpipe.errors import ViewerError
+from kitpipe.ontology.pose import Vec3
 from kitpipe.viewer.playback import (
     METRIC_LABELS,
     PHASE_ONE_KEYS,
@@ -65,7 +66,6 @@ from kitpipe.viewer.scene import (
     stage_of,
     transpose,
 )
-from kitpipe.viewer.world import Vec3
 
 FRAME_S = 1 / 30
 #: the shape (width / height) of the 3D view the server's own first camera is framed for; each

@@ -16,8 +16,7 @@ from typing import Generic, NamedTuple, TypeVar
 
 from kitpipe.errors import EvaluationError
 from kitpipe.ontology import Workstation
-
-Vec3 = tuple[float, float, float]
+from kitpipe.ontology.pose import Vec3
 
 #: tolerance on unit-vector components (the viewer's TINYVAL)
 TINYVAL = 1e-4
@@ -139,7 +138,7 @@ def is_up(v: Vec3) -> bool:
 
 
 @dataclass(frozen=True, slots=True)
-class Box:
+class BoxShape:
     """A boxy shape in millimeters (origin in the middle of the bottom)."""
 
     length: float
@@ -166,31 +165,31 @@ class Thing:
     vacuum: bool = False
     single_cup: bool = False
     holds: str | None = None  # end effector holders: the end effector in them
-    shape: Box | None = None  # own internal shape (work tables)
+    shape: BoxShape | None = None  # own internal shape (work tables)
 
 
 @dataclass(frozen=True, slots=True)
 class SkuInfo:
     """What the simulation needs of a stock keeping unit."""
 
-    shape: Box | None
+    shape: BoxShape | None
     end_effectors: tuple[str, ...]
 
 
-def _box(shape: object, factor: float) -> Box | None:
+def _box(shape: object, factor: float) -> BoxShape | None:
     if shape is None or getattr(shape, "cls", None) != "BoxyShape":
         return None
     length, width, height = (getattr(shape, a) for a in ("length", "width", "height"))
     if length is None or width is None or height is None:
         return None
-    return Box(length * factor, width * factor, height * factor, bool(shape.has_top))  # type: ignore[attr-defined]
+    return BoxShape(length * factor, width * factor, height * factor, bool(shape.has_top))  # type: ignore[attr-defined]
 
 
 #: a grip candidate: the object, and the height of its top above its origin (a part) or what
 #: it is the tray of (a tray: "PartsTrayWithParts" or "Kit"; None for a part)
 GripCandidate = tuple[Thing, float, str | None]
 #: a surface candidate: the object, its shape, the height of its upward surface, its reach
-SurfaceCandidate = tuple[Thing, Box, float, float]
+SurfaceCandidate = tuple[Thing, BoxShape, float, float]
 C = TypeVar("C", GripCandidate, SurfaceCandidate)
 
 
@@ -531,7 +530,7 @@ class World:
         thing.ref = new_ref
         thing.relative_location = False
 
-    def sku_box(self, thing: Thing) -> Box | None:
+    def sku_box(self, thing: Thing) -> BoxShape | None:
         """The boxy shape of the object's SKU."""
         if thing.sku is None:
             return None

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 from assembly_checks import NIST_INIT, respects, stacked
 
-from kitpipe.assembly.geometry import Box, resting_pairs
+from kitpipe.assembly.geometry import OrientedBox, resting_pairs
 from kitpipe.assembly.kits import kit_placement_order, kit_structure
 from kitpipe.assembly.solve import sequence
 from kitpipe.ontology import load_workstation
@@ -55,14 +55,20 @@ def test_part_beside_the_top_does_not_rest(tmp_path: Path) -> None:
     ("upper", "rests"),
     [
         # a beam across two posts (by hand: posts 0.1 wide, tops at 1.0)
-        (Box("beam", (0.5, 0.0, 1.0), (1, 0, 0), (0, 0, 1), 1.2, 0.1, 0.1), True),
-        (Box("beam", (0.5, 0.0, 1.05), (1, 0, 0), (0, 0, 1), 1.2, 0.1, 0.1), False),  # floating
-        (Box("beam", (0.5, 0.3, 1.0), (1, 0, 0), (0, 0, 1), 1.2, 0.1, 0.1), False),  # beside
+        (OrientedBox("beam", (0.5, 0.0, 1.0), (1, 0, 0), (0, 0, 1), 1.2, 0.1, 0.1), True),
+        (
+            OrientedBox("beam", (0.5, 0.0, 1.05), (1, 0, 0), (0, 0, 1), 1.2, 0.1, 0.1),
+            False,
+        ),  # floating
+        (
+            OrientedBox("beam", (0.5, 0.3, 1.0), (1, 0, 0), (0, 0, 1), 1.2, 0.1, 0.1),
+            False,
+        ),  # beside
     ],
 )
-def test_boxes(upper: Box, rests: bool) -> None:
+def test_boxes(upper: OrientedBox, rests: bool) -> None:
     posts = [
-        Box(n, (x, 0.0, 0.0), (1, 0, 0), (0, 0, 1), 0.1, 0.1, 1.0)
+        OrientedBox(n, (x, 0.0, 0.0), (1, 0, 0), (0, 0, 1), 0.1, 0.1, 1.0)
         for n, x in (("p", 0.0), ("q", 1.0))
     ]
     pairs = set(resting_pairs([*posts, upper]))

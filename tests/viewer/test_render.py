@@ -36,7 +36,7 @@ from kitpipe.viewer.scene import (
     rotation_of,
     stage_of,
 )
-from kitpipe.viewer.world import Box
+from kitpipe.viewer.world import BoxShape
 from tests.conftest import NIST_EXAMPLES
 
 COMMANDS = NIST_EXAMPLES / "commands1"
@@ -56,13 +56,15 @@ def _cube(name: str, center: tuple[float, float, float], size: float, rgb) -> Sc
 
 # ------------------------------------------------------------------ scene geometry
 def test_open_tray_is_a_floor_and_four_walls_inside_its_footprint() -> None:
-    pieces = box_pieces(Box(600.0, 300.0, 200.0, False))  # NIST's parts tray, mm
+    pieces = box_pieces(BoxShape(600.0, 300.0, 200.0, False))  # NIST's parts tray, mm
     assert len(pieces) == 5
     for p in pieces:
         assert abs(p.center[0]) + p.size[0] / 2 <= 0.3 + 1e-9
         assert abs(p.center[1]) + p.size[1] / 2 <= 0.15 + 1e-9
         assert p.center[2] + p.size[2] / 2 <= 0.2 + 1e-9
-    closed = box_pieces(Box(100.0, 80.0, 150.0, True))  # part a: one solid box, origin at bottom
+    closed = box_pieces(
+        BoxShape(100.0, 80.0, 150.0, True)
+    )  # part a: one solid box, origin at bottom
     assert closed == (Piece((0.0, 0.0, 0.075), (0.1, 0.08, 0.15)),)
 
 
