@@ -206,6 +206,8 @@ def vanish(world: Any, name: str) -> None:
 def fall(sim: Any, name: str) -> str:
     """Let the object the gripper holds fall onto the first upward surface below it (or the
     floor); returns what it lands on."""
+    from kitpipe.viewer.grasp import release
+
     world = sim.world
     sim.fresh()
     thing = world.things[name]
@@ -230,7 +232,7 @@ def fall(sim: Any, name: str) -> str:
         return world.name
     # just above the surface, then released onto it as the simulation releases
     thing.world = frame((x, y, below[1] + 0.01), thing.world[1], (0.0, 0.0, 1.0))
-    sim._release(name)
+    release(world, sim.goal, name, sim.tolerance, sim.compat)
     tray = world.things[thing.ref]
     if thing.kind == "Part" and tray.name in sim.dissolved:
         _reform_supply(sim, tray, thing)
@@ -303,6 +305,7 @@ def execute_with(sim: Any, commands: Sequence[Any], fault: Fault | None, step: A
         MoveTo,
         OpenGripper,
     )
+    from kitpipe.viewer.grasp import dissolve_supply, emptied_supply
 
     MOVES = (MoveThroughTo, MoveTo)
 
@@ -317,9 +320,9 @@ def execute_with(sim: Any, commands: Sequence[Any], fault: Fault | None, step: A
     if kind == "missing-part" and target in world.things:
         holder = world.things.get(world.things[target].ref)
         vanish(world, target)
-        emptied = sim._emptied_supply(holder) if holder is not None else None
+        emptied = emptied_supply(world, holder, sim.compat) if holder is not None else None
         if emptied is not None:  # as when its last part is taken: only its parts tray remains
-            sim._dissolve_supply(emptied)
+            dissolve_supply(world, emptied, sim.dissolved)
     for cmd in commands:
         if kind == "grasp-miss" and isinstance(cmd, CloseGripper) and target in world.things:
             back = _shifted(world, target, GRASP_MISS_MM)

@@ -21,8 +21,9 @@ from dataclasses import asdict, dataclass
 from kitpipe.crcl.model import Command
 from kitpipe.errors import EvaluationError
 from kitpipe.ontology import Workstation
+from kitpipe.viewer.motion import ROBOT_MAX_SPEED
 from kitpipe.viewer.scoring import DEFAULT_SCORING, Scoring
-from kitpipe.viewer.simulation import ROBOT_MAX_SPEED, PhaseOneMetrics, Simulator
+from kitpipe.viewer.simulation import PhaseOneMetrics, Simulator
 from kitpipe.viewer.world import BASIC, MOVABLE, TINYVAL, Thing, World, distance
 
 TraceSink = Callable[[dict[str, object]], None]

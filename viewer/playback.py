@@ -25,8 +25,9 @@ from kitpipe.errors import EvaluationError
 from kitpipe.ontology import Workstation, load_workstation
 from kitpipe.ontology.pose import Vec3
 from kitpipe.viewer.evaluate import Evaluation, Factors, GoalCheck, Metrics, evaluate
+from kitpipe.viewer.motion import ROBOT_MAX_ACCEL, ROBOT_MAX_SPEED
 from kitpipe.viewer.scoring import DEFAULT_SCORING, Scoring, load_scoring
-from kitpipe.viewer.simulation import ROBOT_MAX_ACCEL, ROBOT_MAX_SPEED, PhaseOneMetrics, Simulator
+from kitpipe.viewer.simulation import PhaseOneMetrics, Simulator
 from kitpipe.viewer.world import MM_PER_UNIT, BoxShape, World
 
 #: object kinds that are made of other objects and have no geometry of their own
