@@ -129,7 +129,9 @@ def _raise_at(cmd: Command, exc: RecursionError | EvaluationError) -> NoReturn:
 
 
 class Simulator:
-    """The simulated robot and workstation, and the first-phase metric counters."""
+    """The dispatcher of CRCL commands over a simulated workstation: the robot's state and
+    settings, and the first-phase metric counters (what the commands do to the workstation is
+    in viewer/motion.py, viewer/grasp.py and viewer/tool_changer.py)."""
 
     def __init__(
         self,
@@ -705,7 +707,7 @@ class Simulator:
             self.useless += 1
             return
         self.gripper_open = False
-        if not (effector.single_cup or not self.compat):
+        if self.compat and not effector.single_cup:
             return  # the 2013 program grips with one cup only
         if grip(
             w,

@@ -1,8 +1,8 @@
 """World.surfaces_near: the surface candidates a released object may rest on, found quickly.
 
 The list it gives must hold every candidate whose reach includes the point in X and in Y (the
-first test _find_surface makes), in name order, whatever has moved since the list was made.
-The expected candidates are found here by testing every candidate, as _find_surface did.
+first test grasp.find_surface makes), in name order, whatever has moved since the list was
+made. The expected candidates are found here by testing every candidate.
 """
 
 from __future__ import annotations
