@@ -29,7 +29,7 @@ from kitpipe.ontology.workstation import Shape
 
 
 @dataclass(frozen=True, slots=True)
-class Box:
+class BoundingBox:
     """An axis-aligned bounding box in the workstation frame."""
 
     low: Vec3
@@ -40,7 +40,7 @@ class Box:
         return self.high[2]
 
 
-def bounding_box(pose: Pose, shape: Shape) -> Box:
+def bounding_box(pose: Pose, shape: Shape) -> BoundingBox:
     """The axis-aligned box around a boxy shape placed at ``pose``."""
     length, width, height = shape.length or 0.0, shape.width or 0.0, shape.height or 0.0
     corners = [
@@ -51,17 +51,17 @@ def bounding_box(pose: Pose, shape: Shape) -> Box:
     ]
     low = (min(c[0] for c in corners), min(c[1] for c in corners), min(c[2] for c in corners))
     high = (max(c[0] for c in corners), max(c[1] for c in corners), max(c[2] for c in corners))
-    return Box(low, high)
+    return BoundingBox(low, high)
 
 
-def merge(boxes: Iterable[Box]) -> Box | None:
+def merge(boxes: Iterable[BoundingBox]) -> BoundingBox | None:
     """The box around several boxes (None for none)."""
     items = list(boxes)
     if not items:
         return None
     low = tuple(min(b.low[i] for b in items) for i in range(3))
     high = tuple(max(b.high[i] for b in items) for i in range(3))
-    return Box((low[0], low[1], low[2]), (high[0], high[1], high[2]))
+    return BoundingBox((low[0], low[1], low[2]), (high[0], high[1], high[2]))
 
 
 class Obstacles(Protocol):
@@ -71,11 +71,11 @@ class Obstacles(Protocol):
     height in question needs to pass over them.
     """
 
-    def near(self, point: Vec3, radius: float, min_top: float) -> Sequence[Box]:
+    def near(self, point: Vec3, radius: float, min_top: float) -> Sequence[BoundingBox]:
         """At least every box above ``min_top`` whose footprint is within ``radius`` (XY)."""
         ...
 
-    def along(self, a: Vec3, b: Vec3, radius: float, min_top: float) -> Sequence[Box]:
+    def along(self, a: Vec3, b: Vec3, radius: float, min_top: float) -> Sequence[BoundingBox]:
         """At least every box above ``min_top`` whose footprint, grown by ``radius``, meets
         the XY segment a-b."""
         ...
@@ -84,13 +84,13 @@ class Obstacles(Protocol):
 class _EveryBox:
     """Obstacles given as a list sorted highest first: every query answers all of them."""
 
-    def __init__(self, boxes: Sequence[Box]) -> None:
+    def __init__(self, boxes: Sequence[BoundingBox]) -> None:
         self.boxes = boxes
 
-    def near(self, point: Vec3, radius: float, min_top: float) -> Sequence[Box]:
+    def near(self, point: Vec3, radius: float, min_top: float) -> Sequence[BoundingBox]:
         return self.boxes
 
-    def along(self, a: Vec3, b: Vec3, radius: float, min_top: float) -> Sequence[Box]:
+    def along(self, a: Vec3, b: Vec3, radius: float, min_top: float) -> Sequence[BoundingBox]:
         return self.boxes
 
 
@@ -100,24 +100,24 @@ class _Cell:
     __slots__ = ("boxes", "ranked", "top")
 
     def __init__(self) -> None:
-        self.boxes: dict[str, Box] = {}
+        self.boxes: dict[str, BoundingBox] = {}
         self.top = -math.inf  # the highest top among the boxes
         # (-top, name, box) sorted, highest first; None: to be sorted again when asked
-        self.ranked: list[tuple[float, str, Box]] | None = []
+        self.ranked: list[tuple[float, str, BoundingBox]] | None = []
 
-    def add(self, name: str, box: Box) -> None:
+    def add(self, name: str, box: BoundingBox) -> None:
         self.boxes[name] = box
         self.ranked = None
         if box.high[2] > self.top:
             self.top = box.high[2]
 
-    def discard(self, name: str, box: Box) -> None:
+    def discard(self, name: str, box: BoundingBox) -> None:
         del self.boxes[name]
         self.ranked = None
         if box.high[2] >= self.top:
             self.top = max((b.high[2] for b in self.boxes.values()), default=-math.inf)
 
-    def ranking(self) -> list[tuple[float, str, Box]]:
+    def ranking(self) -> list[tuple[float, str, BoundingBox]]:
         if self.ranked is None:
             self.ranked = sorted((-b.high[2], n, b) for n, b in self.boxes.items())
         return self.ranked
@@ -147,8 +147,10 @@ class ObstacleIndex:
         self.cell = cell
         self._grids: list[dict[tuple[int, int], _Cell]] = [{} for _ in range(self.LEVELS)]
         self._sizes = [cell * (1 << level) for level in range(self.LEVELS)]
-        self._where: dict[str, tuple[Box, tuple[int, int, int, int]]] = {}
-        self._loose: dict[str, Box] = {}  # boxes with a coordinate not finite: in every answer
+        self._where: dict[str, tuple[BoundingBox, tuple[int, int, int, int]]] = {}
+        self._loose: dict[
+            str, BoundingBox
+        ] = {}  # boxes with a coordinate not finite: in every answer
 
     def __len__(self) -> int:
         return len(self._where) + len(self._loose)
@@ -156,14 +158,14 @@ class ObstacleIndex:
     def __contains__(self, name: object) -> bool:
         return name in self._where or name in self._loose
 
-    def box(self, name: str) -> Box | None:
+    def box(self, name: str) -> BoundingBox | None:
         found = self._where.get(name)
         return self._loose.get(name) if found is None else found[0]
 
     def _span(self, low: float, high: float) -> tuple[int, int]:
         return math.floor(low / self.cell), math.floor(high / self.cell)
 
-    def put(self, name: str, box: Box) -> None:
+    def put(self, name: str, box: BoundingBox) -> None:
         self.remove(name)
         if not all(math.isfinite(c) for c in (*box.low, *box.high)):
             self._loose[name] = box
@@ -199,7 +201,7 @@ class ObstacleIndex:
         radius: float,
         min_top: float = -math.inf,
         exclude: Collection[str] = (),
-    ) -> list[Box]:
+    ) -> list[BoundingBox]:
         return self.along(point, point, radius, min_top, exclude)
 
     def along(
@@ -209,7 +211,7 @@ class ObstacleIndex:
         radius: float,
         min_top: float = -math.inf,
         exclude: Collection[str] = (),
-    ) -> list[Box]:
+    ) -> list[BoundingBox]:
         # highest first (names, which are unique, order boxes of one height)
         return [ranked[2] for ranked in sorted(self._found(a, b, radius, min_top, exclude))]
 
@@ -219,7 +221,7 @@ class ObstacleIndex:
 
     def _found(
         self, a: Vec3, b: Vec3, radius: float, min_top: float, exclude: Collection[str]
-    ) -> Iterable[tuple[float, str, Box]]:
+    ) -> Iterable[tuple[float, str, BoundingBox]]:
         """(-top, name, box) of at least every box above ``min_top`` whose footprint, grown
         by ``radius``, meets the XY segment a-b."""
         c = self.cell
@@ -239,7 +241,7 @@ class ObstacleIndex:
             for j in range(j0 >> top, (j1 >> top) + 1)
         ]
         grids, sizes = self._grids, self._sizes
-        found: dict[str, tuple[float, str, Box]] = {}  # name -> (-top, name, box)
+        found: dict[str, tuple[float, str, BoundingBox]] = {}  # name -> (-top, name, box)
         pop, push = stack.pop, stack.append
         while stack:
             level, i, j = pop()
@@ -305,20 +307,20 @@ class Excluding:
         self.index = index
         self.exclude = exclude
 
-    def near(self, point: Vec3, radius: float, min_top: float) -> list[Box]:
+    def near(self, point: Vec3, radius: float, min_top: float) -> list[BoundingBox]:
         return self.index.near(point, radius, min_top, self.exclude)
 
-    def along(self, a: Vec3, b: Vec3, radius: float, min_top: float) -> list[Box]:
+    def along(self, a: Vec3, b: Vec3, radius: float, min_top: float) -> list[BoundingBox]:
         return self.index.along(a, b, radius, min_top, self.exclude)
 
 
-def _point_rect_distance(p: tuple[float, float], box: Box) -> float:
+def _point_rect_distance(p: tuple[float, float], box: BoundingBox) -> float:
     dx = max(box.low[0] - p[0], 0.0, p[0] - box.high[0])
     dy = max(box.low[1] - p[1], 0.0, p[1] - box.high[1])
     return math.hypot(dx, dy)
 
 
-def _clip(a: Vec3, b: Vec3, box: Box, radius: float) -> tuple[float, float] | None:
+def _clip(a: Vec3, b: Vec3, box: BoundingBox, radius: float) -> tuple[float, float] | None:
     """The part [t0, t1] of the XY segment a-b within ``radius`` (square) of the footprint."""
     t0, t1 = 0.0, 1.0
     for axis in (0, 1):
@@ -339,7 +341,7 @@ def _clip(a: Vec3, b: Vec3, box: Box, radius: float) -> tuple[float, float] | No
 
 def local_height(
     point: Vec3,
-    obstacles: Sequence[Box],
+    obstacles: Sequence[BoundingBox],
     *,
     radius: float,
     hang: float,
@@ -380,7 +382,7 @@ def _upper_hull(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
 def safe_path(
     start: Vec3,
     end: Vec3,
-    obstacles: Sequence[Box] | Obstacles,
+    obstacles: Sequence[BoundingBox] | Obstacles,
     *,
     radius: float,
     hang: float,

@@ -42,7 +42,7 @@ from kitpipe.crcl.model import (
 from kitpipe.crcl.model import Pose as CrclPose
 from kitpipe.errors import InterpretationError, KitpipeError
 from kitpipe.interpreter.geometry import (
-    Box,
+    BoundingBox,
     Excluding,
     ObstacleIndex,
     bounding_box,
@@ -140,7 +140,7 @@ class _Interpreter:
             if shape is not None and shape.cls == "BoxyShape" and shape.height is not None:
                 self.shapes[obj.name] = shape
         self.volume = self._work_volume()
-        self._boxes: dict[str, Box] | None = None
+        self._boxes: dict[str, BoundingBox] | None = None
         self._poses: dict[str, Pose] = {}  # the world poses the boxes were made from
         self._index = ObstacleIndex(self._cell_size())
         # goal knowledge: each goal kit's design, tray, slot of each part and place in its box

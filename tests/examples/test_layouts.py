@@ -13,7 +13,7 @@ import itertools
 import pytest
 
 from kitpipe.examples import example_path
-from kitpipe.interpreter.geometry import Box, bounding_box
+from kitpipe.interpreter.geometry import BoundingBox, bounding_box
 from kitpipe.ontology import load_workstation
 from kitpipe.ontology.node import Node
 from kitpipe.ontology.workstation import Workstation
@@ -26,10 +26,10 @@ def ws(request: pytest.FixtureRequest) -> Workstation:
     return load_workstation(example_path(request.param))
 
 
-def footprints(ws: Workstation) -> dict[str, Box]:
+def footprints(ws: Workstation) -> dict[str, BoundingBox]:
     """The boxes of what stands on the floor (tables, boxes, parts trays, the changing station),
     each around the object and everything in it."""
-    out: dict[str, Box] = {}
+    out: dict[str, BoundingBox] = {}
     for obj in ws.objects:
         if obj.ref_object == ws.name:
             names = [obj.name, *ws.contents(obj.name)]
@@ -42,11 +42,11 @@ def footprints(ws: Workstation) -> dict[str, Box]:
             if boxes:
                 low = tuple(min(b.low[i] for b in boxes) for i in range(3))
                 high = tuple(max(b.high[i] for b in boxes) for i in range(3))
-                out[obj.name] = Box((low[0], low[1], low[2]), (high[0], high[1], high[2]))
+                out[obj.name] = BoundingBox((low[0], low[1], low[2]), (high[0], high[1], high[2]))
     return out
 
 
-def overlap(a: Box, b: Box) -> bool:
+def overlap(a: BoundingBox, b: BoundingBox) -> bool:
     return all(a.low[i] < b.high[i] - 1e-9 and b.low[i] < a.high[i] - 1e-9 for i in range(2))
 
 

@@ -8,7 +8,7 @@ import random
 import pytest
 
 from kitpipe.interpreter.geometry import (
-    Box,
+    BoundingBox,
     Excluding,
     ObstacleIndex,
     _clip,
@@ -32,7 +32,7 @@ def test_the_path_over_a_block_is_the_taut_line_over_its_corners() -> None:
     # a 1 m block 1 m high between x 0.5 and 1.5; nothing carried, clearance 0.1: the robot
     # climbs straight to the block's near edge at 1.1, crosses, and comes down to 0.1 above
     # the target, then onto it
-    block = Box((0.5, -0.5, 0.0), (1.5, 0.5, 1.0))
+    block = BoundingBox((0.5, -0.5, 0.0), (1.5, 0.5, 1.0))
     path = safe_path((0.0, 0.0, 0.0), (2.0, 0.0, 0.0), [block], radius=0.0, hang=0.0, clearance=0.1)
     assert points_close(path, [(0.5, 0.0, 1.1), (1.5, 0.0, 1.1), (2.0, 0.0, 0.1), (2.0, 0.0, 0.0)])
 
@@ -41,7 +41,7 @@ def test_leaving_a_box_goes_straight_up_until_the_load_clears_its_walls() -> Non
     # a part hanging 0.15 below the gripper, in a box 0.8 high around the start: up to
     # 0.8 + 0.05 + 0.15 = 1.0, level until the load's reach (0.1) is past the wall at 0.5,
     # then straight to 0.05 above the release point and down
-    box = Box((-0.5, -0.5, 0.0), (0.5, 0.5, 0.8))
+    box = BoundingBox((-0.5, -0.5, 0.0), (0.5, 0.5, 0.8))
     path = safe_path(
         (0.0, 0.0, 0.0), (3.0, 0.0, 0.15), [box], radius=0.1, hang=0.15, clearance=0.05
     )
@@ -75,18 +75,18 @@ def test_bounding_box_of_a_turned_tray() -> None:
 
 
 # ---- the obstacle index: the same answers as a scan of every box ------------------------------
-def _random_boxes(rng: random.Random, count: int) -> dict[str, Box]:
+def _random_boxes(rng: random.Random, count: int) -> dict[str, BoundingBox]:
     boxes = {}
     for k in range(count):
         x, y = rng.uniform(-20.0, 20.0), rng.uniform(-20.0, 20.0)
         length, width = rng.choice((0.1, 0.5, 1.0, 3.0)), rng.choice((0.1, 0.4, 1.0, 6.0))
         bottom = rng.choice((0.0, 0.0, 0.2, 0.5))
         top = bottom + rng.choice((0.05, 0.15, 0.15, 0.8, 2.0))
-        boxes[f"b{k}"] = Box((x, y, bottom), (x + length, y + width, top))
+        boxes[f"b{k}"] = BoundingBox((x, y, bottom), (x + length, y + width, top))
     return boxes
 
 
-def _scan(boxes: dict[str, Box], exclude: set[str]) -> list[Box]:
+def _scan(boxes: dict[str, BoundingBox], exclude: set[str]) -> list[BoundingBox]:
     return sorted((b for n, b in boxes.items() if n not in exclude), key=lambda b: -b.top)
 
 
@@ -109,7 +109,7 @@ def test_paths_over_the_index_are_those_over_every_box(cell: float) -> None:
                 del boxes[name]
             else:
                 x, y = rng.uniform(-20.0, 20.0), rng.uniform(-20.0, 20.0)
-                boxes[name] = Box((x, y, 0.1), (x + 0.5, y + 0.3, 0.25))
+                boxes[name] = BoundingBox((x, y, 0.1), (x + 0.5, y + 0.3, 0.25))
                 index.put(name, boxes[name])
         start, end = _point(rng), _point(rng)
         if round_ % 7 == 0:  # straight down and straight up
@@ -159,8 +159,8 @@ def test_a_grid_needs_a_positive_cell() -> None:
 
 def test_a_box_with_a_coordinate_not_finite_is_in_every_answer() -> None:
     index = ObstacleIndex(1.0)
-    odd = Box((math.nan, 0.0, 0.0), (1.0, 1.0, 0.5))
-    plain = Box((0.0, 0.0, 0.0), (1.0, 1.0, 0.5))
+    odd = BoundingBox((math.nan, 0.0, 0.0), (1.0, 1.0, 0.5))
+    plain = BoundingBox((0.0, 0.0, 0.0), (1.0, 1.0, 0.5))
     index.put("odd", odd)
     index.put("plain", plain)
     assert len(index) == 2 and "odd" in index and index.box("odd") is odd
