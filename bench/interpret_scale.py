@@ -61,13 +61,11 @@ FROM_OLD = ("interpreter", "db")
 
 
 def _plan(ws: Any, goal: Any) -> tuple[Any, ...]:
-    from kitpipe.pddl import PlanStep
-    from kitpipe.pipeline.solve import kitting_problem, solve_pddl, steps_in_ontology_names
+    from kitpipe.pipeline.solve import kitting_problem, ontology_plan, solve_pddl
 
     problem = kitting_problem(ws, goal, variant="classical")
     result = solve_pddl(problem.pddl, planner="kitting", timeout_s=600)
-    named = steps_in_ontology_names(problem.task, result)
-    return tuple(PlanStep(s[0], tuple(s[1:])) for s in named)
+    return ontology_plan(problem.task, result)
 
 
 def _digest(program: Any) -> str:

@@ -47,12 +47,11 @@ def trial(ws: Any, order: dict[str, int]) -> dict[str, Any]:
     from kitpipe.crcl import parse_text_crcl, render_text_crcl
     from kitpipe.interpreter import MemoryStore, interpret_plan
     from kitpipe.ontology.goal import order_goal
-    from kitpipe.pddl import PlanStep
     from kitpipe.pipeline.solve import (
         check_planner,
         kitting_problem_for,
+        ontology_plan,
         solve_pddl,
-        steps_in_ontology_names,
     )
     from kitpipe.viewer.evaluate import evaluate
 
@@ -63,7 +62,7 @@ def trial(ws: Any, order: dict[str, int]) -> dict[str, Any]:
     result = solve_pddl(problem.pddl, planner=spec.name, timeout_s=120)
     if not result.status.has_plan:
         return {"solved": False, "compat_solved": False, "score": 0.0, "time_s": 0.0}
-    steps = [PlanStep(s[0], tuple(s[1:])) for s in steps_in_ontology_names(problem.task, result)]
+    steps = list(ontology_plan(problem.task, result))
     text = render_text_crcl(
         interpret_plan(steps, MemoryStore(ws), workstation=ws, goal=goal).program
     )

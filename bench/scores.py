@@ -64,12 +64,11 @@ def score_case(
     from kitpipe.interpreter import MemoryStore, interpret
     from kitpipe.ontology import load_workstation
     from kitpipe.ontology.goal import order_goal
-    from kitpipe.pddl import PlanStep
     from kitpipe.pipeline.solve import (
         check_planner,
         kitting_problem_for,
+        ontology_plan,
         solve_pddl,
-        steps_in_ontology_names,
     )
     from kitpipe.viewer.evaluate import evaluate
 
@@ -80,7 +79,7 @@ def score_case(
     result = solve_pddl(problem.pddl, planner=spec.name, timeout_s=120)
     if not result.status.has_plan:
         return {"example": example, "order": order, "status": result.describe()}
-    steps = [PlanStep(s[0], tuple(s[1:])) for s in steps_in_ontology_names(problem.task, result)]
+    steps = list(ontology_plan(problem.task, result))
     out: dict[str, Any] = {"example": example, "order": order, "plan_steps": len(steps)}
     for label, settings in settings_pair().items():
         program = interpret(steps, MemoryStore(ws), workstation=ws, goal=goal, settings=settings)

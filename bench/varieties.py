@@ -57,12 +57,11 @@ def trial(ws: Any, order: dict[str, int], method: int, seed: int) -> tuple[str, 
     from kitpipe.examples.vary import Variation, vary_workstation
     from kitpipe.interpreter import MemoryStore, interpret_plan
     from kitpipe.ontology.goal import order_goal
-    from kitpipe.pddl import PlanStep
     from kitpipe.pipeline.solve import (
         check_planner,
         kitting_problem_for,
+        ontology_plan,
         solve_pddl,
-        steps_in_ontology_names,
     )
     from kitpipe.viewer.evaluate import evaluate
 
@@ -82,7 +81,7 @@ def trial(ws: Any, order: dict[str, int], method: int, seed: int) -> tuple[str, 
     result = solve_pddl(problem.pddl, planner=spec.name, timeout_s=120)
     if not result.status.has_plan:
         return "failed", 0.0, result.describe()
-    steps = [PlanStep(s[0], tuple(s[1:])) for s in steps_in_ontology_names(problem.task, result)]
+    steps = list(ontology_plan(problem.task, result))
     try:
         program = interpret_plan(steps, MemoryStore(made), workstation=made, goal=goal).program
     except Exception as exc:  # (an interpretation error is a failed trial, reported)

@@ -3,7 +3,8 @@
 task = build_task(ws, goal, variant="classical" | "numeric" | "counted")
 write_pddl(task, out_dir)            # domain.pddl, problem.pddl
 task = read_pddl(domain_path, problem_path)
-steps = plan_to_steps(task, up_plan)  # PlanStep(action, args, params) in ontology names
+plan = plan_to_steps(task, up_plan)  # a Plan of PlanStep(action, args, params), ontology names
+plan = soap_plan(steps)               # steps named by soap.owl's signatures (the interpreter's)
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ if __name__ != "kitpipe.pddl":  # the folder imported as ``pddl`` from the repos
 else:
     from kitpipe.pddl.names import NameMap
     from kitpipe.pddl.reader import load_pddl, parse_pddl
-    from kitpipe.pddl.steps import PlanStep
+    from kitpipe.pddl.steps import Plan, PlanStep, soap_plan, soap_step
     from kitpipe.pddl.task import (
         PlanningTask,
         build_task,
@@ -29,6 +30,7 @@ else:
 
     __all__ = [
         "NameMap",
+        "Plan",
         "PlanStep",
         "PlanningTask",
         "build_task",
@@ -37,6 +39,8 @@ else:
         "plan_to_steps",
         "read_pddl",
         "render_pddl",
+        "soap_plan",
+        "soap_step",
         "steps_to_plan",
         "validate_plan",
         "write_pddl",

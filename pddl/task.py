@@ -20,7 +20,7 @@ from kitpipe.ontology.soap import VARIANTS, Domain, PredicateLiteral, load_soap
 from kitpipe.ontology.workstation import Workstation
 from kitpipe.pddl.names import NameMap, pddl_symbol
 from kitpipe.pddl.problem import CountedParts, ProblemFacts, diagnose, problem_facts
-from kitpipe.pddl.steps import PlanStep
+from kitpipe.pddl.steps import Plan, PlanStep
 
 FOREIGN = "pddl"
 
@@ -191,17 +191,16 @@ def read_pddl(domain_path: str | Path, problem_path: str | Path | None = None) -
     return load_pddl(domain_path, problem_path)
 
 
-def plan_to_steps(task: PlanningTask, plan: Any) -> tuple[PlanStep, ...]:
-    """The steps of a unified-planning plan, in ontology names."""
+def plan_to_steps(task: PlanningTask, plan: Any) -> Plan:
+    """The plan of a unified-planning plan, in ontology names."""
     from kitpipe.pddl import up_adapter
 
     return symbol_steps_to_steps(task, up_adapter.plan_tuples(plan))
 
 
-def symbol_steps_to_steps(
-    task: PlanningTask, plan: Sequence[tuple[str, Sequence[str]]]
-) -> tuple[PlanStep, ...]:
-    """Steps given as (action, argument symbols), in ontology names."""
+def symbol_steps_to_steps(task: PlanningTask, plan: Sequence[tuple[str, Sequence[str]]]) -> Plan:
+    """The plan of steps given as (action, argument symbols), in ontology names, each step
+    with its action's parameter names."""
     steps = []
     for i, (action, args) in enumerate(plan, 1):
         try:
@@ -216,8 +215,8 @@ def symbol_steps_to_steps(
 
         if task.counted is None:
             raise PddlError("a counted task without its part inventory")
-        return name_parts(tuple(steps), task.counted)
-    return tuple(steps)
+        return Plan(name_parts(tuple(steps), task.counted))
+    return Plan(tuple(steps))
 
 
 def steps_to_plan(task: PlanningTask, steps: Sequence[PlanStep]) -> Any:

@@ -233,15 +233,13 @@ def score_plan(scoring: KittingScoring, result: PlanResult) -> CrclScore:
     """
     from kitpipe.errors import KitpipeError
     from kitpipe.interpreter import MemoryStore, interpret_plan
-    from kitpipe.pddl import PlanStep
-    from kitpipe.pipeline.solve import steps_in_ontology_names
+    from kitpipe.pipeline.solve import ontology_plan
     from kitpipe.viewer.evaluate import evaluate
 
     ws, goal = scoring.workstation, scoring.goal
     try:
-        named = steps_in_ontology_names(scoring.task, result)
-        steps = tuple(PlanStep(s[0], tuple(s[1:])) for s in named)
-        program = interpret_plan(steps, MemoryStore(ws), workstation=ws, goal=goal).program
+        plan = ontology_plan(scoring.task, result)
+        program = interpret_plan(plan, MemoryStore(ws), workstation=ws, goal=goal).program
     except KitpipeError as exc:
         return CrclScore("interpret_error", message=str(exc))
     except Exception as exc:  # a defect of another stage: reported in the row, the run goes on

@@ -25,9 +25,12 @@ import math
 import random
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from kitpipe.errors import UsageError
+
+if TYPE_CHECKING:
+    from kitpipe.pddl import PlanStep
 
 FAULT_KINDS = ("missing-part", "grasp-miss", "drop-part", "misplace-part", "tool-change-fail")
 
@@ -125,17 +128,23 @@ def draw_faults(
     return tuple(sorted(chosen, key=lambda f: f.action))
 
 
-def befalls(fault: Fault, step: Any) -> bool:
+def befalls(fault: Fault, step: PlanStep) -> bool:
     """Whether ``fault`` can befall the plan action ``step`` (its kind's action, its object)."""
     if step.action not in BEFALLS[fault.kind]:
         return False
     return not fault.target or fault.target == target_of(step)
 
 
-def target_of(step: Any) -> str:
-    """The object a plan action concerns: the part taken or placed, the end effector attached
-    (every such action names the robot first, then it)."""
-    return str(step.args[1]) if len(step.args) > 1 else ""
+#: the parameter naming the object each action a fault can befall concerns
+_TARGETS = {action: "part" for kind in BEFALLS for action in BEFALLS[kind]} | {
+    "attach-end-effector": "end_effector"
+}
+
+
+def target_of(step: PlanStep) -> str:
+    """The object a plan action concerns: the part taken or placed, the end effector attached."""
+    param = _TARGETS.get(step.action)
+    return step.arg(param) if param is not None else ""
 
 
 @dataclass

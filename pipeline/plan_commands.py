@@ -90,8 +90,8 @@ def run(args: argparse.Namespace) -> int:
         check_planner,
         kitting_problem_for,
         load_pddl_problem,
+        ontology_plan,
         solve_pddl,
-        steps_in_ontology_names,
     )
 
     _check_usage(args)
@@ -123,9 +123,9 @@ def run(args: argparse.Namespace) -> int:
             memory_mb=args.memory,
             on_wait=on_wait,
         )
-    steps = result.steps
+    steps = [list(s) for s in result.steps]
     if task is not None and result.status.has_plan:
-        steps = steps_in_ontology_names(task, result)
+        steps = ontology_plan(task, result).as_lists()
 
     if args.out:
         out = Path(args.out)
@@ -136,7 +136,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.json:
         data = result.to_json()
-        data["steps"] = [list(s) for s in steps]
+        data["steps"] = steps
         print_json(data)
         if not result.status.has_plan:
             print(f"kitpipe plan: {result.describe()}", file=sys.stderr)

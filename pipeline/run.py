@@ -228,9 +228,9 @@ def _run_stages(
         check_planner,
         kitting_problem,
         kitting_problem_for,
+        ontology_plan,
         read_external_plan,
         solve_pddl,
-        steps_in_ontology_names,
     )
 
     if plan_path is None:
@@ -260,7 +260,7 @@ def _run_stages(
         summary = f"{result.length} steps read from {plan_path}, valid"
     _write(out / "plan.txt", render_plan(result.steps))
     files.append("plan.txt")
-    steps = _plan_steps(steps_in_ontology_names(kitting.task, result))
+    steps = ontology_plan(kitting.task, result)
     clock.done("plan", summary)
 
     # 4. pose database
@@ -563,12 +563,6 @@ def default_order(ws: Any, workstation: str | None) -> dict[str, int]:
             f"designs: {', '.join(designs) or 'none'}) or a goal file (--goal FILE)"
         )
     return {designs[0]: 1}
-
-
-def _plan_steps(raw: tuple[tuple[str, ...], ...]) -> tuple[Any, ...]:
-    from kitpipe.pddl import PlanStep
-
-    return tuple(PlanStep(s[0], tuple(s[1:])) for s in raw)
 
 
 def _finish(

@@ -10,12 +10,15 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from kitpipe.errors import PddlError, PlannerError
 from kitpipe.pipeline import registry
 from kitpipe.pipeline.isolation import OnWait, run_isolated
 from kitpipe.pipeline.results import PlanResult, Status, Step
+
+if TYPE_CHECKING:
+    from kitpipe.pddl import Plan, PlanningTask
 
 DEFAULT_PLANNER = "fast-downward"
 DEFAULT_TIMEOUT_S = 60.0
@@ -253,12 +256,12 @@ def kitting_problem_for(
     return first
 
 
-def steps_in_ontology_names(task: Any, result: PlanResult) -> tuple[tuple[str, ...], ...]:
-    """A kitting plan's steps with the workstation's object names instead of PDDL symbols."""
+def ontology_plan(task: PlanningTask, result: PlanResult) -> Plan:
+    """A kitting plan's steps with the workstation's object names instead of PDDL symbols,
+    each step keeping its action's parameter names (the interpreter reads ``step.arg(...)``)."""
     from kitpipe.pddl.task import symbol_steps_to_steps
 
-    plan = [(s[0], s[1:]) for s in result.steps]
-    return tuple(tuple(step.as_list()) for step in symbol_steps_to_steps(task, plan))
+    return symbol_steps_to_steps(task, [(s[0], s[1:]) for s in result.steps])
 
 
 # --- plans from elsewhere ------------------------------------------------------------------

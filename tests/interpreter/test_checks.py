@@ -30,8 +30,8 @@ from kitpipe.pddl import PlanStep
 from kitpipe.pipeline.solve import (
     check_planner,
     kitting_problem_for,
+    ontology_plan,
     solve_pddl,
-    steps_in_ontology_names,
 )
 from kitpipe.viewer.simulation import Simulator
 from kitpipe.viewer.world import World
@@ -44,7 +44,7 @@ def plan(ws: Workstation, goal: Goal) -> list[PlanStep]:
     problem = kitting_problem_for(spec, ws, goal)
     result = solve_pddl(problem.pddl, planner=spec.name, timeout_s=120)
     assert result.status.has_plan, result.describe()
-    return [PlanStep(s[0], tuple(s[1:])) for s in steps_in_ontology_names(problem.task, result)]
+    return list(ontology_plan(problem.task, result))
 
 
 def moved(ws: Workstation, name: str, pose: Pose) -> Workstation:

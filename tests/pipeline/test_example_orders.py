@@ -22,13 +22,12 @@ from kitpipe.interpreter import MemoryStore, interpret_plan
 from kitpipe.ontology import load_workstation
 from kitpipe.ontology.goal import Goal, order_goal
 from kitpipe.ontology.workstation import Workstation
-from kitpipe.pddl import PlanStep
 from kitpipe.pipeline.run import run_job
 from kitpipe.pipeline.solve import (
     check_planner,
     kitting_problem_for,
+    ontology_plan,
     solve_pddl,
-    steps_in_ontology_names,
 )
 from kitpipe.viewer.evaluate import Evaluation, evaluate
 
@@ -96,7 +95,7 @@ def plan_and_interpret(ws: Workstation, goal: Goal) -> tuple[Evaluation, tuple[s
     problem = kitting_problem_for(spec, ws, goal)
     result = solve_pddl(problem.pddl, planner=spec.name, timeout_s=120)
     assert result.status.has_plan, result.describe()
-    steps = [PlanStep(s[0], tuple(s[1:])) for s in steps_in_ontology_names(problem.task, result)]
+    steps = list(ontology_plan(problem.task, result))
     interpretation = interpret_plan(steps, MemoryStore(ws), workstation=ws, goal=goal)
     written = parse_text_crcl(render_text_crcl(interpretation.program))
     return evaluate(written.commands, ws, goal.state), interpretation.warnings

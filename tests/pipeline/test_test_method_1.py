@@ -28,12 +28,11 @@ from kitpipe.interpreter import MemoryStore, interpret_plan
 from kitpipe.ontology import load_workstation
 from kitpipe.ontology.goal import Goal, order_goal
 from kitpipe.ontology.workstation import Workstation
-from kitpipe.pddl import PlanStep
 from kitpipe.pipeline.solve import (
     check_planner,
     kitting_problem_for,
+    ontology_plan,
     solve_pddl,
-    steps_in_ontology_names,
 )
 from kitpipe.viewer.evaluate import Evaluation, evaluate
 from tests.workstations import FAMILIES
@@ -51,7 +50,7 @@ def program_text(ws: Workstation, goal: Goal) -> str:
     problem = kitting_problem_for(spec, ws, goal)
     result = solve_pddl(problem.pddl, planner=spec.name, timeout_s=120)
     assert result.status.has_plan, result.describe()
-    steps = [PlanStep(s[0], tuple(s[1:])) for s in steps_in_ontology_names(problem.task, result)]
+    steps = list(ontology_plan(problem.task, result))
     return render_text_crcl(
         interpret_plan(steps, MemoryStore(ws), workstation=ws, goal=goal).program
     )
