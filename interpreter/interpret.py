@@ -3,10 +3,13 @@
 Each plan action becomes a Message naming it and the robot commands that carry it out, with
 poses read from the state store in the action's own transaction, in which the action's changes
 are then recorded (the robot's new pose, what it grasped or released, a kit created, an emptied
-PartsTrayWithParts removed). Motion follows ``geometry``: straight up out of where the robot
-worked, the shortest way over what lies between, straight down onto the target. The
+PartsTrayWithParts removed). The steps are read by the names of their actions' parameters in
+soap.owl (``kitpipe.pddl.soap_step``). Motion follows ``motion``: straight up out of where the
+robot worked, the shortest way over what lies between, straight down onto the target. The
 controlled point is the tip of the end effector (its origin, where it meets the tool changer,
-plus its ``Length`` along its Z axis), or the tool changer without one.
+plus its ``Length`` along its Z axis), or the tool changer without one. What the goal says of
+each kit is indexed once (``goal_index``); runs of part picks into one kit are carried out in
+the order that makes the way shortest (``picks``).
 
 Grasp poses are those the Kitting Viewer's CloseGripper rule attaches at: the middle of the top
 of a part, the origin (middle of the bottom) of a kit tray, gripper Z axis (0,0,-1). Tool
@@ -15,11 +18,8 @@ changes put the tool changer at the end effector's origin in its holder.
 
 from __future__ import annotations
 
-import itertools
-import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import Protocol
 
 from kitpipe.crcl.model import (
     CloseGripper,
@@ -29,8 +29,6 @@ from kitpipe.crcl.model import (
     EndCanon,
     InitCanon,
     Message,
-    MoveThroughTo,
-    MoveTo,
     OpenGripper,
     OpenToolChanger,
     SetEndPointTolerance,
@@ -39,16 +37,17 @@ from kitpipe.crcl.model import (
     SetRelativeAcceleration,
     SetRelativeSpeed,
 )
-from kitpipe.crcl.model import Pose as CrclPose
 from kitpipe.errors import InterpretationError, KitpipeError
+from kitpipe.interpreter import motion, picks
 from kitpipe.interpreter.geometry import (
     BoundingBox,
     Excluding,
     ObstacleIndex,
     bounding_box,
     merge,
-    safe_path,
 )
+from kitpipe.interpreter.goal_index import GoalIndex
+from kitpipe.interpreter.motion import DOWN, GRASP_X, Units, snap
 from kitpipe.interpreter.rules import (
     SURFACE_KINDS,
     Candidate,
@@ -58,33 +57,14 @@ from kitpipe.interpreter.rules import (
     resting_surface,
     taken,
 )
-from kitpipe.interpreter.settings import METERS_PER_UNIT, MotionSettings
+from kitpipe.interpreter.settings import MotionSettings
 from kitpipe.interpreter.state import StateStore, StateView
 from kitpipe.ontology.goal import Goal, Rest, resting_slots
-from kitpipe.ontology.node import Node
 from kitpipe.ontology.pose import IDENTITY, Pose, Vec3
 from kitpipe.ontology.workstation import Shape, Slot, Workstation
+from kitpipe.pddl.steps import PlanStep, StepLike, soap_plan, soap_step
 
-DOWN: Vec3 = (0.0, 0.0, -1.0)
-#: the gripper's X axis at every grasp: the Kitting Viewer's CloseGripper attaches an object
-#: only when the gripper's axes are Z (0,0,-1) and X (1,0,0) in the workstation
-GRASP_X: Vec3 = (1.0, 0.0, 0.0)
-
-
-def _snap(v: Vec3) -> Vec3:
-    """Coordinates rounded to 1e-9 (no floating-point noise in the program; -0 written 0)."""
-    a, b, c = (round(x, 9) + 0.0 for x in v)
-    return (a, b, c)
-
-
-class StepLike(Protocol):
-    """What the interpreter needs of a plan step (``kitpipe.pddl.PlanStep`` has it)."""
-
-    @property
-    def action(self) -> str: ...
-
-    @property
-    def args(self) -> tuple[str, ...]: ...
+__all__ = ["ActionInterpreter", "Interpretation", "StepLike", "interpret", "interpret_plan"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -113,73 +93,87 @@ class _Robot:
     carrying: _Carry | None = None
 
 
-@dataclass
-class _Interpreter:
-    ws: Workstation
-    goal: Goal | None
-    store: StateStore
-    settings: MotionSettings
-    commands: list[Command] = field(default_factory=list)
-    warnings: list[str] = field(default_factory=list)
+@dataclass(slots=True)
+class _Kits:
+    """The kits of the plan as it goes: their designs and kit trays (the goal's, and those of
+    kits the plan creates), the parts placed, the kits created but not yet in the state."""
 
-    def __post_init__(self) -> None:
-        unit = self.ws.length_unit
-        if unit not in METERS_PER_UNIT:
-            raise InterpretationError(f"unknown length unit {unit!r}", name=self.ws.name)
-        self.unit = unit
-        self.per_m = 1.0 / METERS_PER_UNIT[unit]
-        self.per_mm = 0.001 * self.per_m
-        self.tolerance = self.settings.location_tolerance_m * self.per_m
-        self._rule_shapes: dict[str, Shape | None] = {}
-        self._kinds: dict[str, str] = {}
-        self.clearance = self.settings.clearance_m * self.per_m
-        self.side = self.settings.side_clearance_m * self.per_m
+    design: dict[str, str]  # kit -> its design
+    tray: dict[str, str]  # kit -> its kit tray
+    tray_kits: dict[str, dict[str, None]]  # kit tray -> kits made of it
+    placed: dict[tuple[str, str], str] = field(default_factory=dict)  # (kit, slot) -> part
+    unmade: dict[str, tuple[str, str]] = field(default_factory=dict)  # kit -> (design, tray)
+
+    @classmethod
+    def of(cls, goal: GoalIndex) -> _Kits:
+        tray_kits: dict[str, dict[str, None]] = {}
+        for kit_name, tray_name in goal.tray.items():
+            tray_kits.setdefault(tray_name, {})[kit_name] = None
+        return cls(dict(goal.design), dict(goal.tray), tray_kits)
+
+    def set_tray(self, kit: str, tray: str) -> None:
+        old = self.tray.get(kit)
+        if old is not None:
+            self.tray_kits.get(old, {}).pop(kit, None)
+        self.tray[kit] = tray
+        self.tray_kits.setdefault(tray, {})[kit] = None
+
+
+@dataclass(slots=True)
+class _Obstacles:
+    """The obstacle boxes, read from the state once (``boxes`` None until then) and then kept
+    up to date, with the world poses they were made from, and their index."""
+
+    index: ObstacleIndex
+    boxes: dict[str, BoundingBox] | None = None
+    poses: dict[str, Pose] = field(default_factory=dict)
+
+
+class _Interpreter:
+    """Plan steps → commands, one step at a time, on a state store.
+
+    What it knows before the first step is fixed: the workstation's ``shapes`` and the
+    robot's work ``volume``, the goal's kits (``goal_index``), the ``units``. What the steps
+    change is the ``robot``, the ``kits``, the ``obstacles`` (what the robot carries moves),
+    the ``commands`` and ``warnings`` written; ``_kinds``, ``_rule_shapes`` and ``_resting``
+    keep what is looked up in the workstation.
+    """
+
+    def __init__(
+        self, ws: Workstation, goal: Goal | None, store: StateStore, settings: MotionSettings
+    ) -> None:
+        self.ws = ws
+        self.goal = goal
+        self.store = store
+        self.settings = settings
+        self.units = Units.of(ws, settings)
         self.shapes: dict[str, Shape] = {}
-        for obj in self.ws.objects:
-            shape = self.ws.shape_of(obj.name)
+        for obj in ws.objects:
+            shape = ws.shape_of(obj.name)
             if shape is not None and shape.cls == "BoxyShape" and shape.height is not None:
                 self.shapes[obj.name] = shape
-        self.volume = self._work_volume()
-        self._boxes: dict[str, BoundingBox] | None = None
-        self._poses: dict[str, Pose] = {}  # the world poses the boxes were made from
-        self._index = ObstacleIndex(self._cell_size())
-        # goal knowledge: each goal kit's design, tray, slot of each part and place in its box
-        self.kit_design: dict[str, str] = {}
-        self.kit_tray: dict[str, str] = {}
-        self.part_slot: dict[tuple[str, str], str] = {}
-        self.slot_part: dict[tuple[str, str], str] = {}  # (kit, slot) -> the goal's part there
-        self.goal_tray: dict[str, str] = {}  # kit -> the goal's kit tray
-        self.placed: dict[tuple[str, str], str] = {}  # (kit, slot) -> the part put there
-        self.unmade: dict[str, tuple[str, str]] = {}  # kits created, not yet in the state
+        self.volume = motion.work_volume(ws)
+        self.goal_index = GoalIndex.of(goal)
+        self.kits = _Kits.of(self.goal_index)
+        self.obstacles = _Obstacles(ObstacleIndex(self._cell_size()))
+        self.commands: list[Command] = []
+        self.warnings: list[str] = []
+        self._kinds: dict[str, str] = {}
+        self._rule_shapes: dict[str, Shape | None] = {}
         self._resting: dict[str, dict[str, Rest]] = {}  # design -> where its parts rest
-        if self.goal is not None:
-            for kit in self.goal.kits:
-                self.kit_design[kit.kit] = kit.design
-                self.kit_tray[kit.kit] = kit.kit_tray
-                self.goal_tray[kit.kit] = kit.kit_tray
-                for slot, part in kit.parts:
-                    self.part_slot[(kit.kit, part)] = slot
-                    self.slot_part[(kit.kit, slot)] = part
-        # the same, by kit: (place in part_slot, part, slot), in part_slot's order
-        self.kit_parts: dict[str, list[tuple[int, str, str]]] = {}
-        for place, ((kit_name, part_name), slot_name) in enumerate(self.part_slot.items()):
-            self.kit_parts.setdefault(kit_name, []).append((place, part_name, slot_name))
-        self.tray_kits: dict[str, dict[str, None]] = {}  # kit tray -> kits made of it
-        for kit_name, tray_name in self.kit_tray.items():
-            self.tray_kits.setdefault(tray_name, {})[kit_name] = None
-        robot = self.ws.robot.name
-        effector = self.ws.robot_end_effector
+        robot = ws.robot.name
+        effector = ws.robot_end_effector
 
         def start(view: StateView) -> tuple[_Robot, Vec3]:
             flange = view.world_pose(robot)
             if effector is None:
-                return _Robot(robot, None, flange.point, _snap(flange.x_axis)), _snap(flange.x_axis)
+                return _Robot(robot, None, flange.point, snap(flange.x_axis)), snap(flange.x_axis)
             frame = view.world_pose(effector)
-            return _Robot(robot, effector, self._tip(frame, effector), frame.x_axis), _snap(
+            return _Robot(robot, effector, self._tip(frame, effector), frame.x_axis), snap(
                 flange.x_axis
             )
 
-        self.robot, self.arm_x = self.store.transact(start)
+        self.robot, self.arm_x = store.transact(start)
         self.start_effector = effector
 
     # ---- static knowledge --------------------------------------------------------------------
@@ -195,54 +189,24 @@ class _Interpreter:
             max(shape.length or 0.0, shape.width or 0.0) for shape in self.shapes.values()
         )
         sides = [side for side in sides if side > 0.0]
-        return 16.0 * sides[len(sides) // 2] if sides else self.per_m
-
-    def _set_kit_tray(self, kit: str, tray: str) -> None:
-        old = self.kit_tray.get(kit)
-        if old is not None:
-            self.tray_kits.get(old, {}).pop(kit, None)
-        self.kit_tray[kit] = tray
-        self.tray_kits.setdefault(tray, {})[kit] = None
+        return 16.0 * sides[len(sides) // 2] if sides else self.units.per_m
 
     def _tray_parts(self, tray: str) -> list[str]:
         """The goal's parts of the kits of a kit tray, in the goal's order."""
-        entries = [e for kit in self.tray_kits.get(tray, ()) for e in self.kit_parts.get(kit, ())]
+        kit_parts = self.goal_index.kit_parts
+        entries = [e for kit in self.kits.tray_kits.get(tray, ()) for e in kit_parts.get(kit, ())]
         entries.sort()
         return [part for _, part, _ in entries]
 
-    def _work_volume(self) -> tuple[Vec3, Vec3] | None:
-        volume = self.ws.node(self.ws.robot.name).child("WorkVolume")
-        if volume is None:
-            return None
-        points = []
-        for element in ("MinimumPoint", "MaximumPoint"):
-            point = volume.child(element)
-            if not isinstance(point, Node):
-                return None
-            try:
-                points.append(tuple(float(point.text(c) or "nan") for c in ("X", "Y", "Z")))
-            except ValueError:
-                return None
-        low, high = points
-        return (low[0], low[1], low[2]), (high[0], high[1], high[2])
-
-    def _length(self, effector: str) -> float:
-        text = self.ws.node(effector).text("Length")
-        try:
-            return float(text) if text else 0.0
-        except ValueError:
-            raise InterpretationError(
-                "end effector Length is not a number", name=effector
-            ) from None
-
     def _tip(self, frame: Pose, effector: str | None) -> Vec3:
         """The controlled point of an end effector at ``frame`` (its origin)."""
-        return frame.point if effector is None else frame.apply((0.0, 0.0, self._length(effector)))
+        length = None if effector is None else motion.effector_length(self.ws, effector)
+        return motion.tip_at(frame, length)
 
     def _sku(self, name: str) -> str | None:
         return self.ws.object(name).sku if self.ws.has_object(name) else None
 
-    def _check_handles(self, step: StepLike, obj: str, sku: str | None) -> None:
+    def _check_handles(self, step: PlanStep, obj: str, sku: str | None) -> None:
         effector = self.robot.effector
         if effector is None:
             raise InterpretationError(
@@ -260,7 +224,7 @@ class _Interpreter:
             )
 
     # ---- reading poses -----------------------------------------------------------------------
-    def _world(self, view: StateView, step: StepLike, name: str) -> Pose:
+    def _world(self, view: StateView, step: PlanStep, name: str) -> Pose:
         try:
             return view.world_pose(name)
         except KitpipeError as exc:
@@ -275,13 +239,14 @@ class _Interpreter:
         Boxes are read from the state once and then kept up to date: only what the robot
         carries moves, and its boxes are read again when it is released.
         """
-        if self._boxes is None:
-            self._boxes = {}
+        if self.obstacles.boxes is None:
+            self.obstacles.boxes = {}
             self._refresh_boxes(view, list(self.shapes))
-        return Excluding(self._index, exclude)
+        return Excluding(self.obstacles.index, exclude)
 
     def _refresh_boxes(self, view: StateView, names: Sequence[str]) -> None:
-        assert self._boxes is not None
+        cache = self.obstacles
+        assert cache.boxes is not None
         wanted = [n for n in names if n in self.shapes]
         try:
             poses = view.world_poses(wanted)
@@ -295,13 +260,13 @@ class _Interpreter:
         for name in wanted:
             if name in poses:
                 box = bounding_box(poses[name], self.shapes[name])
-                self._boxes[name] = box
-                self._poses[name] = poses[name]
-                self._index.put(name, box)
+                cache.boxes[name] = box
+                cache.poses[name] = poses[name]
+                cache.index.put(name, box)
             else:
-                self._boxes.pop(name, None)
-                self._poses.pop(name, None)
-                self._index.remove(name)
+                cache.boxes.pop(name, None)
+                cache.poses.pop(name, None)
+                cache.index.remove(name)
 
     def _carried_names(self) -> set[str]:
         carry = self.robot.carrying
@@ -311,7 +276,7 @@ class _Interpreter:
     def _move(
         self,
         view: StateView,
-        step: StepLike,
+        step: PlanStep,
         target: Vec3,
         *,
         x_axis: Vec3 | None = None,
@@ -322,59 +287,49 @@ class _Interpreter:
 
         With ``stop_above`` the transfer ends at the approach point above ``target``.
         """
-        carry = self.robot.carrying
-        hang = carry.hang if carry else 0.0
-        reach = (carry.reach if carry else 0.0) + self.side
-        obstacles = self._obstacles(view, self._carried_names() | (exclude or set()))
-        start = self.robot.tip
-        points = safe_path(
-            start, target, obstacles, radius=reach, hang=hang, clearance=self.clearance
-        )
-        if stop_above and len(points) > 1:
-            points = points[:-1]
-        points = [_snap(p) for p in points]
-        x_old = self.robot.x_axis
-        if self.robot.effector is None:
+        robot = self.robot
+        carry = robot.carrying
+        if robot.effector is None:
             x_new = self.arm_x  # the end of the arm cannot turn
         else:
-            x_new = _snap(x_axis) if x_axis is not None else x_old
-        if points and points[-1] == start:
-            points = []
-        if not points:
-            if x_new == x_old:
-                return
-            points = [start]  # a turn on the spot
-        # the gripper turns on the way, once it has risen from where it was (a held object
-        # turns above everything, in the reach its carry keeps free whatever its heading)
-        turn_at = 1 if len(points) > 2 else len(points) - 1
-        poses = [CrclPose(p, DOWN, x_old if i < turn_at else x_new) for i, p in enumerate(points)]
+            x_new = snap(x_axis) if x_axis is not None else robot.x_axis
+        moved = motion.transfer(
+            robot.tip,
+            target,
+            self._obstacles(view, self._carried_names() | (exclude or set())),
+            x_old=robot.x_axis,
+            x_new=x_new,
+            radius=(carry.reach if carry else 0.0) + self.units.side,
+            hang=carry.hang if carry else 0.0,
+            clearance=self.units.clearance,
+            stop_above=stop_above,
+        )
+        if moved is None:
+            return
+        move, points = moved
         self._check_volume(step, points)
-        if len(poses) == 1:
-            self.commands.append(MoveTo(poses[0]))
-        else:
-            self.commands.append(MoveThroughTo(tuple(poses)))
-        self.robot.tip = points[-1]
-        self.robot.x_axis = x_new
+        self.commands.append(move)
+        robot.tip = points[-1]
+        robot.x_axis = x_new
 
-    def _check_volume(self, step: StepLike, points: Sequence[Vec3]) -> None:
+    def _check_volume(self, step: PlanStep, points: Sequence[Vec3]) -> None:
         if self.volume is None:
             return
-        low, high = self.volume
-        for p in points:
-            if any(p[i] < low[i] - 1e-9 or p[i] > high[i] + 1e-9 for i in range(3)):
-                self.warnings.append(
-                    f"{step.action} {' '.join(step.args)}: target "
-                    f"({p[0]:g}, {p[1]:g}, {p[2]:g}) is outside the robot's work volume"
-                )
-                return
+        p = motion.outside(points, self.volume)
+        if p is not None:
+            self.warnings.append(
+                f"{step.action} {' '.join(step.args)}: target "
+                f"({p[0]:g}, {p[1]:g}, {p[2]:g}) is outside the robot's work volume"
+            )
 
     # ---- recording the robot's pose ----------------------------------------------------------
     def _effector_frame(self, tip: Vec3, x_axis: Vec3) -> Pose:
         """The end effector's frame (Z down) when its controlled point is at ``tip``."""
-        length = self._length(self.robot.effector) if self.robot.effector else 0.0
-        return Pose((tip[0], tip[1], tip[2] + length), x_axis, DOWN)
+        effector = self.robot.effector
+        length = motion.effector_length(self.ws, effector) if effector else 0.0
+        return motion.effector_frame(tip, x_axis, length)
 
-    def _record_robot(self, view: StateView, step: StepLike) -> None:
+    def _record_robot(self, view: StateView, step: PlanStep) -> None:
         """Move the robot in the state so that its controlled point is where it now is."""
         robot = self.robot.name
         frame = self._effector_frame(self.robot.tip, self.robot.x_axis)
@@ -392,33 +347,26 @@ class _Interpreter:
         local = new_world.relative_to(ref_world) if ref_world is not None else new_world
         view.move(robot, ref, local)
         if effector is not None:
-            rel = self._on_quill(frame, new_world)
+            rel = motion.on_quill(frame, new_world)
             if rel != both[effector].relative_to(world):
                 view.move(effector, robot, rel)
 
-    @staticmethod
-    def _on_quill(frame: Pose, robot_world: Pose) -> Pose:
-        """The pose relative to the robot of an end effector whose frame is ``frame``: at the
-        quill's end, turned about it."""
-        turned = frame.relative_to(robot_world)
-        return Pose((0.0, 0.0, 0.0), _snap(turned.x_axis), _snap(turned.z_axis))
-
-    def _attach(self, view: StateView, step: StepLike, obj: str, to: str) -> None:
+    def _attach(self, view: StateView, step: PlanStep, obj: str, to: str) -> None:
         both = self._worlds(view, step, (obj, to))
         view.move(obj, to, both[obj].relative_to(both[to]))
 
-    def _worlds(self, view: StateView, step: StepLike, names: tuple[str, ...]) -> dict[str, Pose]:
+    def _worlds(self, view: StateView, step: PlanStep, names: tuple[str, ...]) -> dict[str, Pose]:
         try:
             return view.world_poses(names)
         except KitpipeError:
             return {name: self._world(view, step, name) for name in names}
 
-    def _put(self, view: StateView, step: StepLike, obj: str, on: str, world: Pose) -> None:
+    def _put(self, view: StateView, step: PlanStep, obj: str, on: str, world: Pose) -> None:
         base = self._world(view, step, on)
         view.move(obj, on, world.relative_to(base))
 
     # ---- grasping and releasing ----------------------------------------------------------------
-    def _grasp(self, view: StateView, step: StepLike, obj: str, tip: Vec3) -> None:
+    def _grasp(self, view: StateView, step: PlanStep, obj: str, tip: Vec3) -> None:
         """Descend onto ``obj`` with the controlled point at ``tip`` and close the gripper."""
         self._check_grasp(view, step, obj, tip)
         self._move(view, step, tip, x_axis=GRASP_X, exclude={obj})
@@ -427,8 +375,8 @@ class _Interpreter:
         effector = self.robot.effector or ""
         contents = view.contents(obj)
         names = (obj, *contents)
-        if self._boxes is not None:
-            boxes = [self._boxes[n] for n in names if n in self._boxes]
+        if self.obstacles.boxes is not None:
+            boxes = [self.obstacles.boxes[n] for n in names if n in self.obstacles.boxes]
         else:
             shaped = [n for n in names if n in self.shapes]
             poses = view.world_poses(shaped)
@@ -450,7 +398,7 @@ class _Interpreter:
         self.robot.carrying = _Carry(obj, names, max(0.0, tip[2] - box.low[2]), reach * 2**0.5)
 
     def _release(
-        self, view: StateView, step: StepLike, obj: str, meant: str, target: Pose, gap: float
+        self, view: StateView, step: PlanStep, obj: str, meant: str, target: Pose, gap: float
     ) -> None:
         """Carry ``obj`` to ``gap`` above ``target`` (world), open the gripper; it rests at
         ``target`` on the surface of ``meant``, located relative to what the Kitting Viewer
@@ -467,7 +415,7 @@ class _Interpreter:
         self._put(view, step, obj, on, target)
         carried = self.robot.carrying
         self.robot.carrying = None
-        if carried is not None and self._boxes is not None:
+        if carried is not None and self.obstacles.boxes is not None:
             self._refresh_boxes(view, carried.names)
 
     # ---- checking grasps and releases against the Kitting Viewer's rules ----------------------
@@ -477,7 +425,7 @@ class _Interpreter:
             if self.ws.has_object(name):
                 kind = self._kinds[name] = self.ws.kind(name)
             else:  # (not kept: a kit the plan makes)
-                return "Kit" if name in self.kit_design else "Other"
+                return "Kit" if name in self.kits.design else "Other"
         return kind
 
     def _rule_shape(self, name: str) -> Shape | None:
@@ -496,7 +444,7 @@ class _Interpreter:
         return self._rule_shapes[name]
 
     def _candidates(
-        self, view: StateView, step: StepLike, point: Vec3, also: str | None = None
+        self, view: StateView, step: PlanStep, point: Vec3, also: str | None = None
     ) -> list[Candidate]:
         """What lies at ``point`` for the rules (and ``also``), what the robot carries left out.
 
@@ -504,12 +452,12 @@ class _Interpreter:
         moves, and it is read again when it is released.
         """
         self._obstacles(view, set())  # the index is read once, then kept up to date
-        reach = self.per_mm
+        reach = self.units.per_mm
         x, y, _ = point
         names = [
             name
-            for name in self._index.names_near(point, reach, self._carried_names())
-            if (box := self._index.box(name)) is not None
+            for name in self.obstacles.index.names_near(point, reach, self._carried_names())
+            if (box := self.obstacles.index.box(name)) is not None
             and box.low[0] - reach <= x <= box.high[0] + reach
             and box.low[1] - reach <= y <= box.high[1] + reach
         ]
@@ -521,7 +469,7 @@ class _Interpreter:
             shape = self._rule_shape(name)
             if kind not in SURFACE_KINDS or shape is None:
                 continue
-            world = self._poses.get(name) or self._world(view, step, name)
+            world = self.obstacles.poses.get(name) or self._world(view, step, name)
             length, width, height = shape.length or 0.0, shape.width or 0.0, shape.height or 0.0
             out.append(Candidate(name, kind, world, length, width, height, bool(shape.has_top)))
         return out
@@ -532,31 +480,33 @@ class _Interpreter:
         return ref, self._kind(ref) if ref is not None else None
 
     def _check_release(
-        self, view: StateView, step: StepLike, obj: str, meant: str, origin: Vec3
+        self, view: StateView, step: PlanStep, obj: str, meant: str, origin: Vec3
     ) -> str:
         """What ``obj`` will be located relative to once released with its origin at
         ``origin`` on ``meant``; an error if the Kitting Viewer would not put it there."""
         kind = self._kind(obj)
         candidates = self._candidates(view, step, origin, also=meant)
-        found = resting_surface(kind, origin, candidates, self.tolerance)
+        found = resting_surface(kind, origin, candidates, self.units.tolerance)
         if found is not None and found[0].name == meant:
             return located_on(kind, found[0], *self._ref_of(view, meant))
         intended = next((c for c in candidates if c.name == meant), None)
         lands = f"rest on {found[0].name}" if found is not None else "stay in the air"
         why = (
-            f"released {describe_miss(intended, origin, self.per_mm, self.tolerance)}"
+            f"released {describe_miss(intended, origin, self.units.per_mm, self.units.tolerance)}"
             if intended is not None
             else f"{meant} has no upward surface"
         )
         raise InterpretationError(
             f"{step.action} {' '.join(step.args)}: {obj} would {lands}, not on {meant} "
-            f"({why}; location tolerance {self.tolerance / self.per_mm:g} mm)",
+            f"({why}; location tolerance {self.units.tolerance / self.units.per_mm:g} mm)",
             name=obj,
         )
 
-    def _check_grasp(self, view: StateView, step: StepLike, obj: str, tip: Vec3) -> None:
+    def _check_grasp(self, view: StateView, step: PlanStep, obj: str, tip: Vec3) -> None:
         """An error unless a gripper closing with its controlled point at ``tip`` takes ``obj``."""
-        under = gripped(tip, self._candidates(view, step, tip), self.tolerance, self.per_mm)
+        under = gripped(
+            tip, self._candidates(view, step, tip), self.units.tolerance, self.units.per_mm
+        )
         got = taken(under, *self._ref_of(view, under.name)) if under is not None else None
         if got == obj:
             return
@@ -568,28 +518,27 @@ class _Interpreter:
 
     # ---- the actions ---------------------------------------------------------------------------
     def step(self, step: StepLike, number: int | None = None) -> None:
-        """Carry out a plan step (``number``: its place in the plan, from 1) in one transaction."""
-        handler = _HANDLERS.get(step.action)
+        """Carry out a plan step (``number``: its place in the plan, from 1) in one transaction.
+
+        The step's arguments are read by the names of its action's parameters in soap.owl: an
+        action soap.owl does not define, or another number of arguments, is a PddlError.
+        """
+        named = soap_step(step, number)
+        handler = _HANDLERS.get(named.action)
         if handler is None:
             raise InterpretationError(
-                f"unknown plan action {step.action!r} (known: {', '.join(_HANDLERS)})",
-                name=step.action,
+                f"the interpreter cannot carry out {named.action} "
+                f"(it knows: {', '.join(_HANDLERS)})",
+                name=named.action,
             )
-        args = step.args
-        need = _ARITY[step.action]
-        if len(args) < need:
-            raise InterpretationError(
-                f"{step.action} takes {need} arguments, the plan gives {len(args)}",
-                name=step.action,
-            )
-        self.commands.append(Message(f"{step.action} {' '.join(args)}".strip()))
-        self.store.transact(lambda view: handler(self, view, step), action=number)
+        self.commands.append(Message(f"{named.action} {' '.join(named.args)}".strip()))
+        self.store.transact(lambda view: handler(self, view, named), action=number)
 
-    def take_kit_tray(self, view: StateView, step: StepLike) -> None:
-        tray = step.args[1]
+    def take_kit_tray(self, view: StateView, step: PlanStep) -> None:
+        tray = step.arg("kit_tray")
         self._take_tray_like(view, step, tray, tray)
 
-    def _take_tray_like(self, view: StateView, step: StepLike, obj: str, tray: str) -> None:
+    def _take_tray_like(self, view: StateView, step: PlanStep, obj: str, tray: str) -> None:
         self._check_handles(step, tray, self._sku(tray))
         if self.robot.carrying is not None:
             raise InterpretationError(
@@ -598,8 +547,8 @@ class _Interpreter:
         origin = self._world(view, step, tray).point
         self._grasp(view, step, obj, origin)
 
-    def place_kit_tray(self, view: StateView, step: StepLike) -> None:
-        tray, table = step.args[1], step.args[2]
+    def place_kit_tray(self, view: StateView, step: PlanStep) -> None:
+        tray, table = step.arg("kit_tray"), step.arg("work_table")
         self._require_holding(step, tray)
         table_world = self._world(view, step, table)
         shape = self.shapes.get(table)
@@ -607,7 +556,9 @@ class _Interpreter:
         x, y = self._tray_spot(view, tray, table, table_world)
         point = table_world.apply((x, y, top))
         target = Pose(point, table_world.x_axis, table_world.z_axis)
-        self._release(view, step, tray, table, target, self.settings.release_gap_m * self.per_m)
+        self._release(
+            view, step, tray, table, target, self.settings.release_gap_m * self.units.per_m
+        )
 
     def _tray_spot(
         self, view: StateView, tray: str, table: str, table_world: Pose
@@ -635,28 +586,28 @@ class _Interpreter:
         for axis, (table_size, tray_size) in enumerate(
             ((table_shape.length, tray_shape.length), (table_shape.width, tray_shape.width))
         ):
-            free = max(0.0, ((table_size or 0.0) - (tray_size or 0.0)) / 2 - self.side)
+            free = max(0.0, ((table_size or 0.0) - (tray_size or 0.0)) / 2 - self.units.side)
             middle = sum(p[axis] for p in local) / len(local)
             spot.append(min(free, max(-free, middle)))
         return (spot[0], spot[1])
 
-    def create_kit(self, view: StateView, step: StepLike) -> None:
-        kit, tray = step.args[0], step.args[1]
-        design = self.kit_design.get(kit) or self._design_for_tray(step, kit, tray)
-        self.kit_design[kit] = design
-        self._set_kit_tray(kit, tray)
+    def create_kit(self, view: StateView, step: PlanStep) -> None:
+        kit, tray = step.arg("kit"), step.arg("kit_tray")
+        design = self.kits.design.get(kit) or self._design_for_tray(step, kit, tray)
+        self.kits.design[kit] = design
+        self.kits.set_tray(kit, tray)
         self._world(view, step, tray)
         # the kit comes to be, in the state as in the Kitting Viewer's world, when the first
         # part is put into its tray (or when it is taken away empty)
-        self.unmade[kit] = (design, tray)
+        self.kits.unmade[kit] = (design, tray)
 
     def _make_kit(self, view: StateView, kit: str) -> None:
         """The kit in the state, if the plan has created it and it is not there yet."""
-        unmade = self.unmade.pop(kit, None)
+        unmade = self.kits.unmade.pop(kit, None)
         if unmade is not None:
             view.create_kit(kit, design=unmade[0], tray=unmade[1])
 
-    def _design_for_tray(self, step: StepLike, kit: str, tray: str) -> str:
+    def _design_for_tray(self, step: PlanStep, kit: str, tray: str) -> str:
         sku = self._sku(tray)
         designs = [d.name for d in self.ws.kit_designs.values() if d.kit_tray_sku == sku]
         if len(designs) != 1:
@@ -667,21 +618,21 @@ class _Interpreter:
             )
         return designs[0]
 
-    def look_for_part(self, view: StateView, step: StepLike) -> None:
-        part = step.args[1]
+    def look_for_part(self, view: StateView, step: PlanStep) -> None:
+        part = step.arg("part")
         self._check_handles(step, part, self._sku(part))
         top = self._part_top(view, step, part)
         self._move(view, step, top, x_axis=GRASP_X, exclude={part}, stop_above=True)
         self._record_robot(view, step)
 
-    def _part_top(self, view: StateView, step: StepLike, part: str) -> Vec3:
+    def _part_top(self, view: StateView, step: PlanStep, part: str) -> Vec3:
         world = self._world(view, step, part)
         shape = self.shapes.get(part)
         height = shape.height if shape is not None and shape.height is not None else 0.0
         return world.apply((0.0, 0.0, height))
 
-    def take_part(self, view: StateView, step: StepLike) -> None:
-        part = step.args[1]
+    def take_part(self, view: StateView, step: PlanStep) -> None:
+        part = step.arg("part")
         self._check_handles(step, part, self._sku(part))
         if self.robot.carrying is not None:
             raise InterpretationError(
@@ -698,11 +649,11 @@ class _Interpreter:
             if not left:
                 view.remove_parts_tray(vessel)
 
-    def take_part_elsewhere(self, view: StateView, step: StepLike) -> None:
+    def take_part_elsewhere(self, view: StateView, step: PlanStep) -> None:
         """take-part-from-table and take-part-from-kit: a part where it lies (fallen onto a
         work table, or put down off its slot in its kit), taken as look-for-part and
         take-part take one from a parts vessel."""
-        part = step.args[1]
+        part = step.arg("part")
         self._check_handles(step, part, self._sku(part))
         if self.robot.carrying is not None:
             raise InterpretationError(
@@ -711,14 +662,14 @@ class _Interpreter:
         top = self._part_top(view, step, part)
         self._move(view, step, top, x_axis=GRASP_X, exclude={part}, stop_above=True)
         self._grasp(view, step, part, top)
-        for key in [k for k, v in self.placed.items() if v == part]:
-            del self.placed[key]  # (it goes into its slot again)
+        for key in [k for k, v in self.kits.placed.items() if v == part]:
+            del self.kits.placed[key]  # (it goes into its slot again)
 
-    def place_part(self, view: StateView, step: StepLike) -> None:
-        part, kit = step.args[1], step.args[2]
+    def place_part(self, view: StateView, step: PlanStep) -> None:
+        part, kit = step.arg("part"), step.arg("kit")
         self._require_holding(step, part)
-        design_name = self.kit_design.get(kit)
-        tray = self.kit_tray.get(kit)
+        design_name = self.kits.design.get(kit)
+        tray = self.kits.tray.get(kit)
         if design_name is None or tray is None:
             raise InterpretationError(
                 f"{step.action}: kit {kit} was not created by the plan", name=kit
@@ -726,7 +677,7 @@ class _Interpreter:
         slot = self._slot(step, kit, design_name, part)
         self._make_kit(view, kit)
         target = self._world(view, step, tray).compose(self._slot_pose(kit, design_name, slot))
-        gap = self.settings.part_release_gap_m * self.per_m
+        gap = self.settings.part_release_gap_m * self.units.per_m
         self._release(
             view, step, part, self._part_support(kit, design_name, slot, tray), target, gap
         )
@@ -737,16 +688,18 @@ class _Interpreter:
         support = self._rests(design_name)[slot.name].on
         if support is None:
             return tray
-        below = self.placed.get((kit, support)) or self.slot_part.get((kit, support))
+        below = self.kits.placed.get((kit, support)) or self.goal_index.slot_part.get(
+            (kit, support)
+        )
         return below or tray
 
     def _slot_pose(self, kit: str, design_name: str, slot: Slot) -> Pose:
         """Where the part of ``slot`` goes, relative to the kit tray: where the goal puts the
         part it names for the slot, else where a part of the slot rests (``resting_slots``)."""
-        goal_part = self.slot_part.get((kit, slot.name))
+        goal_part = self.goal_index.slot_part.get((kit, slot.name))
         if goal_part is not None and self.goal is not None:
             state = self.goal.state
-            tray = self.goal_tray.get(kit)
+            tray = self.goal_index.tray.get(kit)
             if tray is not None and state.has_object(goal_part) and state.has_object(tray):
                 part_obj, tray_obj = state.object(goal_part), state.object(tray)
                 if (
@@ -766,16 +719,16 @@ class _Interpreter:
             rest = self._resting[design_name] = resting_slots(self.ws, design)
         return rest
 
-    def _slot(self, step: StepLike, kit: str, design_name: str, part: str) -> Slot:
+    def _slot(self, step: PlanStep, kit: str, design_name: str, part: str) -> Slot:
         """The slot of the kit ``part`` goes to (recorded as filled by it)."""
         design = self.ws.kit_design(design_name)
-        wanted = self.part_slot.get((kit, part))
+        wanted = self.goal_index.part_slot.get((kit, part))
         sku = self._sku(part)
-        slots = [s for s in design.slots if (kit, s.name) not in self.placed and s.sku == sku]
+        slots = [s for s in design.slots if (kit, s.name) not in self.kits.placed and s.sku == sku]
         chosen = next((s for s in slots if s.name == wanted), None)
         if chosen is None:
             # the goal puts another part of the SKU there, or says nothing: first free slot
-            taken = {s for _, _, s in self.kit_parts.get(kit, ())}
+            taken = {s for _, _, s in self.goal_index.kit_parts.get(kit, ())}
             free = [s for s in slots if s.name not in taken] or slots
             if not free:
                 raise InterpretationError(
@@ -783,25 +736,26 @@ class _Interpreter:
                     name=part,
                 )
             chosen = free[0]
-        self.placed[(kit, chosen.name)] = part
+        self.kits.placed[(kit, chosen.name)] = part
         return chosen
 
-    def order_picks(self, units: list[tuple[StepLike, ...]]) -> list[tuple[StepLike, ...]]:
+    def order_picks(self, units: list[picks.Unit]) -> list[picks.Unit]:
         """Part picks into one kit, in the order that makes the robot's way shortest.
 
         The way is measured in the horizontal plane: from where the robot is, to each part and
-        on to its slot. All orders are tried for up to 7 parts, the nearest part next for more.
-        The plan's order is kept where a part rests on another or a place is unknown.
+        on to its slot (``picks.shortest_order``). The plan's order is kept where a part rests
+        on another or a place is unknown.
         """
-        kit = units[0][-1].args[2]
-        design_name, tray = self.kit_design.get(kit), self.kit_tray.get(kit)
+        kit = units[0][-1].arg("kit")
+        design_name, tray = self.kits.design.get(kit), self.kits.tray.get(kit)
         if design_name is None or tray is None:
             return units
         design = self.ws.kit_design(design_name)
         if any(rest.on is not None for rest in self._rests(design_name).values()):
             return units
-        parts = [unit[0].args[1] for unit in units]
-        wanted = {self.part_slot.get((kit, p)) for p in parts}
+        part_slot = self.goal_index.part_slot
+        parts = [unit[0].arg("part") for unit in units]
+        wanted = {part_slot.get((kit, p)) for p in parts}
         slots = {s.name: s for s in design.slots}
         if None in wanted or not wanted <= set(slots) or len(wanted) != len(parts):
             return units  # slots chosen as the parts come: keep the plan's order
@@ -816,44 +770,25 @@ class _Interpreter:
         if len(worlds) != len(parts):
             return units
         pick = {p: worlds[p].point[:2] for p in parts}
-        drop = {p: tray_world.apply(slots[self.part_slot[(kit, p)]].pose.point)[:2] for p in parts}
-        here = self.robot.tip[:2]
-
-        def way(order: Sequence[str]) -> float:
-            total, at = 0.0, here
-            for p in order:
-                total += math.dist(at, pick[p]) + math.dist(pick[p], drop[p])
-                at = drop[p]
-            return total
-
-        if len(parts) <= 7:
-            best = min(itertools.permutations(parts), key=way)
-        else:
-            best_list: list[str] = []
-            at, left = here, list(parts)
-            while left:
-                nxt = min(left, key=lambda p: math.dist(at, pick[p]))
-                best_list.append(nxt)
-                left.remove(nxt)
-                at = drop[nxt]
-            best = tuple(best_list)
-        if way(best) >= way(parts) - 1e-9:
+        drop = {p: tray_world.apply(slots[part_slot[(kit, p)]].pose.point)[:2] for p in parts}
+        best = picks.shortest_order(parts, pick, drop, self.robot.tip[:2])
+        if best is None:
             return units
         by_part = dict(zip(parts, units, strict=True))
         return [by_part[p] for p in best]
 
-    def take_kit(self, view: StateView, step: StepLike) -> None:
-        kit, tray = step.args[1], step.args[2]
+    def take_kit(self, view: StateView, step: PlanStep) -> None:
+        kit, tray = step.arg("kit"), step.arg("kit_tray")
         self._make_kit(view, kit)
         self._take_tray_like(view, step, kit, tray)
 
-    def place_kit(self, view: StateView, step: StepLike) -> None:
-        kit, box = step.args[1], step.args[2]
+    def place_kit(self, view: StateView, step: PlanStep) -> None:
+        kit, box = step.arg("kit"), step.arg("box")
         self._require_holding(step, kit)
         box_world = self._world(view, step, box)
         local = self._goal_kit_pose(kit, box)
         target = box_world.compose(local)
-        gap = self.settings.release_gap_m * self.per_m
+        gap = self.settings.release_gap_m * self.units.per_m
         self._release(view, step, kit, self._kit_support(view, kit, box), target, gap)
 
     def _kit_support(self, view: StateView, kit: str, box: str) -> str:
@@ -876,8 +811,8 @@ class _Interpreter:
                 return self.goal.state.world_pose(kit).relative_to(box_goal)
         return Pose((0.0, 0.0, 0.0))
 
-    def attach_end_effector(self, view: StateView, step: StepLike) -> None:
-        effector = step.args[1]
+    def attach_end_effector(self, view: StateView, step: PlanStep) -> None:
+        effector = step.arg("end_effector")
         if self.robot.effector is not None:
             raise InterpretationError(
                 f"{step.action}: the robot already holds end effector {self.robot.effector}",
@@ -891,14 +826,14 @@ class _Interpreter:
         view.move(
             effector,
             self.robot.name,
-            self._on_quill(frame, self._world(view, step, self.robot.name)),
+            motion.on_quill(frame, self._world(view, step, self.robot.name)),
         )
         self.robot.effector = effector
         self.robot.tip = self._tip(frame, effector)
-        self.robot.x_axis = _snap(frame.x_axis)
+        self.robot.x_axis = snap(frame.x_axis)
 
-    def detach_end_effector(self, view: StateView, step: StepLike) -> None:
-        effector, holder = step.args[1], step.args[2]
+    def detach_end_effector(self, view: StateView, step: PlanStep) -> None:
+        effector, holder = step.arg("end_effector"), step.arg("holder")
         if self.robot.effector != effector:
             raise InterpretationError(
                 f"{step.action}: the robot does not hold end effector {effector}", name=effector
@@ -919,35 +854,20 @@ class _Interpreter:
         self.robot.x_axis = self.arm_x
         self._attach(view, step, effector, holder)
 
-    def _require_holding(self, step: StepLike, obj: str) -> None:
+    def _require_holding(self, step: PlanStep, obj: str) -> None:
         held = self.robot.carrying.name if self.robot.carrying else None
         if held != obj:
             what = f"holds {held}" if held else "holds nothing"
             raise InterpretationError(f"{step.action}: the robot {what}, not {obj}", name=obj)
 
     # ---- the whole program ---------------------------------------------------------------------
-    def ordered(self, steps: Sequence[StepLike]) -> Iterator[tuple[int, StepLike]]:
-        """The plan's steps in the order they are carried out, each with its number in the
-        plan (1 the first): runs of part picks into one kit in the order that makes the way
-        shortest (``order_picks``), each run's order chosen when it is reached, from the state
-        the steps before it left."""
-        todo = list(steps)
-        i = 0
-        while i < len(todo):
-            units, end = _pick_run(todo, i) if self.settings.order_picks else ([], i)
-            if len(units) > 1:
-                first: dict[int, int] = {}  # each unit's first step's number in the plan
-                number = i + 1
-                for unit in units:
-                    first[id(unit)] = number
-                    number += len(unit)
-                for unit in self.order_picks(units):
-                    for offset, step in enumerate(unit):
-                        yield first[id(unit)] + offset, step
-                i = end
-                continue
-            yield i + 1, todo[i]
-            i += 1
+    def ordered(self, steps: Sequence[StepLike]) -> Iterator[tuple[int, PlanStep]]:
+        """The plan's steps (named by soap.owl's signatures) in the order they are carried out,
+        each with its number in the plan (1 the first): runs of part picks into one kit in the
+        order that makes the way shortest (``order_picks``), each run's order chosen when it is
+        reached, from the state the steps before it left."""
+        plan = soap_plan(steps)
+        return picks.numbered(plan, self.order_picks if self.settings.order_picks else None)
 
     def action(self, step: StepLike, number: int | None = None) -> tuple[Command, ...]:
         """The commands of one plan action (its Message first), its changes recorded in the
@@ -961,11 +881,11 @@ class _Interpreter:
         s = self.settings
         return [
             InitCanon(),
-            SetLengthUnits(self.unit),
+            SetLengthUnits(self.units.unit),
             SetRelativeSpeed(s.speed_percent),
             SetRelativeAcceleration(s.acceleration_percent),
-            SetEndPointTolerance(s.end_point_tolerance_m * self.per_m),
-            SetIntermediatePointTolerance(s.intermediate_point_tolerance_m * self.per_m),
+            SetEndPointTolerance(s.end_point_tolerance_m * self.units.per_m),
+            SetIntermediatePointTolerance(s.intermediate_point_tolerance_m * self.units.per_m),
             # the gripper's state at the start is not known (the Kitting Viewer: closed)
             *([OpenGripper()] if self.start_effector is not None else []),
         ]
@@ -985,57 +905,6 @@ _HANDLERS = {
     "attach-end-effector": _Interpreter.attach_end_effector,
     "detach-end-effector": _Interpreter.detach_end_effector,
 }
-#: arguments each action needs (the SOAP signatures; the interpreter reads them by position)
-_ARITY = {
-    "take-kit-tray": 2,  # robot, kit_tray, box, end_effector, sku
-    "place-kit-tray": 3,  # robot, kit_tray, work_table
-    "create-kit": 2,  # kit, kit_tray, work_table
-    "take-kit": 3,  # robot, kit, kit_tray, work_table, end_effector, sku
-    "place-kit": 3,  # robot, kit, box
-    "look-for-part": 2,  # robot, part, vessel, end_effector, sku
-    "take-part": 2,  # robot, part, vessel
-    "place-part": 3,  # robot, part, kit, work_table, sku
-    "take-part-from-table": 2,  # robot, part, work_table, end_effector, sku
-    "take-part-from-kit": 2,  # robot, part, kit, work_table, end_effector, sku
-    "attach-end-effector": 2,  # robot, end_effector, holder
-    "detach-end-effector": 3,  # robot, end_effector, holder
-}
-
-
-def _pick_unit(steps: Sequence[StepLike], i: int) -> tuple[StepLike, ...] | None:
-    """The steps that pick and place one part from ``i`` ([look-for-part,] take, place)."""
-    start = i
-    if steps[i].action == "look-for-part":
-        i += 1
-    if (
-        i + 1 >= len(steps)
-        or steps[i].action != "take-part"
-        or steps[i + 1].action != ("place-part")
-    ):
-        return None
-    unit = tuple(steps[start : i + 2])
-    if any(len(s.args) < _ARITY[s.action] for s in unit):
-        return None
-    part, robot = unit[0].args[1], unit[0].args[0]
-    if any(s.args[1] != part or s.args[0] != robot for s in unit):
-        return None
-    return unit
-
-
-def _pick_run(steps: Sequence[StepLike], i: int) -> tuple[list[tuple[StepLike, ...]], int]:
-    """The part picks from ``i`` on, one after the other, by one robot into one kit."""
-    units: list[tuple[StepLike, ...]] = []
-    while i < len(steps):
-        unit = _pick_unit(steps, i)
-        if unit is None or (units and unit[-1].args[2] != units[0][-1].args[2]):
-            break
-        if units and unit[0].args[0] != units[0][0].args[0]:
-            break
-        units.append(unit)
-        i += len(unit)
-    return units, i
-
-
 #: plan actions → CRCL commands one action at a time, on a state store (the closed loop's
 #: interpreter): ``preamble()``, ``ordered(steps)``, ``action(step)``, ``warnings``
 ActionInterpreter = _Interpreter

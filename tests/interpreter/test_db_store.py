@@ -54,7 +54,8 @@ def test_the_database_ends_in_nists_goal_state(nist, tmp_path: Path) -> None:  #
 def test_each_action_is_committed_on_its_own(nist, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     ws, goal = nist
     plan = read_plan(DATA / "a2b1c1_plan.txt")
-    bad = PlanStep("look-for-part", ("robot_1", "part_z_9", "part_a_supply"))
+    missing = ("robot_1", "part_z_9", "part_a_supply", "part_gripper", "stock_keeping_unit_part_a")
+    bad = PlanStep("look-for-part", missing)
     with PoseDatabase(f"sqlite:///{tmp_path / 'poses.db'}") as db:
         db.load(ws)
         with pytest.raises(InterpretationError, match="part_z_9"):

@@ -29,10 +29,10 @@ from kitpipe.crcl import (
     render_crcl_xml,
     render_text_crcl,
 )
-from kitpipe.errors import InterpretationError
+from kitpipe.errors import InterpretationError, PddlError
 from kitpipe.interpreter import MemoryStore, MotionSettings, interpret, interpret_plan
 from kitpipe.ontology import load_goal, load_workstation
-from kitpipe.pddl import PlanStep
+from kitpipe.pddl import PlanStep, soap_plan
 from kitpipe.viewer.evaluate import evaluate
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "interpreter"
@@ -192,7 +192,8 @@ def test_a_target_outside_the_work_volume_is_a_warning(nist, plan) -> None:  # t
 
 def test_an_object_without_a_pose_is_an_error_naming_action_and_object(nist, plan) -> None:  # type: ignore[no-untyped-def]
     ws, goal = nist
-    steps = [*plan[:5], PlanStep("look-for-part", ("robot_1", "part_z_9", "part_a_supply"))]
+    missing = ("robot_1", "part_z_9", "part_a_supply", "part_gripper", "stock_keeping_unit_part_a")
+    steps = [*plan[:5], PlanStep("look-for-part", missing)]
     with pytest.raises(InterpretationError) as caught:
         interpret(steps, MemoryStore(ws), workstation=ws, goal=goal)
     assert "look-for-part" in str(caught.value) and "part_z_9" in str(caught.value)
@@ -215,8 +216,19 @@ def test_an_end_effector_that_cannot_handle_the_sku_is_an_error(nist, plan) -> N
 
 def test_an_unknown_action_is_an_error(nist) -> None:  # type: ignore[no-untyped-def]
     ws, goal = nist
-    with pytest.raises(InterpretationError, match="unknown plan action 'fly'"):
+    with pytest.raises(PddlError, match="step 1: unknown plan action 'fly'") as caught:
         interpret([PlanStep("fly", ("robot_1",))], MemoryStore(ws), workstation=ws, goal=goal)
+    assert caught.value.name == "fly"
+
+
+def test_a_step_is_read_by_soap_names_and_arity(nist, plan) -> None:  # type: ignore[no-untyped-def]
+    ws, goal = nist
+    named = soap_plan(plan)
+    assert named[0].arg("kit_tray") == "kit_tray_1" and named[0].params[:2] == ("robot", "kit_tray")
+    short = PlanStep("take-part", ("robot_1", "part_a_1"))
+    with pytest.raises(PddlError, match="step 2: take-part takes 3 arguments") as caught:
+        interpret([plan[0], short], MemoryStore(ws), workstation=ws, goal=goal)
+    assert caught.value.name == "take-part"
 
 
 def test_a_larger_clearance_raises_every_transfer(nist, plan, program) -> None:  # type: ignore[no-untyped-def]
