@@ -89,9 +89,9 @@ def lengths(
 def scale(sizes: list[int], repeats: int, up_max: int) -> None:
     from kitpipe.pddl import plain
     from kitpipe.pddl.up_adapter import render
-    from kitpipe.pipeline.kitting_planner import KittingHints, kitting_output
     from kitpipe.pipeline.solve import kitting_problem, solve_pddl
     from kitpipe.pipeline.up_engines import validate_steps
+    from kitpipe.planners.kitting import KittingHints, kitting_output
 
     print("\n## Where the time goes (s; medians of repeats)\n")
     print(

@@ -24,7 +24,7 @@ import traceback
 from pathlib import Path
 from typing import Any
 
-from kitpipe.pipeline.results import PlannerOutput, Status
+from kitpipe.planners.results import PlannerOutput, Status
 
 REQUEST = "request.json"
 STARTED = "started"
@@ -80,7 +80,8 @@ def _read_plain(workdir: Path) -> Any:
 
 def _solve(workdir: Path, request: dict[str, Any]) -> tuple[PlannerOutput, float, Any]:
     """Read the problem, run the planner; (raw outcome, search wall time, plain task or None)."""
-    from kitpipe.pipeline.registry import PlanRequest, load_planner
+    from kitpipe.pipeline.registry import load_planner
+    from kitpipe.planners.request import PlanRequest
 
     domain, problem_path = workdir / DOMAIN, workdir / PROBLEM
     name, target = str(request["planner"]), str(request.get("target", ""))

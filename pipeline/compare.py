@@ -28,8 +28,8 @@ from typing import Any, Protocol, TypeVar
 
 from kitpipe.errors import PlannerError
 from kitpipe.pipeline import registry
-from kitpipe.pipeline.results import PlanResult, Status
 from kitpipe.pipeline.solve import PddlProblem, lacks, run_spec, unsupported_result
+from kitpipe.planners.results import PlanResult, Status
 
 
 @dataclass(frozen=True)

@@ -34,7 +34,7 @@ from typing import Any
 
 from kitpipe import files
 from kitpipe.pipeline.compare import Row, render_csv
-from kitpipe.pipeline.results import Status
+from kitpipe.planners.results import Status
 
 CSV_FILE = "compare.csv"
 MARKDOWN_FILE = "compare.md"

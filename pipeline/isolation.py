@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import Any, Protocol
 
 from kitpipe.pipeline import child
-from kitpipe.pipeline.results import PlannerOutput, Status
+from kitpipe.planners.results import PlannerOutput, Status
 from kitpipe.termination import on_termination, signals_blocked, unblock_in_child
 
 STARTUP_LIMIT_S = 120.0  # importing Python, unified-planning and the planner package

@@ -84,7 +84,6 @@ def run(args: argparse.Namespace) -> int:
     from kitpipe.cli import EXIT_FAILED, EXIT_OK, print_json
     from kitpipe.pipeline.planner_option import one_planner
     from kitpipe.pipeline.progress import PlannerProgress, wanted
-    from kitpipe.pipeline.results import render_plan
     from kitpipe.pipeline.solve import (
         DEFAULT_PLANNER,
         check_planner,
@@ -93,6 +92,7 @@ def run(args: argparse.Namespace) -> int:
         solve_pddl,
         steps_in_ontology_names,
     )
+    from kitpipe.planners.results import render_plan
 
     _check_usage(args)
     if args.check is not None:

@@ -29,57 +29,26 @@ from dataclasses import dataclass, replace
 from functools import cache
 from importlib import metadata
 from importlib.metadata import entry_points
-from pathlib import Path
-from typing import IO, Any, Protocol
+from typing import Any
 
 from kitpipe import __version__
 from kitpipe.errors import PlannerError
-from kitpipe.pipeline.results import PlannerOutput
+from kitpipe.planners.request import Planner
 
 ENTRY_POINT_GROUP = "kitpipe.planners"
 VARIANTS = ("classical", "numeric", "counted")  # as kitpipe.pddl generates them
 
 # kitpipe's own planners: name -> "module:attribute" (later stages add theirs here).
 BUILTIN_PLANNERS: dict[str, str] = {
-    "assembly-ihs": "kitpipe.assembly.planners:IhsPlanner",
-    "assembly-backtracking": "kitpipe.assembly.planners:BacktrackingPlanner",
-    "assembly-astar": "kitpipe.assembly.planners:AstarPlanner",
-    "assembly-optimal": "kitpipe.assembly.planners:OptimalPlanner",
-    "kitting": "kitpipe.pipeline.kitting_planner:KittingPlanner",
+    "assembly-ihs": "kitpipe.planners.assembly:IhsPlanner",
+    "assembly-backtracking": "kitpipe.planners.assembly:BacktrackingPlanner",
+    "assembly-astar": "kitpipe.planners.assembly:AstarPlanner",
+    "assembly-optimal": "kitpipe.planners.assembly:OptimalPlanner",
+    "kitting": "kitpipe.planners.kitting:KittingPlanner",
 }
 
 ORIGIN_UP = "unified-planning"
 ORIGIN_BUILTIN = "kitpipe"
-
-
-@dataclass(frozen=True)
-class PlanRequest:
-    """What a planner gets in its child process: the PDDL files and its limits.
-
-    ``task`` is the files read as kitpipe reads any PDDL (a ``kitpipe.pddl.PlanningTask``)
-    and ``problem`` its unified-planning Problem; a planner may use them or read the files
-    itself. A planner declaring ``reads_plain = True`` gets ``plain`` instead (a
-    ``kitpipe.pddl.plain.PlainTask``; ``task`` and ``problem`` are then None), unless the PDDL
-    is outside the plain subset. ``hints`` is what the caller sent for this planner (JSON data,
-    for the kitting planner: positions and precedences), or None. ``log`` is where it should
-    write its output. Plans are returned in the PDDL symbols of the files.
-    """
-
-    domain_path: Path
-    problem_path: Path
-    timeout_s: float
-    memory_mb: int | None
-    problem: Any
-    task: Any
-    log: IO[str]
-    plain: Any = None
-    hints: Any = None
-
-
-class Planner(Protocol):
-    """A planner: solves one request inside the child process."""
-
-    def solve(self, request: PlanRequest) -> PlannerOutput: ...
 
 
 @dataclass(frozen=True)

@@ -246,7 +246,7 @@ def _run_stages(
     clock.done("pddl", f"{kitting.pddl.variant} domain and problem")
 
     # 3. plan
-    from kitpipe.pipeline.results import PlanResult, Status, render_plan
+    from kitpipe.planners.results import PlanResult, Status, render_plan
 
     if plan_path is None:
         result = solve_pddl(kitting.pddl, planner=planner, timeout_s=timeout_s, on_wait=on_wait)

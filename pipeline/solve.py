@@ -8,14 +8,20 @@ syntax errors are reported with file and line before any planner starts.
 from __future__ import annotations
 
 import re
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from kitpipe.errors import PddlError, PlannerError
 from kitpipe.pipeline import registry
 from kitpipe.pipeline.isolation import OnWait, run_isolated
-from kitpipe.pipeline.results import PlanResult, Status, Step
+from kitpipe.planners.results import PlannerOutput, PlanResult, Status, Step
+
+if TYPE_CHECKING:
+    from kitpipe.ontology.goal import Goal
+    from kitpipe.ontology.workstation import Workstation
+    from kitpipe.pddl import PlanningTask
 
 DEFAULT_PLANNER = "fast-downward"
 DEFAULT_TIMEOUT_S = 60.0
@@ -41,7 +47,7 @@ class PddlProblem:
     problem_path: str = ""
     notes: tuple[str, ...] = ()  # what the reader tidied (an unused requirement dropped, ...)
     kind: frozenset[str] | None = None
-    task: Any = field(default=None, repr=False, compare=False)
+    task: PlanningTask | None = field(default=None, repr=False, compare=False)
     #: JSON data for planners that take it (the kitting planner: world positions of objects
     #: and placement precedences, which the PDDL does not state)
     hints: Any = field(default=None, repr=False, compare=False)
@@ -209,16 +215,16 @@ def run_spec(
 class KittingProblem:
     """A generated kitting task and the PDDL a planner gets for it."""
 
-    task: Any  # kitpipe.pddl.PlanningTask
+    task: PlanningTask
     pddl: PddlProblem
 
 
 def kitting_problem(
-    ws: Any, goal: Any, *, variant: str, name: str = "", size: int = 0
+    ws: Workstation, goal: Goal, *, variant: str, name: str = "", size: int = 0
 ) -> KittingProblem:
     """The planning task of a workstation and a goal in one PDDL variant, as PDDL text."""
     from kitpipe.pddl import build_task, render_pddl
-    from kitpipe.pipeline.kitting_planner import workstation_hints
+    from kitpipe.planners.kitting import workstation_hints
 
     task = build_task(ws, goal, variant=variant)
     domain_text, problem_text = render_pddl(task)
@@ -236,7 +242,7 @@ def kitting_problem(
 
 
 def kitting_problem_for(
-    spec: registry.PlannerSpec, ws: Any, goal: Any, *, variant: str = "", name: str = ""
+    spec: registry.PlannerSpec, ws: Workstation, goal: Goal, *, variant: str = "", name: str = ""
 ) -> KittingProblem:
     """The kitting problem in the variant a planner takes: ``variant`` if given, else its own,
     else the other one if it lacks a feature of its own."""
@@ -253,12 +259,47 @@ def kitting_problem_for(
     return first
 
 
-def steps_in_ontology_names(task: Any, result: PlanResult) -> tuple[tuple[str, ...], ...]:
+def steps_in_ontology_names(task: PlanningTask, result: PlanResult) -> tuple[tuple[str, ...], ...]:
     """A kitting plan's steps with the workstation's object names instead of PDDL symbols."""
     from kitpipe.pddl.task import symbol_steps_to_steps
 
     plan = [(s[0], s[1:]) for s in result.steps]
     return tuple(tuple(step.as_list()) for step in symbol_steps_to_steps(task, plan))
+
+
+def plan_task(
+    task: PlanningTask,
+    *,
+    workstation: Workstation | None = None,
+    goal: Goal | None = None,
+    validate: bool = True,
+) -> tuple[PlannerOutput, float, float]:
+    """Plan a kitpipe PlanningTask with the ``kitting`` planner, in this process; (outcome,
+    planner seconds, validation seconds).
+
+    With the workstation and goal it was built from, picks follow world positions and parts
+    resting on parts come after them. Every plan is checked by unified-planning's validator
+    (``validate=False`` skips that, for measurements only); a refused plan is ``invalid_plan``.
+    """
+    from kitpipe.pipeline.up_engines import validate_steps
+    from kitpipe.planners.kitting import kitting_output, workstation_hints
+
+    start = time.perf_counter()
+    hints = (
+        workstation_hints(task, workstation, goal)
+        if workstation is not None and goal is not None
+        else None
+    )
+    output = kitting_output(task.problem, hints=hints)
+    planned = time.perf_counter() - start
+    if not validate or not output.status.has_plan:
+        return output, planned, 0.0
+    start = time.perf_counter()
+    valid, reason = validate_steps(task.problem, output.steps)
+    checked = time.perf_counter() - start
+    if not valid:
+        output = PlannerOutput(Status.INVALID_PLAN, output.steps, f"validator: {reason}")
+    return output, planned, checked
 
 
 # --- plans from elsewhere ------------------------------------------------------------------

@@ -17,7 +17,7 @@ from functools import cache
 from typing import IO, Any
 
 from kitpipe.errors import PlannerError
-from kitpipe.pipeline.results import PlannerOutput, Status, Step
+from kitpipe.planners.results import PlannerOutput, Status, Step
 
 
 @dataclass(frozen=True)

@@ -26,13 +26,17 @@ FOLDERS = {
     "kitpipe.crcl": "crcl",
     "kitpipe.viewer": "viewer",
     "kitpipe.assembly": "assembly",
+    "kitpipe.planners": "planners",
     "kitpipe.examples": "examples",
 }
 
 #: the stages, each one allowed to import only those before it. The data flows ontology → db
-#: → pddl → (planners) → interpreter → crcl → viewer. The CRCL stage is the program model
-#: and its readers and writers, which the interpreter writes with and the viewer reads with:
-#: both import it, it imports neither. The assembly sequencers are planner backends. The
+#: → pddl → planners → interpreter → crcl → viewer. The assembly sequencers are planner
+#: backends. The planners stage is the plug-in interface every planner implements (the
+#: request and result types) and kitpipe's built-in planners (``kitting``, the assembly
+#: sequencers), which use the ontology, PDDL and assembly stages and never the pipeline that
+#: runs them. The CRCL stage is the program model and its readers and writers, which the
+#: interpreter writes with and the viewer reads with: both import it, it imports neither. The
 #: pipeline is last: it is the one place that calls several stages (the planner registry, the
 #: main job, the closed loop, the comparisons and trials), and no stage calls it.
 STAGES = (
@@ -40,6 +44,7 @@ STAGES = (
     "db",
     "pddl",
     "assembly",
+    "planners",
     "crcl",
     "interpreter",
     "viewer",
@@ -61,7 +66,7 @@ EXCEPTIONS = {
     ("kitpipe.crcl.text", "kitpipe.viewer._kernel"),
     # the assembly planners implement the planner registry's interface, whose result types
     # (PlannerOutput, Status) are the pipeline's
-    ("kitpipe.assembly.planners", "kitpipe.pipeline.results"),
+    ("kitpipe.planners.assembly", "kitpipe.planners.results"),
     # the main job takes an embedded example's name for its workstation
     ("kitpipe.pipeline.run", "kitpipe.examples"),
     # the trials (NIST's test methods 1 to 3) vary the workstation with the examples' generators

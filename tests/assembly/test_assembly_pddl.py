@@ -20,10 +20,10 @@ from kitpipe.assembly.pddl import (
     structure_from_problem,
     write_structure_pddl,
 )
-from kitpipe.assembly.planners import AstarPlanner, IhsPlanner, OptimalPlanner
 from kitpipe.assembly.solve import sequence
 from kitpipe.cli import main
 from kitpipe.errors import PddlError
+from kitpipe.planners.assembly import AstarPlanner, IhsPlanner, OptimalPlanner
 
 get_environment().credits_stream = None
 

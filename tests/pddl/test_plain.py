@@ -13,7 +13,7 @@ from kitpipe.ontology import Workstation, load_workstation
 from kitpipe.ontology.goal import Goal, order_goal
 from kitpipe.pddl import build_task, parse_pddl, plain, up_adapter
 from kitpipe.pipeline import up_engines
-from kitpipe.pipeline.kitting_planner import kitting_output, workstation_hints
+from kitpipe.planners.kitting import kitting_output, workstation_hints
 
 VARIANTS = ("classical", "numeric", "counted")
 

@@ -11,8 +11,8 @@ from __future__ import annotations
 import os
 import time
 
-from kitpipe.pipeline.registry import PlanRequest
-from kitpipe.pipeline.results import PlannerOutput, Status
+from kitpipe.planners.request import PlanRequest
+from kitpipe.planners.results import PlannerOutput, Status
 
 GRIPPER = frozenset({"ACTION_BASED", "FLAT_TYPING"})
 

@@ -13,8 +13,8 @@ import pytest
 
 from kitpipe.errors import PddlError, PlannerError
 from kitpipe.pipeline import registry
-from kitpipe.pipeline.results import Status, Step
 from kitpipe.pipeline.solve import PddlProblem, load_pddl_problem, solve_pddl
+from kitpipe.planners.results import Status, Step
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "pipeline"
 

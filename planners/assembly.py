@@ -1,14 +1,17 @@
-"""The sequencing algorithms as planners of the pipeline's registry.
+"""The assembly sequencing algorithms as planner plug-ins.
 
 Each class takes a planner request whose problem is one of the assembly domains
 (:mod:`kitpipe.assembly.pddl`), sequences it with its algorithm and returns the plan in the
-problem's PDDL symbols. Any other problem is ``unsupported``. The pipeline's types are
-imported inside ``solve``, which only ever runs inside the pipeline's planner process.
+problem's PDDL symbols. Any other problem is ``unsupported``. The sequencers are imported
+inside ``solve``, which only ever runs inside the planner's process.
 """
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import ClassVar
+
+from kitpipe.planners.request import PlanRequest
+from kitpipe.planners.results import PlannerOutput, Status
 
 
 class _AssemblyPlanner:
@@ -23,10 +26,9 @@ class _AssemblyPlanner:
     def unavailable_reason() -> str:
         return ""
 
-    def solve(self, request: Any) -> Any:
+    def solve(self, request: PlanRequest) -> PlannerOutput:
         from kitpipe.assembly.pddl import is_assembly_problem, plan_steps, structure_from_problem
         from kitpipe.assembly.solve import sequence
-        from kitpipe.pipeline.results import PlannerOutput, Status
 
         problem = request.problem
         if not is_assembly_problem(problem):

@@ -28,9 +28,16 @@ import time
 from collections import deque
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
-from kitpipe.pipeline.results import PlannerOutput, Status, Step
+from kitpipe.planners.request import PlanRequest
+from kitpipe.planners.results import PlannerOutput, Status, Step
+
+if TYPE_CHECKING:
+    from kitpipe.ontology.goal import Goal
+    from kitpipe.ontology.workstation import Workstation
+    from kitpipe.pddl import PlanningTask
+    from kitpipe.pddl.plain import PlainTask
 
 Point = tuple[float, float, float]
 Fact = tuple[str, ...]
@@ -119,7 +126,7 @@ class KittingPlan:
 Facts = tuple[set[Fact], list[Fact], dict[str, tuple[str, ...]]]
 
 
-def plain_facts(task: Any) -> Facts:
+def plain_facts(task: PlainTask) -> Facts:
     """(true initial facts, goal facts, action -> parameter names) of a
     :class:`kitpipe.pddl.plain.PlainTask`; refuses goals that are not positive facts."""
     if task.goal_neg or task.goal_numeric:
@@ -127,7 +134,7 @@ def plain_facts(task: Any) -> Facts:
     return set(task.init), list(task.goal_pos), task.parameters
 
 
-def problem_facts(problem: Any) -> Facts:
+def problem_facts(problem: Any) -> Facts:  # a unified-planning Problem, or a PlainTask
     """(true initial facts, goal facts, action -> parameter names) of a unified-planning problem
     (or, given a ``PlainTask``, of that).
 
@@ -686,13 +693,18 @@ def kitting_output(problem: Any, *, hints: KittingHints | None = None) -> Planne
 # --- with a workstation: positions and precedences ---------------------------------------------
 
 
-def workstation_hints(task: Any, workstation: Any, goal: Any) -> KittingHints:
+def _triple(v: Iterable[float]) -> Point:
+    x, y, z = v
+    return (x, y, z)
+
+
+def workstation_hints(task: PlanningTask, workstation: Workstation, goal: Goal) -> KittingHints:
     """Positions and placement precedences of a generated task, from its workstation and goal."""
     names = task.names
     positions: dict[str, Point] = {}
     for name, symbol in names.pairs:
         if workstation.has_object(name):
-            positions[symbol] = tuple(workstation.world_pose(name).point)
+            positions[symbol] = _triple(workstation.world_pose(name).point)
     counted = task.variant == "counted"
     offsets: dict[tuple[str, str], Point] = {}
     precedences: list[tuple[str, str, str]] = []
@@ -712,16 +724,16 @@ def workstation_hints(task: Any, workstation: Any, goal: Any) -> KittingHints:
         ksym = names.symbol(kit.kit)
         for slot, part in kit.parts:
             if slot in target:
-                offsets[(ksym, target[slot])] = tuple(slot_pose.get(slot, (0.0, 0.0, 0.0)))
+                offsets[(ksym, target[slot])] = _triple(slot_pose.get(slot, (0.0, 0.0, 0.0)))
                 if counted and names.has_name(part) and workstation.has_object(part):
-                    positions[target[slot]] = tuple(workstation.world_pose(part).point)
+                    positions[target[slot]] = _triple(workstation.world_pose(part).point)
         for before, after in structures[kit.design]:
             if before in target and after in target:
                 precedences.append((ksym, target[before], target[after]))
     return KittingHints(positions, offsets, tuple(precedences))
 
 
-def _resting_order(workstation: Any, design: str) -> list[tuple[str, str]]:
+def _resting_order(workstation: Workstation, design: str) -> list[tuple[str, str]]:
     """(before, after) slot pairs of a kit design: ``after``'s part rests on ``before``'s.
 
     Both the pieces in contact (``kit_structure``) and where the goal and the interpreter
@@ -737,31 +749,6 @@ def _resting_order(workstation: Any, design: str) -> list[tuple[str, str]]:
         if rest.on is not None and (rest.on, slot) not in pairs:
             pairs.append((rest.on, slot))
     return pairs
-
-
-def plan_task(
-    task: Any, *, workstation: Any = None, goal: Any = None, validate: bool = True
-) -> tuple[PlannerOutput, float, float]:
-    """Plan a kitpipe PlanningTask; (outcome, planner seconds, validation seconds).
-
-    With the workstation and goal it was built from, picks follow world positions and parts
-    resting on parts come after them. Every plan is checked by unified-planning's validator
-    (``validate=False`` skips that, for measurements only); a refused plan is ``invalid_plan``.
-    """
-    start = time.perf_counter()
-    hints = workstation_hints(task, workstation, goal) if workstation is not None else None
-    output = kitting_output(task.problem, hints=hints)
-    planned = time.perf_counter() - start
-    if not validate or not output.status.has_plan:
-        return output, planned, 0.0
-    from kitpipe.pipeline.up_engines import validate_steps
-
-    start = time.perf_counter()
-    valid, reason = validate_steps(task.problem, output.steps)
-    checked = time.perf_counter() - start
-    if not valid:
-        output = PlannerOutput(Status.INVALID_PLAN, output.steps, f"validator: {reason}")
-    return output, planned, checked
 
 
 # --- the registry's planner -----------------------------------------------------------------
@@ -785,11 +772,11 @@ class KittingPlanner:
     #: it reads kitpipe's plain form of the PDDL (kitpipe.pddl.plain), not unified-planning's
     reads_plain: ClassVar[bool] = True
 
-    def solve(self, request: Any) -> PlannerOutput:
+    def solve(self, request: PlanRequest) -> PlannerOutput:
         # positions and precedences when the caller sent them; else the PDDL alone
-        raw = getattr(request, "hints", None)
+        raw = request.hints
         hints = KittingHints.from_json(raw) if raw else None
-        problem = request.plain if getattr(request, "plain", None) is not None else request.problem
+        problem = request.plain if request.plain is not None else request.problem
         output = kitting_output(problem, hints=hints)
         request.log.write(f"kitting: {output.status.value}: {output.message}\n")
         return output

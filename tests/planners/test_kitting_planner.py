@@ -18,10 +18,10 @@ from kitpipe.ontology.workstation import Workstation
 from kitpipe.pddl import PlanningTask, build_task, parse_pddl, plan_to_steps, render_pddl
 from kitpipe.pddl.up_adapter import make_plan, solve_here
 from kitpipe.pipeline import registry
-from kitpipe.pipeline.kitting_planner import kitting_output, plan_task, workstation_hints
-from kitpipe.pipeline.results import Status, Step
-from kitpipe.pipeline.solve import kitting_problem, solve_pddl
+from kitpipe.pipeline.solve import kitting_problem, plan_task, solve_pddl
 from kitpipe.pipeline.up_engines import validate_steps
+from kitpipe.planners.kitting import kitting_output, workstation_hints
+from kitpipe.planners.results import Status, Step
 from tests.conftest import NIST_EXAMPLES
 
 DESIGN = "kit_design_a2b1c1"
