@@ -43,7 +43,7 @@ def build_workstation_file(kits: int, path: Path) -> None:
 
 def default_planners() -> list[str]:
     """What kitpipe compare runs on kitting problems by default (no assembly sequencer)."""
-    from kitpipe.pipeline.compare import default_planners
+    from kitpipe.pipeline.compare.jobs import default_planners
 
     return [s.name for s in default_planners("kitting")]
 
@@ -94,8 +94,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def report(csv_path: Path, kits: list[int]) -> None:
     """Per planner: the largest order it solved, and time / length / score at each size."""
-    from kitpipe.pipeline.compare import parse_csv
-    from kitpipe.pipeline.compare_report import summarise
+    from kitpipe.pipeline.compare.report import parse_csv, summarise
 
     rows = parse_csv(csv_path.read_text(encoding="utf-8"))
     cells = summarise(rows)

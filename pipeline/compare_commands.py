@@ -165,19 +165,18 @@ def run(args: argparse.Namespace) -> int:
 
     from kitpipe.cli import EXIT_OK, print_json
     from kitpipe.errors import UsageError
-    from kitpipe.pipeline.compare import (
-        Backend,
-        DaskBackend,
+    from kitpipe.pipeline.compare.jobs import (
+        DaskRunner,
         Job,
+        JobRunner,
         KittingScoring,
-        LocalBackend,
+        LocalRunner,
         ProblemSet,
-        Row,
         compare,
         default_planners,
         make_jobs,
     )
-    from kitpipe.pipeline.compare_report import write_reports
+    from kitpipe.pipeline.compare.report import Row, write_reports
     from kitpipe.pipeline.planner_option import planner_names
     from kitpipe.pipeline.progress import JobsProgress, wanted
     from kitpipe.pipeline.solve import check_planner, kitting_problem, load_pddl_problem
@@ -229,7 +228,7 @@ def run(args: argparse.Namespace) -> int:
         timeout_s=args.timeout,
         memory_mb=args.memory,
     )
-    backend: Backend = DaskBackend(args.cluster) if args.cluster else LocalBackend(args.jobs)
+    runner: JobRunner = DaskRunner(args.cluster) if args.cluster else LocalRunner(args.jobs)
     where = (
         f"Runs on the Dask cluster at {args.cluster}."
         if args.cluster
@@ -247,7 +246,7 @@ def run(args: argparse.Namespace) -> int:
         def finished(done: int, total: int, job: Job, row: Row) -> None:
             bar.finish(job.index, label(job), row.status.replace("_", " "))
 
-        rows = compare(jobs, backend=backend, progress=finished, on_start=started)
+        rows = compare(jobs, runner=runner, progress=finished, on_start=started)
     paths = write_reports(
         rows, Path(args.out), size_label=size_label, scatter=scatter, context=[where]
     )

@@ -228,9 +228,9 @@ def _outcomes(
     trials: Sequence[Trial], jobs: int, cluster: str | None
 ) -> Iterator[tuple[Trial, TrialRow]]:
     if cluster:
-        from kitpipe.pipeline.compare import DaskBackend
+        from kitpipe.pipeline.compare.jobs import DaskRunner
 
-        for trial, outcome in DaskBackend(cluster, work=run_trial).run(trials):
+        for trial, outcome in DaskRunner(cluster, work=run_trial).run(trials):
             yield trial, _row(trial, outcome)
         return
     if jobs <= 1:
@@ -361,7 +361,7 @@ PLOT_FILE = "trials.png"
 
 def plot(data: Mapping[str, Any], rows: Sequence[TrialRow], path: Path) -> None:
     """Outcomes by fault kind (stacked bars) and the distribution of the scores."""
-    from kitpipe.pipeline.compare_report import _pyplot, _save
+    from kitpipe.pipeline.compare.report import _pyplot, _save
 
     plt = _pyplot()
     fig, (bars, hist) = plt.subplots(1, 2, figsize=(11, 4))

@@ -11,14 +11,8 @@ import pytest
 
 from kitpipe.cli import main
 from kitpipe.pipeline import registry
-from kitpipe.pipeline.compare import (
-    LocalBackend,
-    ProblemSet,
-    compare,
-    make_jobs,
-    render_csv,
-)
-from kitpipe.pipeline.compare_report import render_markdown, write_reports
+from kitpipe.pipeline.compare.jobs import LocalRunner, ProblemSet, compare, make_jobs
+from kitpipe.pipeline.compare.report import render_csv, render_markdown, write_reports
 from kitpipe.pipeline.solve import load_pddl_problem
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "pipeline"
@@ -53,7 +47,7 @@ def test_every_planner_package_solves_gripper_and_numeric_goes_where_it_can(
     began: list[int] = []
     rows = compare(
         jobs,
-        backend=LocalBackend(2),
+        runner=LocalRunner(2),
         progress=lambda done, total, job, row: seen.append(done),
         on_start=lambda job: began.append(job.index),
     )
@@ -84,7 +78,7 @@ def test_every_planner_package_solves_gripper_and_numeric_goes_where_it_can(
 
 
 def test_repeats_are_summarised_by_their_median() -> None:
-    from kitpipe.pipeline.compare import Row
+    from kitpipe.pipeline.compare.report import Row
 
     rows = [
         Row("p", 4, "x", i, "solved", t, n, True, "", "")
@@ -111,7 +105,7 @@ def test_a_job_that_fails_in_the_runner_is_a_row_and_the_rest_completes() -> Non
         )
     finally:
         registry.unregister_planner("licensed")
-    rows = compare(jobs, backend=LocalBackend(2))
+    rows = compare(jobs, runner=LocalRunner(2))
     assert [r.planner for r in rows] == ["licensed", "fast-downward"]
     assert rows[0].status == "planner_error" and "job failed" in rows[0].message
     assert "needs a licence server" in rows[0].message
@@ -158,18 +152,18 @@ def test_jobs_are_plain_data_a_remote_worker_can_receive() -> None:
 def test_a_dask_cluster_of_worker_processes_gives_the_local_results() -> None:
     from distributed import LocalCluster
 
-    from kitpipe.pipeline.compare import DaskBackend
+    from kitpipe.pipeline.compare.jobs import DaskRunner
 
     problems = [
         problem_set("gripper-domain", "gripper-1ball"),
         problem_set("gripper-domain", "gripper-unsolvable"),
     ]
     jobs = make_jobs(["fast-downward-opt"], problems, timeout_s=20, memory_mb=4096)
-    local = compare(jobs, backend=LocalBackend(2))
+    local = compare(jobs, runner=LocalRunner(2))
     with LocalCluster(
         n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None
     ) as cluster:
-        remote = compare(jobs, backend=DaskBackend(cluster.scheduler_address))
+        remote = compare(jobs, runner=DaskRunner(cluster.scheduler_address))
 
     def outcome(rows: list) -> list[tuple[str, str, int, bool]]:
         return [(r.problem, r.status, r.length, r.valid) for r in rows]
@@ -192,6 +186,6 @@ def test_a_crashed_planner_row_ends_with_its_last_output() -> None:
         )
     finally:
         registry.unregister_planner("crashing")
-    (row,) = compare(jobs, backend=LocalBackend(1))
+    (row,) = compare(jobs, runner=LocalRunner(1))
     assert row.status == "planner_error" and "SIGABRT" in row.message
     assert row.message.endswith("its output ends: search: expanding node 42 and then giving up")

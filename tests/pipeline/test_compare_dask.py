@@ -10,7 +10,7 @@ import dask
 from distributed import Client, LocalCluster
 
 from kitpipe.pipeline import registry
-from kitpipe.pipeline.compare import DaskBackend, Job, ProblemSet, compare, make_jobs
+from kitpipe.pipeline.compare.jobs import DaskRunner, Job, ProblemSet, compare, make_jobs
 from kitpipe.pipeline.solve import load_pddl_problem, pddl_problem
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "pipeline"
@@ -59,7 +59,7 @@ def test_a_dead_worker_and_a_timeout_are_rows_and_the_rest_of_the_table_complete
             memory_mb=2048,
         )
         jobs = [dataclasses.replace(j, index=i) for i, j in enumerate(jobs)]
-        rows = compare(jobs, backend=DaskBackend(cluster.scheduler_address))
+        rows = compare(jobs, runner=DaskRunner(cluster.scheduler_address))
         (new_pid,) = client.run(os.getpid).values()
 
     assert new_pid != pid  # the killed worker was replaced by its nanny
@@ -81,7 +81,7 @@ def test_kitting_plans_are_scored_on_the_workers_as_they_are_here() -> None:
     from kitpipe.examples import resolve_workstation
     from kitpipe.ontology import load_workstation
     from kitpipe.ontology.goal import order_goal
-    from kitpipe.pipeline.compare import KittingScoring, LocalBackend
+    from kitpipe.pipeline.compare.jobs import KittingScoring, LocalRunner
     from kitpipe.pipeline.solve import kitting_problem
 
     ws = load_workstation(resolve_workstation("a2b1c1"))
@@ -90,11 +90,11 @@ def test_kitting_plans_are_scored_on_the_workers_as_they_are_here() -> None:
     scoring = {"classical": KittingScoring(kitting.task, ws, goal)}
     problems = [ProblemSet("a2b1c1-1", 1, {"classical": kitting.pddl}, scoring)]
     jobs = make_jobs(["kitting", "fast-downward"], problems, timeout_s=30, memory_mb=4096)
-    local = compare(jobs, backend=LocalBackend(2))
+    local = compare(jobs, runner=LocalRunner(2))
     with LocalCluster(
         n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
     ) as cluster:
-        remote = compare(jobs, backend=DaskBackend(cluster.scheduler_address))
+        remote = compare(jobs, runner=DaskRunner(cluster.scheduler_address))
 
     def scores(rows: list) -> list[tuple[str, str, float | None, str]]:
         return [(r.planner, r.score_status, r.score, r.goal_objects_ok) for r in rows]

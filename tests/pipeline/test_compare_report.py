@@ -16,11 +16,15 @@ import pytest
 from kitpipe import __version__
 from kitpipe.cli import build_parser, main
 from kitpipe.pipeline import registry
-from kitpipe.pipeline.compare import CSV_FIELDS, Row, default_planners, parse_csv, render_csv
-from kitpipe.pipeline.compare_report import (
+from kitpipe.pipeline.compare.jobs import default_planners
+from kitpipe.pipeline.compare.report import (
+    CSV_FIELDS,
+    Row,
+    parse_csv,
     plot,
     plot_scatter,
     plot_scores,
+    render_csv,
     render_markdown,
     write_reports,
 )

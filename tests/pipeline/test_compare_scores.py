@@ -14,16 +14,14 @@ from kitpipe.cli import main
 from kitpipe.examples import resolve_workstation
 from kitpipe.ontology import load_workstation
 from kitpipe.ontology.goal import order_goal
-from kitpipe.pipeline.compare import (
+from kitpipe.pipeline.compare.jobs import (
     KittingScoring,
-    LocalBackend,
+    LocalRunner,
     ProblemSet,
     compare,
     make_jobs,
-    parse_csv,
-    render_csv,
 )
-from kitpipe.pipeline.compare_report import render_markdown
+from kitpipe.pipeline.compare.report import parse_csv, render_csv, render_markdown
 from kitpipe.pipeline.solve import kitting_problem, load_pddl_problem
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "pipeline"
@@ -86,7 +84,7 @@ def test_a_plan_that_cannot_be_scored_keeps_its_row_with_the_reason() -> None:
     jobs = make_jobs(["fast-downward"], problems, timeout_s=20, memory_mb=2048)
     jobs = [dataclasses.replace(j, index=i) for i, j in enumerate(jobs)]
     assert jobs[0].scoring is not None and jobs[1].scoring is None
-    bad, plain = compare(jobs, backend=LocalBackend(2))
+    bad, plain = compare(jobs, runner=LocalRunner(2))
     assert bad.status == "solved" and bad.valid  # the plan itself stands
     assert bad.score_status == "interpret_error" and bad.score is None
     assert "scoring: step 1: the problem has no action 'pick'" in bad.message

@@ -1,7 +1,7 @@
 """The report of a comparison, in the manner of the planning community's (Downward Lab's).
 
-Made of the rows of :mod:`kitpipe.pipeline.compare` (one per run), written by
-:func:`write_reports` into one folder:
+Made of the rows (:class:`Row`, one per run of :mod:`kitpipe.pipeline.compare.jobs`), written
+by :func:`write_reports` into one folder:
 
 - ``compare.csv``: every run, with the planner's version and the run's limits;
 - ``compare.md``: what ran and where (kitpipe's and unified-planning's versions, each planner's
@@ -25,16 +25,20 @@ runs).
 
 from __future__ import annotations
 
+import csv
+import io
 import math
 import statistics
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from kitpipe import files
-from kitpipe.pipeline.compare import Row, render_csv
-from kitpipe.planners.results import Status
+from kitpipe.planners.results import PlanResult, Status
+
+if TYPE_CHECKING:
+    from kitpipe.pipeline.compare.jobs import CrclScore, Job
 
 CSV_FILE = "compare.csv"
 MARKDOWN_FILE = "compare.md"
@@ -45,6 +49,126 @@ MARKERS = "osD^v<>pXh*"
 Problems = Sequence[tuple[str, int]]  # (name, size), by size
 Cells = Mapping[tuple[str, str], "Cell"]  # by (problem, planner)
 TIME_FLOOR_S = 1e-3  # the smallest time a logarithmic axis shows (kitting plans in 0.000 s)
+
+
+@dataclass(frozen=True)
+class Row:
+    """One line of the comparison table."""
+
+    problem: str
+    size: int
+    planner: str
+    repeat: int
+    status: str
+    time_s: float
+    length: int
+    valid: bool
+    variant: str
+    message: str
+    score_status: str = ""  # "" (no plan, or not a kitting problem), "scored", "..._error"
+    score: float | None = None
+    robot_distance_m: float | None = None
+    execution_time_s: float | None = None
+    goal_objects_ok: str = ""
+    planner_version: str = ""  # the distribution that provides it: "up-lpg 0.1.3"
+    timeout_s: float | None = None  # the run's limits
+    memory_mb: int | None = None
+
+    @classmethod
+    def from_result(cls, job: Job, result: PlanResult, crcl: CrclScore | None = None) -> Row:
+        message = result.message
+        if result.capable:
+            message += f"; planners that could take it: {', '.join(result.capable)}"
+        if result.log_tail:  # a failed planner's last words
+            message += f"; its output ends: {result.log_tail.splitlines()[-1].strip()[:200]}"
+        if crcl is not None and crcl.message:
+            message += f"; scoring: {crcl.message}" if message else f"scoring: {crcl.message}"
+        return cls(
+            problem=job.problem_name,
+            size=job.size,
+            planner=job.planner,
+            repeat=job.repeat,
+            status=result.status.value,
+            time_s=round(result.time_s, 3),
+            length=result.length,
+            valid=result.valid,
+            variant=result.variant or job.problem.variant,
+            message=message,
+            score_status=crcl.status if crcl else "",
+            score=crcl.score if crcl else None,
+            robot_distance_m=crcl.robot_distance_m if crcl else None,
+            execution_time_s=crcl.execution_time_s if crcl else None,
+            goal_objects_ok=crcl.goal_objects_ok if crcl else "",
+            planner_version=job.spec.version,
+            timeout_s=job.timeout_s,
+            memory_mb=job.memory_mb,
+        )
+
+
+CSV_FIELDS = (
+    "problem",
+    "size",
+    "planner",
+    "planner_version",
+    "repeat",
+    "status",
+    "time_s",
+    "length",
+    "valid",
+    "variant",
+    "score_status",
+    "score",
+    "robot_distance_m",
+    "execution_time_s",
+    "goal_objects_ok",
+    "timeout_s",
+    "memory_mb",
+    "message",
+)
+
+
+def render_csv(rows: Iterable[Row]) -> str:
+    """``compare.csv``: one line per run, the fields of CSV_FIELDS (empty where none)."""
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(CSV_FIELDS)
+    for r in rows:
+        writer.writerow(["" if getattr(r, f) is None else getattr(r, f) for f in CSV_FIELDS])
+    return out.getvalue()
+
+
+def parse_csv(text: str) -> list[Row]:
+    """The rows of a ``compare.csv`` (as :func:`render_csv` writes them)."""
+
+    def number(value: str) -> float | None:
+        return float(value) if value else None
+
+    return [
+        Row(
+            problem=r["problem"],
+            size=int(r["size"]),
+            planner=r["planner"],
+            repeat=int(r["repeat"]),
+            status=r["status"],
+            time_s=float(r["time_s"]),
+            length=int(r["length"]),
+            valid=r["valid"] == "True",
+            variant=r["variant"],
+            message=r["message"],
+            score_status=r.get("score_status", ""),
+            score=number(r.get("score", "")),
+            robot_distance_m=number(r.get("robot_distance_m", "")),
+            execution_time_s=number(r.get("execution_time_s", "")),
+            goal_objects_ok=r.get("goal_objects_ok", ""),
+            planner_version=r.get("planner_version", ""),
+            timeout_s=number(r.get("timeout_s", "")),
+            memory_mb=int(r["memory_mb"]) if r.get("memory_mb") else None,
+        )
+        for r in csv.DictReader(io.StringIO(text))  # older files: without the last three
+    ]
+
+
+# --- summaries ------------------------------------------------------------------------------
 
 
 @dataclass(frozen=True)

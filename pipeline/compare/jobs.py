@@ -1,33 +1,33 @@
-"""Compare planners on problems: planners × problems × repeats, run in parallel, tabulated.
+"""The jobs of a comparison of planners on problems: planners × problems × repeats, run in
+parallel, each job one row of the table.
 
-The unit of work is a :class:`Job`, plain data, and :func:`run_job` is a top-level function,
-so a backend can run jobs anywhere that can import kitpipe: :class:`LocalBackend` runs them
-from a pool of threads, each watching its own planner child process; :class:`DaskBackend`
-submits the same ``run_job`` to the workers of a Dask distributed cluster. A job whose run
-fails in the backend (a worker that dies) becomes a row with status ``planner_error`` and
-the reason; the rest of the table still completes.
+The unit of work is a :class:`Job`, plain data, and :func:`run_compare_job` is a top-level
+function, so a job runner can run jobs anywhere that can import kitpipe: :class:`LocalRunner`
+runs them from a pool of threads, each watching its own planner child process;
+:class:`DaskRunner` submits the same ``run_compare_job`` to the workers of a Dask distributed
+cluster. A job whose run fails in the runner (a worker that dies) becomes a row with status
+``planner_error`` and the reason; the rest of the table still completes.
 
 For kitting problems (generated from a workstation and a goal) a job also scores its plan,
 where it ran: the plan is interpreted into a CRCL program with the state in memory, and the
 program is evaluated against the initial and goal states with NIST's default scoring. A
 failure of that step is the row's ``score_status`` and message, never the end of the run.
 
-Each row records the planner's version and the run's limits. The tables and plots made of
-the rows are :mod:`kitpipe.pipeline.compare_report`'s.
+Each row records the planner's version and the run's limits. The rows, their CSV, tables and
+plots are :mod:`kitpipe.pipeline.compare.report`'s.
 """
 
 from __future__ import annotations
 
-import csv
-import io
 import uuid
-from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from typing import Any, Protocol, TypeVar
 
 from kitpipe.errors import PlannerError
 from kitpipe.pipeline import registry
+from kitpipe.pipeline.compare.report import Row
 from kitpipe.pipeline.solve import PddlProblem, lacks, run_spec, unsupported_result
 from kitpipe.planners.results import PlanResult, Status
 
@@ -122,82 +122,6 @@ class Job:
     scoring: KittingScoring | None = None
 
 
-@dataclass(frozen=True)
-class Row:
-    """One line of the comparison table."""
-
-    problem: str
-    size: int
-    planner: str
-    repeat: int
-    status: str
-    time_s: float
-    length: int
-    valid: bool
-    variant: str
-    message: str
-    score_status: str = ""  # "" (no plan, or not a kitting problem), "scored", "..._error"
-    score: float | None = None
-    robot_distance_m: float | None = None
-    execution_time_s: float | None = None
-    goal_objects_ok: str = ""
-    planner_version: str = ""  # the distribution that provides it: "up-lpg 0.1.3"
-    timeout_s: float | None = None  # the run's limits
-    memory_mb: int | None = None
-
-    @classmethod
-    def from_result(cls, job: Job, result: PlanResult, crcl: CrclScore | None = None) -> Row:
-        message = result.message
-        if result.capable:
-            message += f"; planners that could take it: {', '.join(result.capable)}"
-        if result.log_tail:  # a failed planner's last words
-            message += f"; its output ends: {result.log_tail.splitlines()[-1].strip()[:200]}"
-        if crcl is not None and crcl.message:
-            message += f"; scoring: {crcl.message}" if message else f"scoring: {crcl.message}"
-        return cls(
-            problem=job.problem_name,
-            size=job.size,
-            planner=job.planner,
-            repeat=job.repeat,
-            status=result.status.value,
-            time_s=round(result.time_s, 3),
-            length=result.length,
-            valid=result.valid,
-            variant=result.variant or job.problem.variant,
-            message=message,
-            score_status=crcl.status if crcl else "",
-            score=crcl.score if crcl else None,
-            robot_distance_m=crcl.robot_distance_m if crcl else None,
-            execution_time_s=crcl.execution_time_s if crcl else None,
-            goal_objects_ok=crcl.goal_objects_ok if crcl else "",
-            planner_version=job.spec.version,
-            timeout_s=job.timeout_s,
-            memory_mb=job.memory_mb,
-        )
-
-
-CSV_FIELDS = (
-    "problem",
-    "size",
-    "planner",
-    "planner_version",
-    "repeat",
-    "status",
-    "time_s",
-    "length",
-    "valid",
-    "variant",
-    "score_status",
-    "score",
-    "robot_distance_m",
-    "execution_time_s",
-    "goal_objects_ok",
-    "timeout_s",
-    "memory_mb",
-    "message",
-)
-
-
 def choose_variant(spec: registry.PlannerSpec, variants: Mapping[str, PddlProblem]) -> PddlProblem:
     """The problem in the variant a planner takes: its own if it can, else any it can."""
     ordered = [spec.variant, *sorted(v for v in variants if v != spec.variant)]
@@ -210,8 +134,8 @@ def choose_variant(spec: registry.PlannerSpec, variants: Mapping[str, PddlProble
     return present[0]
 
 
-def run_job(job: Job) -> JobOutcome:
-    """Run one job (in whatever process a backend chose): refused, or run isolated; a kitting
+def run_compare_job(job: Job) -> JobOutcome:
+    """Run one job (in whatever process a job runner chose): refused, or run isolated; a kitting
     plan is then scored."""
     spec = job.spec
     if not spec.available:
@@ -262,16 +186,16 @@ def score_plan(scoring: KittingScoring, result: PlanResult) -> CrclScore:
     )
 
 
-# --- backends -------------------------------------------------------------------------------
+# --- job runners ----------------------------------------------------------------------------
 
 
 OnStart = Callable[["Job"], None]
 
 
-class Backend(Protocol):
+class JobRunner(Protocol):
     """Runs jobs, yielding each with its result (or the exception its run raised).
 
-    ``on_start(job)``, where the backend knows when a job begins, is called then (from
+    ``on_start(job)``, where the runner knows when a job begins, is called then (from
     whatever thread runs it)."""
 
     def run(
@@ -279,7 +203,7 @@ class Backend(Protocol):
     ) -> Iterator[tuple[Job, JobOutcome | BaseException]]: ...
 
 
-class LocalBackend:
+class LocalRunner:
     """Runs jobs ``workers`` at a time on this machine, each in its own child process."""
 
     def __init__(self, workers: int = 1) -> None:
@@ -291,7 +215,7 @@ class LocalBackend:
         def start(job: Job) -> JobOutcome:
             if on_start is not None:
                 on_start(job)
-            return run_job(job)
+            return run_compare_job(job)
 
         with ThreadPoolExecutor(max_workers=self.workers) as pool:
             futures: dict[Future[JobOutcome], Job] = {pool.submit(start, j): j for j in jobs}
@@ -303,10 +227,10 @@ class LocalBackend:
 J = TypeVar("J")
 
 
-class DaskBackend:
+class DaskRunner:
     """Runs jobs on an existing Dask distributed cluster (``tcp://HOST:PORT``).
 
-    Each job is one task (``run_job``), which starts its planner child process on the worker
+    Each job is one task (``run_compare_job``), which starts its planner child process on the worker
     that runs it. A task whose workers keep dying fails with Dask's ``KilledWorker``: that job
     becomes a ``planner_error`` row, the others complete.
     """
@@ -320,11 +244,13 @@ class DaskBackend:
     ) -> None:
         self.address = address
         self.connect_timeout_s = connect_timeout_s
-        self.work = work or run_job  # what each task does with its job (a top-level function)
+        self.work = (
+            work or run_compare_job
+        )  # what each task does with its job (a top-level function)
 
     def run(self, jobs: Sequence[J], on_start: OnStart | None = None) -> Iterator[tuple[J, Any]]:
-        """Each job's outcome (what ``work`` returns: a ``JobOutcome`` for ``run_job``) or the
-        exception its task ended with, as they complete."""
+        """Each job's outcome (what ``work`` returns: a ``JobOutcome`` for
+        ``run_compare_job``) or the exception its task ended with, as they complete."""
         # on_start is not called: a job starts on a worker when the scheduler says so
         try:
             from distributed import Client, as_completed
@@ -403,16 +329,16 @@ Progress = Callable[[int, int, "Job", "Row"], None]
 def compare(
     jobs: Sequence[Job],
     *,
-    backend: Backend,
+    runner: JobRunner,
     progress: Progress | None = None,
     on_start: OnStart | None = None,
 ) -> list[Row]:
-    """Run every job on the backend; the rows in job order, whatever happened to each.
+    """Run every job with the runner; the rows in job order, whatever happened to each.
 
     ``progress(done, total, job, row)`` is called as each job ends, ``on_start(job)`` as each
-    begins where the backend knows it."""
+    begins where the runner knows it."""
     rows: dict[int, Row] = {}
-    for job, outcome in backend.run(jobs, on_start):
+    for job, outcome in runner.run(jobs, on_start):
         if isinstance(outcome, BaseException):
             kind = type(outcome).__name__
             message = f"the job failed: {kind}: {outcome}"
@@ -423,47 +349,3 @@ def compare(
         if progress is not None:
             progress(len(rows), len(jobs), job, rows[job.index])
     return [rows[j.index] for j in jobs if j.index in rows]
-
-
-# --- the CSV ----------------------------------------------------------------------------
-
-
-def render_csv(rows: Iterable[Row]) -> str:
-    """``compare.csv``: one line per run, the fields of CSV_FIELDS (empty where none)."""
-    out = io.StringIO()
-    writer = csv.writer(out, lineterminator="\n")
-    writer.writerow(CSV_FIELDS)
-    for r in rows:
-        writer.writerow(["" if getattr(r, f) is None else getattr(r, f) for f in CSV_FIELDS])
-    return out.getvalue()
-
-
-def parse_csv(text: str) -> list[Row]:
-    """The rows of a ``compare.csv`` (as :func:`render_csv` writes them)."""
-
-    def number(value: str) -> float | None:
-        return float(value) if value else None
-
-    return [
-        Row(
-            problem=r["problem"],
-            size=int(r["size"]),
-            planner=r["planner"],
-            repeat=int(r["repeat"]),
-            status=r["status"],
-            time_s=float(r["time_s"]),
-            length=int(r["length"]),
-            valid=r["valid"] == "True",
-            variant=r["variant"],
-            message=r["message"],
-            score_status=r.get("score_status", ""),
-            score=number(r.get("score", "")),
-            robot_distance_m=number(r.get("robot_distance_m", "")),
-            execution_time_s=number(r.get("execution_time_s", "")),
-            goal_objects_ok=r.get("goal_objects_ok", ""),
-            planner_version=r.get("planner_version", ""),
-            timeout_s=number(r.get("timeout_s", "")),
-            memory_mb=int(r["memory_mb"]) if r.get("memory_mb") else None,
-        )
-        for r in csv.DictReader(io.StringIO(text))  # older files: without the last three
-    ]
