@@ -415,13 +415,8 @@ def _plan_steps(
 ) -> list[Any]:
     """The plan's steps for ``goal`` on ``ws`` (the problem generated appended to
     ``problems``); _NoPlan if the planner finds none."""
-    from kitpipe.pddl import PlanStep
-    from kitpipe.pipeline.solve import (
-        check_planner,
-        kitting_problem_for,
-        solve_pddl,
-        steps_in_ontology_names,
-    )
+    from kitpipe.pipeline.chain import plan_steps
+    from kitpipe.pipeline.solve import check_planner, kitting_problem_for, solve_pddl
 
     spec = check_planner(planner)
     problem = kitting_problem_for(spec, ws, goal)
@@ -429,14 +424,7 @@ def _plan_steps(
     result = solve_pddl(problem.pddl, planner=spec.name, timeout_s=timeout_s)
     if not result.status.has_plan:
         raise _NoPlan(result.describe())
-    return [
-        PlanStep(
-            s[0],
-            tuple(s[1:]),
-            problem.task.parameters(s[0]) if hasattr(problem.task, "parameters") else (),
-        )
-        for s in steps_in_ontology_names(problem.task, result)
-    ]
+    return list(plan_steps(problem.task, result))
 
 
 def kit_contents(world: Any, goal: Goal) -> list[str]:

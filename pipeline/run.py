@@ -230,7 +230,6 @@ def _run_stages(
         kitting_problem_for,
         read_external_plan,
         solve_pddl,
-        steps_in_ontology_names,
     )
 
     if plan_path is None:
@@ -260,7 +259,6 @@ def _run_stages(
         summary = f"{result.length} steps read from {plan_path}, valid"
     _write(out / "plan.txt", render_plan(result.steps))
     files.append("plan.txt")
-    steps = _plan_steps(steps_in_ontology_names(kitting.task, result))
     clock.done("plan", summary)
 
     # 4. pose database
@@ -270,18 +268,17 @@ def _run_stages(
         clock.done("database", f"{rows} rows in {db.url}")
 
         # 5. interpretation
-        from kitpipe.interpreter import interpret_plan
         from kitpipe.interpreter.db_store import DatabaseStore
+        from kitpipe.pipeline import chain
 
-        interpretation = interpret_plan(steps, DatabaseStore(db), workstation=ws, goal=goal)
+        interpretation = chain.interpret(
+            kitting.task, result, DatabaseStore(db), workstation=ws, goal=goal
+        )
     finally:
         db.close()
     program = interpretation.program
-    from kitpipe.crcl import render_crcl_xml, render_text_crcl, validate_crcl_xml
-
-    _write(out / "program.crcl", render_text_crcl(program))
-    xml_text = render_crcl_xml(program)
-    validate_crcl_xml(xml_text, source=str(shown / "program.xml"))  # against the XSD
+    text, xml_text = chain.program_texts(program.commands, source=str(shown / "program.xml"))
+    _write(out / "program.crcl", text)
     _write(out / "program.xml", xml_text)
     files += ["program.crcl", "program.xml"]
     clock.done(
@@ -325,7 +322,7 @@ def _run_stages(
         clock,
         files,
         planner,
-        len(steps),
+        result.length,
         data,
         interpretation.warnings,
         status,
@@ -362,8 +359,8 @@ def _closed_loop_stages(
     faults: Any,
 ) -> RunReport:
     """The closed loop's stages of ``run_job``: the loop, then its records."""
-    from kitpipe.crcl import render_crcl_xml, render_text_crcl, validate_crcl_xml
     from kitpipe.db.history import change_json
+    from kitpipe.pipeline import chain
     from kitpipe.pipeline.closed_loop import loop_json, run_closed_loop
     from kitpipe.pipeline.solve import check_planner
 
@@ -392,9 +389,8 @@ def _closed_loop_stages(
     status = {"succeeded": "ok", "failed": "goal_not_met"}.get(result.outcome, result.outcome)
     message = result.reason
     if result.outcome != "no_plan":
-        _write(out / "program.crcl", render_text_crcl(result.commands))
-        xml_text = render_crcl_xml(result.commands)
-        validate_crcl_xml(xml_text, source=str(shown / "program.xml"))  # against the XSD
+        text, xml_text = chain.program_texts(result.commands, source=str(shown / "program.xml"))
+        _write(out / "program.crcl", text)
         _write(out / "program.xml", xml_text)
         files += ["program.crcl", "program.xml"]
         data = result.evaluation.to_json()
@@ -563,12 +559,6 @@ def default_order(ws: Any, workstation: str | None) -> dict[str, int]:
             f"designs: {', '.join(designs) or 'none'}) or a goal file (--goal FILE)"
         )
     return {designs[0]: 1}
-
-
-def _plan_steps(raw: tuple[tuple[str, ...], ...]) -> tuple[Any, ...]:
-    from kitpipe.pddl import PlanStep
-
-    return tuple(PlanStep(s[0], tuple(s[1:])) for s in raw)
 
 
 def _finish(

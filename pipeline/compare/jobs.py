@@ -156,22 +156,21 @@ def score_plan(scoring: KittingScoring, result: PlanResult) -> CrclScore:
     one plan the interpreter or the evaluator cannot take must not end a comparison.
     """
     from kitpipe.errors import KitpipeError
-    from kitpipe.interpreter import MemoryStore, interpret_plan
-    from kitpipe.pddl import PlanStep
-    from kitpipe.pipeline.solve import steps_in_ontology_names
-    from kitpipe.viewer.evaluate import evaluate
+    from kitpipe.interpreter import MemoryStore
+    from kitpipe.pipeline import chain
 
     ws, goal = scoring.workstation, scoring.goal
     try:
-        named = steps_in_ontology_names(scoring.task, result)
-        steps = tuple(PlanStep(s[0], tuple(s[1:])) for s in named)
-        program = interpret_plan(steps, MemoryStore(ws), workstation=ws, goal=goal).program
+        interpretation = chain.interpret(
+            scoring.task, result, MemoryStore(ws), workstation=ws, goal=goal
+        )
+        program = interpretation.program
     except KitpipeError as exc:
         return CrclScore("interpret_error", message=str(exc))
     except Exception as exc:  # a defect of another stage: reported in the row, the run goes on
         return CrclScore("interpret_error", message=f"{type(exc).__name__}: {exc}")
     try:
-        evaluation = evaluate(program.commands, ws, goal.state)
+        evaluation = chain.score_program(program.commands, ws, goal)
     except KitpipeError as exc:
         return CrclScore("evaluate_error", message=str(exc))
     except Exception as exc:  # as above: RecursionError, ValueError, ... of the evaluator

@@ -1,0 +1,72 @@
+"""The plan → program → score chain, written once for the main job, the comparisons and the
+closed loop.
+
+- :func:`plan_steps`: a planner's plan in the workstation's names, as the interpreter reads
+  it (the one conversion from a ``PlanResult``'s PDDL symbols to plan steps);
+- :func:`interpret`: the plan's CRCL program, with the state in a pose store;
+- :func:`program_texts`: a program as NIST's text CRCL and as CRCL XML, validated against
+  CRCLProgramInstance.xsd;
+- :func:`score_program`: a program evaluated and scored as NIST's Kitting Viewer does.
+
+Each stage is imported where its step runs (the main job reports each step's time, imports
+included).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from kitpipe.crcl.model import Command
+    from kitpipe.interpreter.interpret import Interpretation
+    from kitpipe.interpreter.state import StateStore
+    from kitpipe.ontology.goal import Goal
+    from kitpipe.ontology.workstation import Workstation
+    from kitpipe.pddl import PlanningTask, PlanStep
+    from kitpipe.planners.results import PlanResult
+    from kitpipe.viewer.evaluate import Evaluation
+
+
+def plan_steps(task: PlanningTask, result: PlanResult) -> tuple[PlanStep, ...]:
+    """The steps of ``result``'s plan for ``task`` in the workstation's names, each with its
+    action's parameter names (for the counted variant: the parts named, in the classical
+    signatures)."""
+    from kitpipe.pddl.task import symbol_steps_to_steps
+
+    return symbol_steps_to_steps(task, [(s[0], s[1:]) for s in result.steps])
+
+
+def interpret(
+    task: PlanningTask,
+    result: PlanResult,
+    store: StateStore,
+    *,
+    workstation: Workstation,
+    goal: Goal,
+) -> Interpretation:
+    """The CRCL program of ``result``'s plan for ``task`` (built from ``workstation`` and
+    ``goal``), the poses read from and written to ``store``."""
+    from kitpipe.interpreter import interpret_plan
+
+    steps = plan_steps(task, result)
+    return interpret_plan(steps, store, workstation=workstation, goal=goal)
+
+
+def program_texts(commands: Sequence[Command], *, source: str | None = None) -> tuple[str, str]:
+    """(text CRCL, CRCL XML) of a program; the XML is validated against the XSD (a
+    CrclParseError naming ``source`` if it is not valid)."""
+    from kitpipe.crcl import render_crcl_xml, render_text_crcl, validate_crcl_xml
+
+    text = render_text_crcl(commands)
+    xml_text = render_crcl_xml(tuple(commands))
+    validate_crcl_xml(xml_text, source=source)
+    return text, xml_text
+
+
+def score_program(commands: Sequence[Command], workstation: Workstation, goal: Goal) -> Evaluation:
+    """The program simulated from ``workstation`` and evaluated against the goal's state, with
+    NIST's default scoring."""
+    from kitpipe.viewer.evaluate import evaluate
+
+    return evaluate(commands, workstation, goal.state)
