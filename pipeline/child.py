@@ -22,9 +22,13 @@ import tempfile
 import time
 import traceback
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from kitpipe.planners.results import PlannerOutput, Status
+
+if TYPE_CHECKING:
+    from kitpipe.pddl import PlanningTask
+    from kitpipe.pddl.plain import PlainTask
 
 REQUEST = "request.json"
 STARTED = "started"
@@ -51,7 +55,7 @@ def _write_json(path: Path, data: dict[str, Any]) -> None:
     tmp.replace(path)  # the parent never sees half a file
 
 
-def _read(workdir: Path) -> Any:
+def _read(workdir: Path) -> PlanningTask:
     """The PlanningTask of the PDDL files, read as kitpipe reads any PDDL."""
     from kitpipe.pddl import parse_pddl
 
@@ -63,7 +67,7 @@ def _read(workdir: Path) -> Any:
     )
 
 
-def _read_plain(workdir: Path) -> Any:
+def _read_plain(workdir: Path) -> PlainTask | None:
     """The files in kitpipe's plain form, or None when they are outside its subset."""
     from kitpipe.pddl import plain
 
@@ -78,7 +82,7 @@ def _read_plain(workdir: Path) -> Any:
         return None
 
 
-def _solve(workdir: Path, request: dict[str, Any]) -> tuple[PlannerOutput, float, Any]:
+def _solve(workdir: Path, request: dict[str, Any]) -> tuple[PlannerOutput, float, PlainTask | None]:
     """Read the problem, run the planner; (raw outcome, search wall time, plain task or None)."""
     from kitpipe.pipeline.registry import load_planner
     from kitpipe.planners.request import PlanRequest
@@ -117,7 +121,7 @@ def _solve(workdir: Path, request: dict[str, Any]) -> tuple[PlannerOutput, float
 
 
 def _validate(
-    workdir: Path, output: PlannerOutput, plain_task: Any = None
+    workdir: Path, output: PlannerOutput, plain_task: PlainTask | None = None
 ) -> tuple[PlannerOutput, bool, str]:
     """Check a plan against a fresh reading of the problem (one the planner never touched):
     with kitpipe's plain validator when the problem was read in plain form, else with
@@ -127,7 +131,9 @@ def _validate(
     if plain_task is not None:
         from kitpipe.pddl import plain
 
-        valid, reason = plain.validate(_read_plain(workdir), output.steps)
+        fresh = _read_plain(workdir)
+        assert fresh is not None  # (the same files were read in plain form before)
+        valid, reason = plain.validate(fresh, output.steps)
     else:
         from kitpipe.pipeline import up_engines
 

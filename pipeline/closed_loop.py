@@ -13,7 +13,7 @@ from __future__ import annotations
 import time
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from kitpipe.errors import KitpipeError
 from kitpipe.interpreter.interpret import ActionInterpreter, StepLike
@@ -23,6 +23,15 @@ from kitpipe.ontology.goal import Goal
 from kitpipe.ontology.pose import Pose
 from kitpipe.ontology.workstation import Workstation
 from kitpipe.pipeline.faults import Fault, FaultModel, befalls, execute_with, vanish
+
+if TYPE_CHECKING:
+    from kitpipe.crcl.model import Command
+    from kitpipe.db import PoseDatabase
+    from kitpipe.pddl import PlanStep
+    from kitpipe.pipeline.solve import PddlProblem
+    from kitpipe.viewer.evaluate import Evaluation
+    from kitpipe.viewer.simulation import Simulator
+    from kitpipe.viewer.world import Thing, World
 
 #: how far (mm) an object may be from where the pose database has it, and how far its axes
 #: (per component), before it has departed: the evaluator's location and vector tolerances
@@ -52,7 +61,7 @@ def _where(ref: str, point: tuple[float, float, float]) -> str:
 
 
 def sense(
-    world: Any, view: StateView, names: Iterable[str], action: int, step: str
+    world: World, view: StateView, names: Iterable[str], action: int, step: str
 ) -> list[Departure]:
     """The departures of the simulated ``world`` (a ``kitpipe.viewer.world.World``, lengths in
     mm) from the state ``view`` shows (in the workstation's unit), over ``names`` and whatever
@@ -98,7 +107,7 @@ def _in_units(point: Sequence[float], per_unit: float) -> tuple[float, float, fl
 class Execution:
     """What executing a plan did: the commands, in order, and the departures sensed."""
 
-    commands: list[Any] = field(default_factory=list)
+    commands: list[Command] = field(default_factory=list)
     departures: list[Departure] = field(default_factory=list)
     actions: int = 0
 
@@ -110,7 +119,7 @@ def execute(
     store: StateStore,
     *,
     settings: MotionSettings | None = None,
-    simulator: Any = None,
+    simulator: Simulator | None = None,
 ) -> Execution:
     """Interpret and execute ``steps`` action by action on ``simulator`` (a fresh one of the
     workstation if None), sensing after each action; the state ``store`` holds must be that
@@ -172,31 +181,31 @@ class LoopResult:
 
     outcome: str
     reason: str
-    commands: list[Any]
+    commands: list[Command]
     departures: list[Departure]
     replans: list[Replan]
     faults: list[Fault]  # the faults injected
     detected: list[Fault]  # those after which a departure was sensed
     actions: int
     goal: Goal
-    evaluation: Any = None  # the final goal check: kitpipe.viewer.evaluate.Evaluation
+    evaluation: Evaluation | None = None  # the final goal check
     skipped: list[Fault] = field(default_factory=list)  # named faults their action did not allow
     planned: int = 0  # the first plan's length
     plan_s: float = 0.0  # the time of the first plan (its problem generated and solved)
-    problems: list[Any] = field(default_factory=list)  # each plan's PDDL (first, then replans)
+    problems: list[PddlProblem] = field(default_factory=list)  # each plan's PDDL (first, replans)
     executed: list[str] = field(default_factory=list)  # the actions carried out, in order
     kits: list[str] = field(default_factory=list)  # what each kit holds at the end (kit_contents)
-    world: Any = None  # the simulated workstation at the end (kitpipe.viewer.world.World)
+    world: World | None = None  # the simulated workstation at the end
     #: what each plan was made from (first, then replans): the workstation and the goal
     states: list[tuple[Workstation, Goal]] = field(default_factory=list)
 
 
-def _rel_in_units(thing: Any, per_unit: float) -> Pose:
+def _rel_in_units(thing: Thing, per_unit: float) -> Pose:
     p = thing.rel[0]
     return Pose((p[0] / per_unit, p[1] / per_unit, p[2] / per_unit), thing.rel[1], thing.rel[2])
 
 
-def write_sensed(db: Any, world: Any, departures: Sequence[Departure]) -> None:
+def write_sensed(db: PoseDatabase, world: World, departures: Sequence[Departure]) -> None:
     """Make the pose database say what the world shows of the departed objects, in one
     transaction: first what the world has and the database lacks (a parts tray with parts
     holding a part again, a kit), then each object located as it is (reference objects before
@@ -216,8 +225,8 @@ def write_sensed(db: Any, world: Any, departures: Sequence[Departure]) -> None:
             thing, n = things.get(thing.ref), n + 1
         return n
 
-    def apply(view: Any) -> None:
-        base = view.view  # the PoseView
+    def apply(view: Any) -> None:  # the database store's view, which has its PoseView
+        base = view.view
         known = {n for n in names if _known(view, n)}
         for name in sorted(names - known, key=depth):
             thing = things.get(name)
@@ -263,7 +272,7 @@ def _depth_in(view: StateView, name: str) -> int:
 def run_closed_loop(
     ws: Workstation,
     order: dict[str, int],
-    db: Any,
+    db: PoseDatabase,
     *,
     planner: str = "kitting",
     faults: FaultModel | None = None,
@@ -384,18 +393,19 @@ def run_closed_loop(
 
 
 def _sensed(
-    store: StateStore, world: Any, names: list[str], action: int, step: str
+    store: StateStore, world: World, names: list[str], action: int, step: str
 ) -> list[Departure]:
     """The departures of the world from the store's state, read in one transaction."""
     return store.transact(lambda view: sense(world, view, names, action, step))
 
 
-def _reopen(sim: Any) -> list[Any]:
+def _reopen(sim: Simulator) -> list[Command]:
     """Open what closed on nothing, before the robot goes on: the gripper after a grasp that
     took nothing, the tool changer after a tool change that took nothing. The commands."""
     from kitpipe.crcl.model import OpenGripper, OpenToolChanger
 
-    world, out = sim.world, list[Any]()
+    world = sim.world
+    out: list[Command] = []
     effector = world.robot_effector
     if effector is None and not sim.changer_open:
         out.append(OpenToolChanger())
@@ -411,8 +421,8 @@ class _NoPlan(Exception):
 
 
 def _plan_steps(
-    ws: Workstation, goal: Goal, planner: str, timeout_s: float, problems: list[Any]
-) -> list[Any]:
+    ws: Workstation, goal: Goal, planner: str, timeout_s: float, problems: list[PddlProblem]
+) -> list[PlanStep]:
     """The plan's steps for ``goal`` on ``ws`` (the problem generated appended to
     ``problems``); _NoPlan if the planner finds none."""
     from kitpipe.pipeline.chain import plan_steps
@@ -427,7 +437,7 @@ def _plan_steps(
     return list(plan_steps(problem.task, result))
 
 
-def kit_contents(world: Any, goal: Goal) -> list[str]:
+def kit_contents(world: World, goal: Goal) -> list[str]:
     """What each kit of the goal holds in the ``world``: its parts by SKU, against its design's
     count ("kit_1 (kit_design_a2b1c1): 3 of 4 parts: part_a_1, part_b_1, part_c_1; in
     work_table_1", or "0 of 4 parts, not made" and where its kit tray is)."""
@@ -449,7 +459,7 @@ def kit_contents(world: Any, goal: Goal) -> list[str]:
     return out
 
 
-def _station_of(world: Any, name: str) -> str:
+def _station_of(world: World, name: str) -> str:
     ref = world.things[name].ref
     return ref if ref != world.name else ""
 

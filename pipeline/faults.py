@@ -25,9 +25,15 @@ import math
 import random
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING
 
 from kitpipe.errors import UsageError
+
+if TYPE_CHECKING:
+    from kitpipe.crcl.model import Command, MoveThroughTo, MoveTo, Pose
+    from kitpipe.interpreter.interpret import StepLike
+    from kitpipe.viewer.simulation import Simulator
+    from kitpipe.viewer.world import Thing, World
 
 FAULT_KINDS = ("missing-part", "grasp-miss", "drop-part", "misplace-part", "tool-change-fail")
 
@@ -97,7 +103,7 @@ def parse_kinds(text: str) -> tuple[str, ...]:
 
 
 def draw_faults(
-    steps: Sequence[Any], kinds: Sequence[str], count: int, rng: random.Random
+    steps: Sequence[StepLike], kinds: Sequence[str], count: int, rng: random.Random
 ) -> tuple[Fault, ...]:
     """``count`` faults of the given kinds on distinct actions of a plan (its ``steps``, in the
     order they are carried out), each on an action its kind can befall: the kind drawn first
@@ -125,14 +131,14 @@ def draw_faults(
     return tuple(sorted(chosen, key=lambda f: f.action))
 
 
-def befalls(fault: Fault, step: Any) -> bool:
+def befalls(fault: Fault, step: StepLike) -> bool:
     """Whether ``fault`` can befall the plan action ``step`` (its kind's action, its object)."""
     if step.action not in BEFALLS[fault.kind]:
         return False
     return not fault.target or fault.target == target_of(step)
 
 
-def target_of(step: Any) -> str:
+def target_of(step: StepLike) -> str:
     """The object a plan action concerns: the part taken or placed, the end effector attached
     (every such action names the robot first, then it)."""
     return str(step.args[1]) if len(step.args) > 1 else ""
@@ -151,7 +157,7 @@ class FaultModel:
     def __post_init__(self) -> None:
         self._rng = random.Random(self.seed)
 
-    def schedule(self, steps: Sequence[Any], first: int, injected: int) -> dict[int, Fault]:
+    def schedule(self, steps: Sequence[StepLike], first: int, injected: int) -> dict[int, Fault]:
         """The faults of a plan whose ``steps`` are the run's actions ``first``, ``first + 1``,
         ...: the named ones among them and, drawn anew on this plan, as many as are still to
         be injected (``injected`` of the ``count`` drawn ones have been)."""
@@ -169,7 +175,7 @@ class FaultModel:
 # --- injection ---------------------------------------------------------------------------------
 
 
-def _shifted(world: Any, name: str, dx_mm: float) -> Callable[[], None]:
+def _shifted(world: World, name: str, dx_mm: float) -> Callable[[], None]:
     """Move ``name`` by ``dx_mm`` along the workstation's X (its pose relative to its reference
     changed accordingly); returns what puts it back."""
     thing = world.things[name]
@@ -190,7 +196,7 @@ def _shifted(world: Any, name: str, dx_mm: float) -> Callable[[], None]:
     return back
 
 
-def vanish(world: Any, name: str) -> None:
+def vanish(world: World, name: str) -> None:
     """Take ``name`` (and what is located relative to it) out of the world."""
     thing = world.things[name]
     parent = world.things.get(thing.ref)
@@ -203,7 +209,7 @@ def vanish(world: Any, name: str) -> None:
         world.remove(current.name)
 
 
-def fall(sim: Any, name: str) -> str:
+def fall(sim: Simulator, name: str) -> str:
     """Let the object the gripper holds fall onto the first upward surface below it (or the
     floor); returns what it lands on."""
     world = sim.world
@@ -237,7 +243,7 @@ def fall(sim: Any, name: str) -> str:
     return below[0].name
 
 
-def _reform_supply(sim: Any, tray: Any, part: Any) -> None:
+def _reform_supply(sim: Simulator, tray: Thing, part: Thing) -> None:
     """A part fell into a parts tray whose last part had been taken: the tray is a parts tray
     with parts again (under its old name), the part located relative to it, as the others
     were."""
@@ -252,7 +258,7 @@ def _reform_supply(sim: Any, tray: Any, part: Any) -> None:
     world.update_subtree(supply.name, world.things[supply.ref].world)
 
 
-def _carried(world: Any, name: str) -> bool:
+def _carried(world: World, name: str) -> bool:
     seen: set[str] = set()
     thing = world.things.get(name)
     while thing is not None and thing.name not in seen and thing.name != world.name:
@@ -263,7 +269,9 @@ def _carried(world: Any, name: str) -> bool:
     return False
 
 
-def _cut(cmd: Any, at: float, start: tuple[float, float, float]) -> tuple[list[Any], list[Any]]:
+def _cut(
+    cmd: MoveTo | MoveThroughTo, at: float, start: tuple[float, float, float]
+) -> tuple[list[Command], list[Command]]:
     """A move from ``start`` cut at the fraction ``at`` of its way (along its poses): the move
     up to the point where the part falls, and the move from there on (none at the end)."""
     from kitpipe.crcl.model import MoveThroughTo, Pose
@@ -287,13 +295,15 @@ def _cut(cmd: Any, at: float, start: tuple[float, float, float]) -> tuple[list[A
     return [], [cmd]
 
 
-def _through(poses: list[Any]) -> Any:
+def _through(poses: list[Pose]) -> Command:
     from kitpipe.crcl.model import MoveThroughTo, MoveTo
 
     return MoveThroughTo(tuple(poses)) if len(poses) > 1 else MoveTo(poses[0])
 
 
-def execute_with(sim: Any, commands: Sequence[Any], fault: Fault | None, step: Any) -> list[Any]:
+def execute_with(
+    sim: Simulator, commands: Sequence[Command], fault: Fault | None, step: StepLike
+) -> list[Command]:
     """Execute one action's ``commands`` on ``sim`` with ``fault`` (or none); the commands as
     the robot carried them out (a transfer cut where a part fell is two moves)."""
     from kitpipe.crcl.model import (
@@ -306,7 +316,7 @@ def execute_with(sim: Any, commands: Sequence[Any], fault: Fault | None, step: A
 
     MOVES = (MoveThroughTo, MoveTo)
 
-    done: list[Any] = []
+    done: list[Command] = []
     if fault is None:
         for cmd in commands:
             sim.execute(cmd)

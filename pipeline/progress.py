@@ -20,9 +20,9 @@ import contextlib
 import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Hashable
 from types import TracebackType
-from typing import IO, Any
+from typing import IO
 
 from kitpipe.pipeline.isolation import SEARCHING, STARTING
 
@@ -38,7 +38,7 @@ def wanted(*, json: bool = False) -> bool:
     return not json and _is_terminal(sys.stdout) and _is_terminal(sys.stderr)
 
 
-def _is_terminal(stream: Any) -> bool:
+def _is_terminal(stream: IO[str] | None) -> bool:
     try:
         return bool(stream is not None and stream.isatty())
     except (AttributeError, ValueError, OSError):  # a replaced or closed stream
@@ -216,7 +216,7 @@ class JobsProgress:
         self.tick_s = tick_s
         self.clock = clock
         self.done = 0
-        self.running: dict[Any, tuple[str, float]] = {}
+        self.running: dict[Hashable, tuple[str, float]] = {}
         self.last = ""
         self._began = clock()
         self._lock = threading.Lock()
@@ -224,12 +224,12 @@ class JobsProgress:
         self._stop = threading.Event()
         self._ticker: threading.Thread | None = None
 
-    def start(self, key: Any, label: str) -> None:
+    def start(self, key: Hashable, label: str) -> None:
         with self._lock:
             self.running[key] = (label, self.clock())
         self._redraw()
 
-    def finish(self, key: Any, label: str, outcome: str) -> None:
+    def finish(self, key: Hashable, label: str, outcome: str) -> None:
         with self._lock:
             self.running.pop(key, None)
             self.done += 1

@@ -21,9 +21,16 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from datetime import UTC
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from kitpipe.errors import UsageError
+
+if TYPE_CHECKING:
+    from kitpipe.db import PoseDatabase
+    from kitpipe.ontology.workstation import Workstation
+    from kitpipe.pipeline.faults import FaultModel
+    from kitpipe.viewer.evaluate import Evaluation
+    from kitpipe.viewer.playback import Playback
 
 DEFAULT_OUT = "kitpipe-out"
 DEFAULT_RUN_PLANNER = "kitting"  # kitpipe's kitting planner: no unified-planning on the way
@@ -69,7 +76,7 @@ class RunReport:
     #: the first commands that drew an error: (command number, line, message)
     errors: tuple[tuple[int, int, str], ...] = ()
     #: the evaluated program, to be stepped through in the viewer (not part of the report)
-    playback: Any = field(default=None, repr=False, compare=False)
+    playback: Playback | None = field(default=None, repr=False, compare=False)
 
     def to_json(self) -> dict[str, Any]:
         """The evaluator's JSON plus each stage's time, the planner and the plan length."""
@@ -125,7 +132,7 @@ def run_job(
     on_stage: Callable[[Stage], None] | None = None,
     plan_path: str | None = None,
     on_wait: Callable[[str, float], None] | None = None,
-    closed_loop: Any = None,
+    closed_loop: FaultModel | None = None,
 ) -> RunReport:
     """Run the whole pipeline on a workstation and a goal; write every file into ``out_dir``.
 
@@ -188,7 +195,7 @@ def _run_stages(
     on_stage: Callable[[Stage], None] | None,
     plan_path: str | None,
     on_wait: Callable[[str, float], None] | None = None,
-    closed_loop: Any = None,
+    closed_loop: FaultModel | None = None,
 ) -> RunReport:
     """The stages of ``run_job``, writing into ``out`` (files named as in ``shown``)."""
     from kitpipe.examples import resolve_workstation
@@ -333,7 +340,7 @@ def _run_stages(
     return replace(report, playback=playback)
 
 
-def _open_database(db_url: str | None, out: Path, files: list[str]) -> Any:
+def _open_database(db_url: str | None, out: Path, files: list[str]) -> PoseDatabase:
     """The pose database: ``db_url``'s, else a fresh kitpipe.db in the output folder."""
     from kitpipe.db import PoseDatabase
 
@@ -347,7 +354,7 @@ def _open_database(db_url: str | None, out: Path, files: list[str]) -> Any:
 
 
 def _closed_loop_stages(
-    ws: Any,
+    ws: Workstation,
     order: dict[str, int],
     planner: str,
     db_url: str | None,
@@ -356,7 +363,7 @@ def _closed_loop_stages(
     timeout_s: float,
     clock: _Clock,
     files: list[str],
-    faults: Any,
+    faults: FaultModel,
 ) -> RunReport:
     """The closed loop's stages of ``run_job``: the loop, then its records."""
     from kitpipe.db.history import change_json
@@ -389,11 +396,13 @@ def _closed_loop_stages(
     status = {"succeeded": "ok", "failed": "goal_not_met"}.get(result.outcome, result.outcome)
     message = result.reason
     if result.outcome != "no_plan":
+        evaluation = result.evaluation
+        assert evaluation is not None  # a loop that ran ends with its goal check
         text, xml_text = chain.program_texts(result.commands, source=str(shown / "program.xml"))
         _write(out / "program.crcl", text)
         _write(out / "program.xml", xml_text)
         files += ["program.crcl", "program.xml"]
-        data = result.evaluation.to_json()
+        data = evaluation.to_json()
         data["closed_loop"] = loop_json(result)
         unit = ws.meters_per_unit
         _write(out / "history.json", json.dumps([change_json(h, unit) for h in history], indent=1))
@@ -401,7 +410,7 @@ def _closed_loop_stages(
         if result.outcome == "unrecoverable":
             message = f"unrecoverable after action {result.actions}: {result.reason}"
         elif result.outcome == "failed":
-            message = f"the goal is not met: {', '.join(result.evaluation.not_located)}"
+            message = f"the goal is not met: {', '.join(evaluation.not_located)}"
     clock.done("records", "executed program (text and XML), departures, replans, history")
     return _finish(
         out,
@@ -440,7 +449,7 @@ def group_warnings(warnings: Sequence[str], *, shown: int = 3) -> list[str]:
     return lines
 
 
-def goal_not_met_message(evaluation: Any, errors: tuple[tuple[int, int, str], ...]) -> str:
+def goal_not_met_message(evaluation: Evaluation, errors: tuple[tuple[int, int, str], ...]) -> str:
     """One line: which goal objects are not where the goal wants them, and the first errors."""
     parts = []
     missing = evaluation.not_located
@@ -548,7 +557,7 @@ def _abandon_output(out: Path, staging: Path, exc: BaseException, finished: list
         pass  # (the error that ended the run is the one to report)
 
 
-def default_order(ws: Any, workstation: str | None) -> dict[str, int]:
+def default_order(ws: Workstation, workstation: str | None) -> dict[str, int]:
     """One kit: of the default example's design, or of a workstation's only kit design."""
     if workstation is None:
         return dict(DEFAULT_ORDER)

@@ -30,10 +30,13 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from kitpipe.errors import KitpipeError, UsageError
 from kitpipe.pipeline.faults import FAULT_KINDS, Fault, FaultModel
+
+if TYPE_CHECKING:
+    from kitpipe.ontology.workstation import Workstation
 
 METHODS = {
     1: "varied poses",
@@ -141,13 +144,13 @@ def make_trials(
 
 
 @cache
-def _base(path: str) -> Any:
+def _base(path: str) -> Workstation:
     from kitpipe.ontology import load_workstation
 
     return load_workstation(path)
 
 
-def trial_workstation(trial: Trial) -> tuple[Any, dict[str, int]]:
+def trial_workstation(trial: Trial) -> tuple[Workstation, dict[str, int]]:
     """The workstation and order of a trial, made from its method and seed."""
     ws = _base(trial.workstation)
     order = dict(trial.order)
@@ -248,7 +251,7 @@ def _outcomes(
             yield trial, _row(trial, error if error is not None else future.result())
 
 
-def _row(trial: Trial, outcome: Any) -> TrialRow:
+def _row(trial: Trial, outcome: object) -> TrialRow:  # a row, or what its run raised
     if isinstance(outcome, TrialRow):
         return outcome
     kind = type(outcome).__name__

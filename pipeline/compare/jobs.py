@@ -23,13 +23,23 @@ import uuid
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
-from typing import Any, Protocol, TypeVar
+from typing import TYPE_CHECKING, Any, Protocol, TypeVar
 
 from kitpipe.errors import PlannerError
 from kitpipe.pipeline import registry
 from kitpipe.pipeline.compare.report import Row
 from kitpipe.pipeline.solve import PddlProblem, lacks, run_spec, unsupported_result
 from kitpipe.planners.results import PlanResult, Status
+
+if TYPE_CHECKING:
+    from kitpipe.ontology.goal import Goal, KitGoal
+    from kitpipe.ontology.node import Node
+    from kitpipe.ontology.schema import KittingSchema
+    from kitpipe.ontology.workstation import Workstation
+    from kitpipe.pddl import PlanningTask
+
+    #: what a Workstation is rebuilt from: its node tree, schema and source
+    WorkstationParts = tuple[Node, KittingSchema, str | None]
 
 
 @dataclass(frozen=True)
@@ -52,9 +62,9 @@ class KittingScoring:
     """What scores a kitting plan: the planning task (to read the plan in the workstation's
     names), the workstation in its initial state and the goal."""
 
-    task: Any  # kitpipe.pddl.PlanningTask
-    workstation: Any  # kitpipe.ontology.Workstation
-    goal: Any  # kitpipe.ontology.goal.Goal
+    task: PlanningTask
+    workstation: Workstation
+    goal: Goal
 
     def __reduce__(self) -> tuple[Any, ...]:
         # A Workstation refuses to be unpickled attribute by attribute: it travels to a
@@ -66,17 +76,20 @@ class KittingScoring:
         )
 
 
-def _workstation_parts(ws: Any) -> tuple[Any, Any, str | None]:
+def _workstation_parts(ws: Workstation) -> WorkstationParts:
     return (ws.root, ws.schema, ws.source)
 
 
 def _rebuild_scoring(
-    task: Any, init: tuple[Any, Any, str | None], state: tuple[Any, Any, str | None], kits: Any
+    task: PlanningTask,
+    init: WorkstationParts,
+    state: WorkstationParts,
+    kits: tuple[KitGoal, ...],
 ) -> KittingScoring:
     from kitpipe.ontology import Workstation
     from kitpipe.ontology.goal import Goal
 
-    def build(parts: tuple[Any, Any, str | None]) -> Workstation:
+    def build(parts: WorkstationParts) -> Workstation:
         return Workstation(parts[0], schema=parts[1], source=parts[2])
 
     return KittingScoring(task, build(init), Goal(build(state), kits))

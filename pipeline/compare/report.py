@@ -32,12 +32,16 @@ import statistics
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
 from kitpipe import files
 from kitpipe.planners.results import PlanResult, Status
 
 if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
     from kitpipe.pipeline.compare.jobs import CrclScore, Job
 
 CSV_FILE = "compare.csv"
@@ -488,7 +492,7 @@ def render_runs_markdown(rows: Sequence[Row]) -> list[str]:
 # --- plots ----------------------------------------------------------------------------------
 
 
-def _pyplot() -> Any:
+def _pyplot() -> ModuleType:  # matplotlib.pyplot, imported on first use
     import matplotlib
 
     matplotlib.use("Agg")
@@ -497,7 +501,7 @@ def _pyplot() -> Any:
     return plt
 
 
-def _save(fig: Any, path: Path) -> None:
+def _save(fig: Figure, path: Path) -> None:
     """The figure as a PNG file, written whole or not at all."""
     import io
 
@@ -516,7 +520,7 @@ def _style(index: int, planner: str) -> dict[str, Any]:
     }
 
 
-def _log_axes(ax: Any, ticks: Sequence[int], size_label: str, what: str, *, log_y: bool) -> None:
+def _log_axes(ax: Axes, ticks: Sequence[int], size_label: str, what: str, *, log_y: bool) -> None:
     import matplotlib.ticker
 
     ax.set_xscale("log")
@@ -681,7 +685,7 @@ def plot_scatter(
 
 
 def _scatter_panel(
-    ax: Any,
+    ax: Axes,
     panel: _ScatterPanel,
     problems: Problems,
     cells: Cells,
