@@ -64,9 +64,6 @@ EXCEPTIONS = {
     # the compiled Feed of numbered lines, which the text reader uses when it is built, lives
     # in the evaluator's one C kernel (viewer/_kernel.c), whose simulation reads its buffer
     ("kitpipe.crcl.text", "kitpipe.viewer._kernel"),
-    # the assembly planners implement the planner registry's interface, whose result types
-    # (PlannerOutput, Status) are the pipeline's
-    ("kitpipe.planners.assembly", "kitpipe.planners.results"),
     # the main job takes an embedded example's name for its workstation
     ("kitpipe.pipeline.run", "kitpipe.examples"),
     # the trials (NIST's test methods 1 to 3) vary the workstation with the examples' generators
@@ -214,6 +211,11 @@ def test_every_exception_is_still_needed() -> None:
         ),
         ("kitpipe.errors", "from kitpipe.crcl import CrclProgram", "shared"),
         ("kitpipe.crcl.text", "from ..viewer.simulation import Simulator", "later stage"),
+        (
+            "kitpipe.planners.kitting",
+            "    from kitpipe.pipeline.up_engines import validate_steps",
+            "later stage",
+        ),
     ],
 )
 def test_a_breach_is_found(name: str, line: str, kind: str) -> None:
