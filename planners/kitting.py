@@ -11,9 +11,12 @@ an order that respects placement precedences (a part resting on another after it
 world positions are known, goes to the nearest part next.
 
 Without a workstation it plans from the PDDL alone (positions unknown: the problem's order;
-no precedences: the PDDL does not state them). ``plan_task(task, workstation=ws, goal=goal)``
-adds both from the workstation (positions of parts, tables and holders; precedences from
-:func:`kitpipe.assembly.kits.kit_structure`).
+no precedences: the PDDL does not state them). ``workstation_hints(task, ws, goal)`` gives
+both from the workstation (positions of parts, tables and holders; precedences from
+:func:`kitpipe.assembly.kits.kit_structure`), which the caller sends with the request.
+
+It is a plug-in like any other: it imports the plug-in interface of :mod:`kitpipe.planners`
+and the ontology, PDDL and assembly stages, never the pipeline that runs it.
 
 A goal the problem's facts make unreachable (a part in no vessel, a SKU no end effector
 handles, no empty holder to change the end effector, too few parts in stock, ...) is
