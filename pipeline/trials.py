@@ -364,9 +364,9 @@ PLOT_FILE = "trials.png"
 
 def plot(data: Mapping[str, Any], rows: Sequence[TrialRow], path: Path) -> None:
     """Outcomes by fault kind (stacked bars) and the distribution of the scores."""
-    from kitpipe.pipeline.compare.report import _pyplot, _save
+    from kitpipe.pipeline.compare.plots import pyplot, save_png
 
-    plt = _pyplot()
+    plt = pyplot()
     fig, (bars, hist) = plt.subplots(1, 2, figsize=(11, 4))
     kinds = list(data["by_fault_kind"])
     bottom = [0] * len(kinds)
@@ -393,7 +393,7 @@ def plot(data: Mapping[str, Any], rows: Sequence[TrialRow], path: Path) -> None:
     hist.set_ylabel("trials")
     hist.set_title("score distribution")
     fig.tight_layout()
-    _save(fig, path)
+    save_png(fig, path)
 
 
 def write_reports(

@@ -1,2 +1,3 @@
 """Comparisons of planners: :mod:`.jobs` (what a job is, running jobs here or on a Dask
-cluster) and :mod:`.report` (the rows, their CSV, the Markdown report and the plots)."""
+cluster), :mod:`.report` (the rows, their CSV, summaries and the Markdown report, and the
+files) and :mod:`.plots` (the report's plots)."""

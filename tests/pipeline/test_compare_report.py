@@ -17,13 +17,11 @@ from kitpipe import __version__
 from kitpipe.cli import build_parser, main
 from kitpipe.pipeline import registry
 from kitpipe.pipeline.compare.jobs import default_planners
+from kitpipe.pipeline.compare.plots import plot, plot_scatter, plot_scores
 from kitpipe.pipeline.compare.report import (
     CSV_FIELDS,
     Row,
     parse_csv,
-    plot,
-    plot_scatter,
-    plot_scores,
     render_csv,
     render_markdown,
     write_reports,
