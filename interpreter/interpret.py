@@ -64,7 +64,7 @@ from kitpipe.ontology.pose import IDENTITY, Pose, Vec3
 from kitpipe.ontology.workstation import Shape, Slot, Workstation
 from kitpipe.pddl.steps import PlanStep, StepLike, soap_plan, soap_step
 
-__all__ = ["ActionInterpreter", "Interpretation", "StepLike", "interpret", "interpret_plan"]
+__all__ = ["ActionInterpreter", "Interpretation", "interpret", "interpret_plan"]
 
 
 @dataclass(frozen=True, slots=True)

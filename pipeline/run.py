@@ -21,9 +21,16 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from datetime import UTC
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from kitpipe.errors import UsageError
+
+if TYPE_CHECKING:
+    from kitpipe.db import PoseDatabase
+    from kitpipe.ontology.workstation import Workstation
+    from kitpipe.pipeline.faults import FaultModel
+    from kitpipe.viewer.evaluate import Evaluation
+    from kitpipe.viewer.playback import Playback
 
 DEFAULT_OUT = "kitpipe-out"
 DEFAULT_RUN_PLANNER = "kitting"  # kitpipe's kitting planner: no unified-planning on the way
@@ -69,7 +76,7 @@ class RunReport:
     #: the first commands that drew an error: (command number, line, message)
     errors: tuple[tuple[int, int, str], ...] = ()
     #: the evaluated program, to be stepped through in the viewer (not part of the report)
-    playback: Any = field(default=None, repr=False, compare=False)
+    playback: Playback | None = field(default=None, repr=False, compare=False)
 
     def to_json(self) -> dict[str, Any]:
         """The evaluator's JSON plus each stage's time, the planner and the plan length."""
@@ -125,7 +132,7 @@ def run_job(
     on_stage: Callable[[Stage], None] | None = None,
     plan_path: str | None = None,
     on_wait: Callable[[str, float], None] | None = None,
-    closed_loop: Any = None,
+    closed_loop: FaultModel | None = None,
 ) -> RunReport:
     """Run the whole pipeline on a workstation and a goal; write every file into ``out_dir``.
 
@@ -188,7 +195,7 @@ def _run_stages(
     on_stage: Callable[[Stage], None] | None,
     plan_path: str | None,
     on_wait: Callable[[str, float], None] | None = None,
-    closed_loop: Any = None,
+    closed_loop: FaultModel | None = None,
 ) -> RunReport:
     """The stages of ``run_job``, writing into ``out`` (files named as in ``shown``)."""
     from kitpipe.examples import resolve_workstation
@@ -228,7 +235,6 @@ def _run_stages(
         check_planner,
         kitting_problem,
         kitting_problem_for,
-        ontology_plan,
         read_external_plan,
         solve_pddl,
     )
@@ -246,7 +252,7 @@ def _run_stages(
     clock.done("pddl", f"{kitting.pddl.variant} domain and problem")
 
     # 3. plan
-    from kitpipe.pipeline.results import PlanResult, Status, render_plan
+    from kitpipe.planners.results import PlanResult, Status, render_plan
 
     if plan_path is None:
         result = solve_pddl(kitting.pddl, planner=planner, timeout_s=timeout_s, on_wait=on_wait)
@@ -260,7 +266,6 @@ def _run_stages(
         summary = f"{result.length} steps read from {plan_path}, valid"
     _write(out / "plan.txt", render_plan(result.steps))
     files.append("plan.txt")
-    steps = ontology_plan(kitting.task, result)
     clock.done("plan", summary)
 
     # 4. pose database
@@ -270,18 +275,17 @@ def _run_stages(
         clock.done("database", f"{rows} rows in {db.url}")
 
         # 5. interpretation
-        from kitpipe.interpreter import interpret_plan
         from kitpipe.interpreter.db_store import DatabaseStore
+        from kitpipe.pipeline import chain
 
-        interpretation = interpret_plan(steps, DatabaseStore(db), workstation=ws, goal=goal)
+        interpretation = chain.interpret(
+            kitting.task, result, DatabaseStore(db), workstation=ws, goal=goal
+        )
     finally:
         db.close()
     program = interpretation.program
-    from kitpipe.crcl import render_crcl_xml, render_text_crcl, validate_crcl_xml
-
-    _write(out / "program.crcl", render_text_crcl(program))
-    xml_text = render_crcl_xml(program)
-    validate_crcl_xml(xml_text, source=str(shown / "program.xml"))  # against the XSD
+    text, xml_text = chain.program_texts(program.commands, source=str(shown / "program.xml"))
+    _write(out / "program.crcl", text)
     _write(out / "program.xml", xml_text)
     files += ["program.crcl", "program.xml"]
     clock.done(
@@ -325,7 +329,7 @@ def _run_stages(
         clock,
         files,
         planner,
-        len(steps),
+        result.length,
         data,
         interpretation.warnings,
         status,
@@ -336,7 +340,7 @@ def _run_stages(
     return replace(report, playback=playback)
 
 
-def _open_database(db_url: str | None, out: Path, files: list[str]) -> Any:
+def _open_database(db_url: str | None, out: Path, files: list[str]) -> PoseDatabase:
     """The pose database: ``db_url``'s, else a fresh kitpipe.db in the output folder."""
     from kitpipe.db import PoseDatabase
 
@@ -350,7 +354,7 @@ def _open_database(db_url: str | None, out: Path, files: list[str]) -> Any:
 
 
 def _closed_loop_stages(
-    ws: Any,
+    ws: Workstation,
     order: dict[str, int],
     planner: str,
     db_url: str | None,
@@ -359,11 +363,11 @@ def _closed_loop_stages(
     timeout_s: float,
     clock: _Clock,
     files: list[str],
-    faults: Any,
+    faults: FaultModel,
 ) -> RunReport:
     """The closed loop's stages of ``run_job``: the loop, then its records."""
-    from kitpipe.crcl import render_crcl_xml, render_text_crcl, validate_crcl_xml
     from kitpipe.db.history import change_json
+    from kitpipe.pipeline import chain
     from kitpipe.pipeline.closed_loop import loop_json, run_closed_loop
     from kitpipe.pipeline.solve import check_planner
 
@@ -392,12 +396,13 @@ def _closed_loop_stages(
     status = {"succeeded": "ok", "failed": "goal_not_met"}.get(result.outcome, result.outcome)
     message = result.reason
     if result.outcome != "no_plan":
-        _write(out / "program.crcl", render_text_crcl(result.commands))
-        xml_text = render_crcl_xml(result.commands)
-        validate_crcl_xml(xml_text, source=str(shown / "program.xml"))  # against the XSD
+        evaluation = result.evaluation
+        assert evaluation is not None  # a loop that ran ends with its goal check
+        text, xml_text = chain.program_texts(result.commands, source=str(shown / "program.xml"))
+        _write(out / "program.crcl", text)
         _write(out / "program.xml", xml_text)
         files += ["program.crcl", "program.xml"]
-        data = result.evaluation.to_json()
+        data = evaluation.to_json()
         data["closed_loop"] = loop_json(result)
         unit = ws.meters_per_unit
         _write(out / "history.json", json.dumps([change_json(h, unit) for h in history], indent=1))
@@ -405,7 +410,7 @@ def _closed_loop_stages(
         if result.outcome == "unrecoverable":
             message = f"unrecoverable after action {result.actions}: {result.reason}"
         elif result.outcome == "failed":
-            message = f"the goal is not met: {', '.join(result.evaluation.not_located)}"
+            message = f"the goal is not met: {', '.join(evaluation.not_located)}"
     clock.done("records", "executed program (text and XML), departures, replans, history")
     return _finish(
         out,
@@ -444,7 +449,7 @@ def group_warnings(warnings: Sequence[str], *, shown: int = 3) -> list[str]:
     return lines
 
 
-def goal_not_met_message(evaluation: Any, errors: tuple[tuple[int, int, str], ...]) -> str:
+def goal_not_met_message(evaluation: Evaluation, errors: tuple[tuple[int, int, str], ...]) -> str:
     """One line: which goal objects are not where the goal wants them, and the first errors."""
     parts = []
     missing = evaluation.not_located
@@ -552,7 +557,7 @@ def _abandon_output(out: Path, staging: Path, exc: BaseException, finished: list
         pass  # (the error that ended the run is the one to report)
 
 
-def default_order(ws: Any, workstation: str | None) -> dict[str, int]:
+def default_order(ws: Workstation, workstation: str | None) -> dict[str, int]:
     """One kit: of the default example's design, or of a workstation's only kit design."""
     if workstation is None:
         return dict(DEFAULT_ORDER)

@@ -30,10 +30,13 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from kitpipe.errors import KitpipeError, UsageError
 from kitpipe.pipeline.faults import FAULT_KINDS, Fault, FaultModel
+
+if TYPE_CHECKING:
+    from kitpipe.ontology.workstation import Workstation
 
 METHODS = {
     1: "varied poses",
@@ -141,13 +144,13 @@ def make_trials(
 
 
 @cache
-def _base(path: str) -> Any:
+def _base(path: str) -> Workstation:
     from kitpipe.ontology import load_workstation
 
     return load_workstation(path)
 
 
-def trial_workstation(trial: Trial) -> tuple[Any, dict[str, int]]:
+def trial_workstation(trial: Trial) -> tuple[Workstation, dict[str, int]]:
     """The workstation and order of a trial, made from its method and seed."""
     ws = _base(trial.workstation)
     order = dict(trial.order)
@@ -228,9 +231,9 @@ def _outcomes(
     trials: Sequence[Trial], jobs: int, cluster: str | None
 ) -> Iterator[tuple[Trial, TrialRow]]:
     if cluster:
-        from kitpipe.pipeline.compare import DaskBackend
+        from kitpipe.pipeline.compare.jobs import DaskRunner
 
-        for trial, outcome in DaskBackend(cluster, work=run_trial).run(trials):
+        for trial, outcome in DaskRunner(cluster, work=run_trial).run(trials):
             yield trial, _row(trial, outcome)
         return
     if jobs <= 1:
@@ -248,7 +251,7 @@ def _outcomes(
             yield trial, _row(trial, error if error is not None else future.result())
 
 
-def _row(trial: Trial, outcome: Any) -> TrialRow:
+def _row(trial: Trial, outcome: object) -> TrialRow:  # a row, or what its run raised
     if isinstance(outcome, TrialRow):
         return outcome
     kind = type(outcome).__name__
@@ -361,9 +364,9 @@ PLOT_FILE = "trials.png"
 
 def plot(data: Mapping[str, Any], rows: Sequence[TrialRow], path: Path) -> None:
     """Outcomes by fault kind (stacked bars) and the distribution of the scores."""
-    from kitpipe.pipeline.compare_report import _pyplot, _save
+    from kitpipe.pipeline.compare.plots import pyplot, save_png
 
-    plt = _pyplot()
+    plt = pyplot()
     fig, (bars, hist) = plt.subplots(1, 2, figsize=(11, 4))
     kinds = list(data["by_fault_kind"])
     bottom = [0] * len(kinds)
@@ -390,7 +393,7 @@ def plot(data: Mapping[str, Any], rows: Sequence[TrialRow], path: Path) -> None:
     hist.set_ylabel("trials")
     hist.set_title("score distribution")
     fig.tight_layout()
-    _save(fig, path)
+    save_png(fig, path)
 
 
 def write_reports(

@@ -88,7 +88,6 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from kitpipe.cli.progress import PlannerProgress, wanted
-    from kitpipe.pipeline.results import render_plan
     from kitpipe.pipeline.solve import (
         DEFAULT_PLANNER,
         check_planner,
@@ -97,6 +96,7 @@ def run(args: argparse.Namespace) -> int:
         ontology_plan,
         solve_pddl,
     )
+    from kitpipe.planners.results import render_plan
 
     _check_usage(args)
     if args.check is not None:

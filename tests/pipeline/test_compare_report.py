@@ -17,11 +17,13 @@ from kitpipe import __version__
 from kitpipe.cli import build_parser, main
 from kitpipe.cli.common import planner_names
 from kitpipe.pipeline import registry
-from kitpipe.pipeline.compare import CSV_FIELDS, Row, default_planners, parse_csv, render_csv
-from kitpipe.pipeline.compare_report import (
-    plot,
-    plot_scatter,
-    plot_scores,
+from kitpipe.pipeline.compare.jobs import default_planners
+from kitpipe.pipeline.compare.plots import plot, plot_scatter, plot_scores
+from kitpipe.pipeline.compare.report import (
+    CSV_FIELDS,
+    Row,
+    parse_csv,
+    render_csv,
     render_markdown,
     write_reports,
 )
