@@ -23,7 +23,7 @@ COORDINATE_FRAMES = ("Workstation", "RobotBase", "ToolTip")
 
 
 @dataclass(frozen=True, slots=True)
-class Pose:
+class CrclPose:
     """A controlled-point pose: origin, Z axis and X axis (``{{x,y,z},{Z axis},{X axis}}``)."""
 
     point: Vec3
@@ -66,21 +66,21 @@ class Message(Command):
 class MoveTo(Command):
     """Move the controlled point along any convenient trajectory to ``pose``."""
 
-    pose: Pose
+    pose: CrclPose
 
 
 @dataclass(frozen=True, slots=True)
 class MoveStraightTo(Command):
     """Move the controlled point in a straight line to ``pose``."""
 
-    pose: Pose
+    pose: CrclPose
 
 
 @dataclass(frozen=True, slots=True)
 class MoveThroughTo(Command):
     """Move near every pose but the last, and stop at the last."""
 
-    poses: tuple[Pose, ...]
+    poses: tuple[CrclPose, ...]
 
 
 @dataclass(frozen=True, slots=True)
@@ -231,6 +231,7 @@ __all__ = [
     "CloseGripper",
     "CloseToolChanger",
     "Command",
+    "CrclPose",
     "CrclProgram",
     "Dwell",
     "EndCanon",
@@ -241,7 +242,6 @@ __all__ = [
     "MoveTo",
     "OpenGripper",
     "OpenToolChanger",
-    "Pose",
     "SetAbsoluteAcceleration",
     "SetAbsoluteSpeed",
     "SetAngleUnits",

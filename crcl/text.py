@@ -35,6 +35,7 @@ from kitpipe.crcl.model import (
     CloseGripper,
     CloseToolChanger,
     Command,
+    CrclPose,
     CrclProgram,
     Dwell,
     EndCanon,
@@ -45,7 +46,6 @@ from kitpipe.crcl.model import (
     MoveTo,
     OpenGripper,
     OpenToolChanger,
-    Pose,
     SetAbsoluteAcceleration,
     SetAbsoluteSpeed,
     SetAngleUnits,
@@ -113,15 +113,15 @@ _F_THROUGH = re.compile(
 
 _new = object.__new__
 _set_line: Callable[[object, int], None] = vars(Command)["line"].__set__
-_set_point: Callable[[object, object], None] = vars(Pose)["point"].__set__
-_set_z: Callable[[object, object], None] = vars(Pose)["z_axis"].__set__
-_set_x: Callable[[object, object], None] = vars(Pose)["x_axis"].__set__
+_set_point: Callable[[object, object], None] = vars(CrclPose)["point"].__set__
+_set_z: Callable[[object, object], None] = vars(CrclPose)["z_axis"].__set__
+_set_x: Callable[[object, object], None] = vars(CrclPose)["x_axis"].__set__
 
 
-def _fast_pose(groups: tuple[str | Any, ...]) -> Pose:
+def _fast_pose(groups: tuple[str | Any, ...]) -> CrclPose:
     """The pose of nine number fields (raises ValueError for a field that is no number)."""
     v = tuple(map(float, groups))
-    pose = _new(Pose)
+    pose = _new(CrclPose)
     _set_point(pose, v[0:3])
     _set_z(pose, v[3:6])
     _set_x(pose, v[6:9])
@@ -153,10 +153,10 @@ def _axes(text: str) -> tuple[tuple[float, float, float], tuple[float, float, fl
     return found
 
 
-def _point_axes_pose(x: str, y: str, z: str, axes: str) -> Pose:
+def _point_axes_pose(x: str, y: str, z: str, axes: str) -> CrclPose:
     """The pose of three point fields and the text of its axes (ValueError: no number)."""
     zx = _axes_cache.get(axes) or _axes(axes)
-    pose = _new(Pose)
+    pose = _new(CrclPose)
     _set_point(pose, (float(x), float(y), float(z)))
     _set_z(pose, zx[0])
     _set_x(pose, zx[1])
@@ -297,10 +297,10 @@ def _fast_command(text: str, number: int, compat: bool) -> Command | None:
     return None
 
 
-def _pose(groups: tuple[str | None, ...]) -> Pose:
+def _pose(groups: tuple[str | None, ...]) -> CrclPose:
     """The pose of the nine numbers a pose pattern matched (point, Z axis, X axis)."""
     v = list(map(float, groups[:9]))  # type: ignore[arg-type]
-    return Pose((v[0], v[1], v[2]), (v[3], v[4], v[5]), (v[6], v[7], v[8]))
+    return CrclPose((v[0], v[1], v[2]), (v[3], v[4], v[5]), (v[6], v[7], v[8]))
 
 
 _NOARG: dict[str, type[Command]] = {
@@ -391,7 +391,7 @@ def _line_command(m: re.Match[str], number: int) -> Command | None:
                 zx = _axes_cache.get(axes) or _axes(axes)
             else:
                 x, y, z = m.group(k - 2, k - 1, k)
-            pose = _new(Pose)
+            pose = _new(CrclPose)
             _set_point(pose, (float(x), float(y), float(z)))
             _set_z(pose, zx[0])
             _set_x(pose, zx[1])
@@ -663,7 +663,7 @@ class _PoseCache:
     __slots__ = ("hits", "resting", "table")
 
     def __init__(self) -> None:
-        self.table: dict[tuple[str, int], tuple[Pose, int] | None] = {}
+        self.table: dict[tuple[str, int], tuple[CrclPose, int] | None] = {}
         self.hits = 0
         self.resting = 0  # lookups still to make without the table
 
@@ -726,7 +726,7 @@ def _compat_line(raw: str, number: int, lines: NumberedLines, poses: _PoseCache)
     return Unreadable(raw.rstrip("\r\n"), "unreadable command", line=number)
 
 
-def _pose_at(line: str, at: int, cache: _PoseCache) -> tuple[Pose, int] | None:
+def _pose_at(line: str, at: int, cache: _PoseCache) -> tuple[CrclPose, int] | None:
     """The pose starting at ``at`` (after white space) and where it ends (remembered)."""
     if cache.resting:
         cache.resting -= 1
@@ -747,7 +747,7 @@ def _pose_at(line: str, at: int, cache: _PoseCache) -> tuple[Pose, int] | None:
     return found
 
 
-def _read_pose_at(line: str, at: int) -> tuple[Pose, int] | None:
+def _read_pose_at(line: str, at: int) -> tuple[CrclPose, int] | None:
     """The pose starting at ``at`` (after white space) and where it ends."""
     m = _F_POSE4_AT.match(line, at)
     if m is not None:
@@ -926,7 +926,7 @@ def _vec(v: tuple[float, float, float]) -> str:
     return "{" + ",".join(_num(c) for c in v) + "}"
 
 
-def render_pose(pose: Pose) -> str:
+def render_pose(pose: CrclPose) -> str:
     """A pose in text CRCL: ``{{x,y,z}, {Z axis}, {X axis}}``."""
     return "{" + f"{_vec(pose.point)}, {_vec(pose.z_axis)}, {_vec(pose.x_axis)}" + "}"
 

@@ -31,6 +31,7 @@ from kitpipe.crcl.model import (
     CloseGripper,
     CloseToolChanger,
     Command,
+    CrclPose,
     CrclProgram,
     Dwell,
     EndCanon,
@@ -41,7 +42,6 @@ from kitpipe.crcl.model import (
     MoveTo,
     OpenGripper,
     OpenToolChanger,
-    Pose,
     SetAbsoluteAcceleration,
     SetAbsoluteSpeed,
     SetAngleUnits,
@@ -103,8 +103,8 @@ def _vector(el: etree._Element | None, names: tuple[str, str, str]) -> tuple[flo
     return (a, b, c)
 
 
-def _pose(el: etree._Element) -> Pose:
-    return Pose(
+def _pose(el: etree._Element) -> CrclPose:
+    return CrclPose(
         _vector(_child(el, "Point"), ("X", "Y", "Z")),
         _vector(_child(el, "ZAxis"), ("I", "J", "K")),
         _vector(_child(el, "XAxis"), ("I", "J", "K")),
@@ -261,7 +261,7 @@ def _sub(parent: etree._Element, tag: str, text: str | None = None) -> etree._El
     return el
 
 
-def _write_pose(parent: etree._Element, tag: str, pose: Pose) -> None:
+def _write_pose(parent: etree._Element, tag: str, pose: CrclPose) -> None:
     el = _sub(parent, tag)
     p = _sub(el, "Point")
     for name, v in zip(("X", "Y", "Z"), pose.point, strict=True):

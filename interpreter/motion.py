@@ -10,8 +10,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from kitpipe.crcl.model import Command, MoveThroughTo, MoveTo
-from kitpipe.crcl.model import Pose as CrclPose
+from kitpipe.crcl.model import Command, CrclPose, MoveThroughTo, MoveTo
 from kitpipe.errors import InterpretationError
 from kitpipe.interpreter.geometry import Obstacles, safe_path
 from kitpipe.interpreter.settings import METERS_PER_UNIT, MotionSettings

@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING
 from kitpipe.errors import UsageError
 
 if TYPE_CHECKING:
-    from kitpipe.crcl.model import Command, MoveThroughTo, MoveTo, Pose
+    from kitpipe.crcl.model import Command, CrclPose, MoveThroughTo, MoveTo
     from kitpipe.pddl import PlanStep
     from kitpipe.viewer.simulation import Simulator
     from kitpipe.viewer.world import Thing, World
@@ -282,7 +282,7 @@ def _cut(
 ) -> tuple[list[Command], list[Command]]:
     """A move from ``start`` cut at the fraction ``at`` of its way (along its poses): the move
     up to the point where the part falls, and the move from there on (none at the end)."""
-    from kitpipe.crcl.model import MoveThroughTo, Pose
+    from kitpipe.crcl.model import CrclPose, MoveThroughTo
 
     poses = list(cmd.poses) if isinstance(cmd, MoveThroughTo) else [cmd.pose]
     points = [start, *(p.point for p in poses)]
@@ -296,14 +296,14 @@ def _cut(
             t = min(1.0, max(0.0, (goal - walked) / leg)) if leg else 1.0
             a, b = points[k], poses[k]
             point = tuple(p + t * (q - p) for p, q in zip(a, b.point, strict=True))
-            there = Pose((point[0], point[1], point[2]), b.z_axis, b.x_axis)
+            there = CrclPose((point[0], point[1], point[2]), b.z_axis, b.x_axis)
             head, tail = [*poses[:k], there], poses[k:] if t < 1.0 else poses[k + 1 :]
             return [_through(head)], [_through(tail)] if tail else []
         walked += leg
     return [], [cmd]
 
 
-def _through(poses: list[Pose]) -> Command:
+def _through(poses: list[CrclPose]) -> Command:
     from kitpipe.crcl.model import MoveThroughTo, MoveTo
 
     return MoveThroughTo(tuple(poses)) if len(poses) > 1 else MoveTo(poses[0])

@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from kitpipe.crcl.model import Command, Pose
+from kitpipe.crcl.model import Command, CrclPose
 from kitpipe.errors import EvaluationError
 from kitpipe.ontology.pose import Vec3
 from kitpipe.viewer.world import TINYVAL, Frame, World, relative
@@ -90,7 +90,7 @@ def rotate(v: Vec3, axle: Vec3, theta: float) -> Vec3:
     )
 
 
-def target(cmd: Command, pose: Pose, factor: float) -> tuple[Vec3, Vec3, Vec3]:
+def target(cmd: Command, pose: CrclPose, factor: float) -> tuple[Vec3, Vec3, Vec3]:
     """The commanded pose in millimeters (``factor``: the length unit's) with unit axes."""
     z, x = pose.z_axis, pose.x_axis
     if z != DOWN or x != X:  # (the usual orientation is unit and orthogonal)
@@ -159,7 +159,7 @@ def trapezoid(path: float, speed: float, accel: float) -> float:
 
 
 def plain_move_path(
-    start: Vec3, poses: tuple[Pose, ...], factor: float, speed: float
+    start: Vec3, poses: tuple[CrclPose, ...], factor: float, speed: float
 ) -> tuple[Vec3, float, float] | None:
     """The usual move from ``start``: where it ends, its distance and its NIST time, when every
     pose has the axes Z 0,0,-1 and X 1,0,0 (so no leg turns the gripper and every leg takes its
@@ -186,7 +186,7 @@ def plain_move_path(
 
 def move_path(
     cmd: Command,
-    poses: tuple[Pose, ...],
+    poses: tuple[CrclPose, ...],
     start: tuple[Vec3, Vec3, Vec3],
     *,
     factor: float,

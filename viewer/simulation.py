@@ -24,6 +24,7 @@ from kitpipe.crcl.model import (
     CloseGripper,
     CloseToolChanger,
     Command,
+    CrclPose,
     Dwell,
     EndCanon,
     InitCanon,
@@ -33,7 +34,6 @@ from kitpipe.crcl.model import (
     MoveTo,
     OpenGripper,
     OpenToolChanger,
-    Pose,
     SetAbsoluteAcceleration,
     SetAbsoluteSpeed,
     SetAngleUnits,
@@ -593,7 +593,7 @@ class Simulator:
         if not self._plain_move(cmd.poses):
             self._move(cmd, cmd.poses)
 
-    def _plain_move(self, poses: tuple[Pose, ...]) -> bool:
+    def _plain_move(self, poses: tuple[CrclPose, ...]) -> bool:
         """The usual move, as _move does it, in fewer steps; False (nothing done) otherwise.
 
         Usual: a gripper on the robot, a speed that is not zero, the NIST timing, and the
@@ -638,7 +638,7 @@ class Simulator:
         effector.rel = effector_frame(self.world, self._arm_down, ax, az)
         self._rel_axes = (ax, az)
 
-    def _move(self, cmd: Command, poses: tuple[Pose, ...]) -> None:
+    def _move(self, cmd: Command, poses: tuple[CrclPose, ...]) -> None:
         error = False
         speed = self.speed
         if speed == 0.0:

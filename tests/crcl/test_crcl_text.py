@@ -6,6 +6,7 @@ import pytest
 
 from kitpipe.crcl import (
     CloseGripper,
+    CrclPose,
     Dwell,
     EndCanon,
     InitCanon,
@@ -14,7 +15,6 @@ from kitpipe.crcl import (
     MoveThroughTo,
     MoveTo,
     OpenGripper,
-    Pose,
     SetLengthUnits,
     SetRelativeAcceleration,
     StopMotion,
@@ -48,8 +48,8 @@ def test_commands1_is_read_completely(compat: bool) -> None:
     assert isinstance(first_move, MoveThroughTo)
     assert first_move.line == 9  # line 8 of the file is blank
     assert first_move.poses == (
-        Pose((1.5, 1.0, 1.0), *DOWN),
-        Pose((1.5, 1.0, 0.0001), *DOWN),
+        CrclPose((1.5, 1.0, 1.0), *DOWN),
+        CrclPose((1.5, 1.0, 0.0001), *DOWN),
     )
     assert program.commands[-1] == EndCanon(2)
     assert program.commands[-1].line == 74
@@ -110,7 +110,7 @@ def test_move_through_to_with_poses_broken_anywhere_in_documented_grammar() -> N
     )
     program = parse_text_crcl(text)
     assert program.commands == (
-        MoveThroughTo((Pose((1.0, 2.0, 3.0), *DOWN), Pose((4.0, 5.0, 6.0), *DOWN))),
+        MoveThroughTo((CrclPose((1.0, 2.0, 3.0), *DOWN), CrclPose((4.0, 5.0, 6.0), *DOWN))),
         InitCanon(),
     )
     assert program.commands[1].line == 3
@@ -136,7 +136,7 @@ def test_message_and_pose_commands() -> None:
     text = 'Message("take part b")\nMoveTo({{-0.03, 1.62, -0.25}, {0, 0, 1}, {1, 0, 0}})\n'
     assert parse_text_crcl(text).commands == (
         Message("take part b"),
-        MoveTo(Pose((-0.03, 1.62, -0.25), (0.0, 0.0, 1.0), (1.0, 0.0, 0.0))),
+        MoveTo(CrclPose((-0.03, 1.62, -0.25), (0.0, 0.0, 1.0), (1.0, 0.0, 0.0))),
     )
 
 

@@ -7,11 +7,11 @@ from lxml import etree
 
 from kitpipe.crcl import (
     CloseGripper,
+    CrclPose,
     EndCanon,
     InitCanon,
     MoveStraightTo,
     OpenGripper,
-    Pose,
     SetRelativeAcceleration,
     SetRelativeSpeed,
     Unreadable,
@@ -90,7 +90,7 @@ def test_straight_moves_and_relative_speed_round_trip() -> None:
     back = parse_crcl_xml(render_crcl_xml(parse_text_crcl(text)))
     assert back.commands[1] == SetRelativeSpeed(25.0)
     assert back.commands[2] == MoveStraightTo(
-        Pose((1.0, 2.0, 3.0), (0.0, 0.0, -1.0), (0.0, 1.0, 0.0))
+        CrclPose((1.0, 2.0, 3.0), (0.0, 0.0, -1.0), (0.0, 1.0, 0.0))
     )
 
 

@@ -50,6 +50,7 @@ from kitpipe.crcl.model import (
     CloseGripper,
     CloseToolChanger,
     Command,
+    CrclPose,
     Dwell,
     EndCanon,
     InitCanon,
@@ -59,7 +60,6 @@ from kitpipe.crcl.model import (
     MoveTo,
     OpenGripper,
     OpenToolChanger,
-    Pose,
     SetAbsoluteAcceleration,
     SetAbsoluteSpeed,
     SetLengthUnits,
@@ -138,9 +138,9 @@ class Maker:
         rng = self.rng
         return (DOWN, rng.choice(X_AXES)) if rng.random() < 0.93 else rng.choice(TILTED)
 
-    def pose(self, p: Vec3, axes: tuple[Vec3, Vec3]) -> Pose:
+    def pose(self, p: Vec3, axes: tuple[Vec3, Vec3]) -> CrclPose:
         f = self.factor
-        return Pose((p[0] * f, p[1] * f, p[2] * f), *axes)
+        return CrclPose((p[0] * f, p[1] * f, p[2] * f), *axes)
 
     def jitter(self, p: Vec3) -> Vec3:
         c = self.rng.choice
@@ -154,7 +154,7 @@ class Maker:
         elif kind == 1:
             self.add(MoveStraightTo(self.pose(p, axes)))
         else:  # through a point above it (or two)
-            poses: tuple[Pose, ...] = (
+            poses: tuple[CrclPose, ...] = (
                 self.pose((p[0], p[1], p[2] + 0.3), axes),
                 self.pose(p, axes),
             )
@@ -281,14 +281,14 @@ def bench_cycle(cycles: int) -> list[Command]:
         SetLengthUnits("meter"),
         SetAbsoluteSpeed(1.0),
         OpenGripper(),
-        MoveTo(Pose((8.25, 1, 0.4), *down)),
+        MoveTo(CrclPose((8.25, 1, 0.4), *down)),
         OpenToolChanger(),
-        MoveTo(Pose((8.75, 1, 0.5), *down)),
+        MoveTo(CrclPose((8.75, 1, 0.5), *down)),
         CloseToolChanger(),
     ]
     for i in range(cycles):
         x = 6.42 + i * 3e-9
-        top, up = Pose((x, 1, 0.1501), *down), Pose((x, 1, 0.5), *down)
+        top, up = CrclPose((x, 1, 0.1501), *down), CrclPose((x, 1, 0.5), *down)
         cmds += [
             MoveThroughTo((up, top)),
             CloseGripper(),
