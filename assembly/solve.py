@@ -19,13 +19,17 @@ from kitpipe.assembly.model import (
     violations,
 )
 from kitpipe.errors import SequencingError
+from kitpipe.status import Status
 
 ALGORITHMS = ("ihs", "backtracking", "astar", "optimal", "distance")
 
 
 @dataclass(frozen=True)
 class SequenceResult:
-    """A sequencing outcome. ``status``: "ok", or "timeout" when the limit cut the search."""
+    """A sequencing outcome. ``status`` in kitpipe's vocabulary: ``solved_optimally`` (the
+    windows, or for ``distance`` the travel cost, proven optimal), ``solved`` (a sequence, none
+    proven) or ``timeout`` (no sequence within the time limit); ``limit_reached``: the time limit
+    cut the search short (a sequence may still be given)."""
 
     sequence: tuple[PieceId, ...]
     robots: int
@@ -34,7 +38,8 @@ class SequenceResult:
     optimal: bool
     algorithm: str
     time_s: float
-    status: str = "ok"  # "ok", "timeout" (search cut by the limit), "no-sequence" (none found)
+    status: Status = Status.SOLVED
+    limit_reached: bool = False
     cost: float | None = None  # travel cost (distance criterion)
     stats: tuple[tuple[str, float], ...] = field(default=())
 
@@ -75,10 +80,19 @@ def sequence(
     graph = structure.graph
     if graph.n == 0:  # nothing to place: the empty sequence, trivially optimal
         return SequenceResult(
-            (), robots, (), 0, True, algorithm, 0.0, cost=0.0 if algorithm == "distance" else None
+            (),
+            robots,
+            (),
+            0,
+            True,
+            algorithm,
+            0.0,
+            status=Status.SOLVED_OPTIMALLY,
+            cost=0.0 if algorithm == "distance" else None,
         )
     start = time.perf_counter()
-    status = "ok"
+    limit_reached = False
+    sequenced = True  # a sequence was found
     cost: float | None = None
     stats: list[tuple[str, float]] = []
     windows_idx: list[list[int]]
@@ -89,7 +103,7 @@ def sequence(
         windows_idx = [list(w) for w in outcome.windows]
         lower: float = outcome.lower_bound
         optimal = outcome.optimal
-        status = "ok" if optimal else "timeout"
+        limit_reached = not optimal
     elif algorithm == "astar":
         from kitpipe.assembly.astar import astar
         from kitpipe.assembly.windows import best_heuristic, level_lower_bound
@@ -103,16 +117,16 @@ def sequence(
             windows_idx = best_heuristic(graph, robots)[0]
             lower = max(found.lower_bound, level_lower_bound(graph, robots))
             optimal = lower >= len(windows_idx)
-            status = "timeout"
+            limit_reached = True
     elif algorithm in ("ihs", "backtracking"):
         from kitpipe.assembly.windows import level_lower_bound
 
         order = _search_order(graph, algorithm, robots, time_limit_s, bound, stats)
         if order is None:  # not even one complete sequence within the time limit
-            status = "no-sequence"
+            sequenced, limit_reached = False, True
             order = []
         elif dict(stats).get("timed_out", 0) or not dict(stats).get("complete", 1):
-            status = "timeout"  # IHS finished greedily, or Backtracking+ did not finish
+            limit_reached = True  # IHS finished greedily, or Backtracking+ did not finish
         windows_idx = greedy_windows(graph, order, robots)
         lower = level_lower_bound(graph, robots)
         optimal = bool(order) and len(windows_idx) <= lower
@@ -125,7 +139,7 @@ def sequence(
     elapsed = time.perf_counter() - start
     order_idx = [v for w in windows_idx for v in w]
     # every result is checked: a broken precedence here is a bug, never an output
-    if status != "no-sequence":
+    if sequenced:
         if len(order_idx) != graph.n or violations(graph, order_idx):
             raise SequencingError(f"internal error: {algorithm} produced an invalid sequence")
         check_windows(graph, windows_idx, robots)
@@ -138,7 +152,10 @@ def sequence(
         optimal=optimal,
         algorithm=algorithm,
         time_s=elapsed,
-        status=status,
+        status=(Status.SOLVED_OPTIMALLY if optimal else Status.SOLVED)
+        if sequenced
+        else Status.TIMEOUT,
+        limit_reached=limit_reached,
         cost=cost,
         stats=tuple(stats),
     )

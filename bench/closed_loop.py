@@ -83,7 +83,7 @@ def methods(count: int, jobs: int, chosen: tuple[int, ...] = METHODS) -> list[di
 def _counts(data: dict[str, Any]) -> dict[str, Any]:
     reasons: dict[str, int] = {}
     for row in data["rows"]:
-        if row["outcome"] != "succeeded":
+        if row["outcome"] != "ok":
             # the reason without its numbers: one line per cause
             cause = re.sub(r"\d+", "N", row["reason"])[:100]
             reasons[f"{row['outcome']}: {cause}"] = reasons.get(f"{row['outcome']}: {cause}", 0) + 1
@@ -92,7 +92,7 @@ def _counts(data: dict[str, Any]) -> dict[str, Any]:
         "trials": data["trials"],
         "succeeded": data["succeeded"],
         "unrecoverable": data["unrecoverable"],
-        "failed": data["failed"],
+        "goal_not_met": data["goal_not_met"],
         "no_plan": data["no_plan"],
         "error": data["error"],
         "unrecoverable_without_reason": sum(
@@ -210,7 +210,7 @@ def main() -> None:
 
 def show(figures: dict[str, Any]) -> None:
     print(f"load average {figures['load_average']:.2f} .. {figures['load_average_after']:.2f}")
-    head = "trials succeeded unrecoverable failed no_plan error detected recovered score"
+    head = "trials succeeded unrecoverable goal_not_met no_plan error detected recovered score"
     for key in ("methods", "faults"):
         if key not in figures:
             continue
@@ -220,8 +220,8 @@ def show(figures: dict[str, Any]) -> None:
             score = f"{f['median_score']:.2f}" if f["median_score"] is not None else "-"
             print(
                 f"{f['workstation']:<14} {what:<17} {f['trials']:>6} {f['succeeded']:>9} "
-                f"{f['unrecoverable']:>13} {f['failed']:>6} {f['no_plan']:>7} {f['error']:>5} "
-                f"{f['faults_detected']:>8} {f['faults_recovered']:>9} {score:>5}"
+                f"{f['unrecoverable']:>13} {f['goal_not_met']:>12} {f['no_plan']:>7} "
+                f"{f['error']:>5} {f['faults_detected']:>8} {f['faults_recovered']:>9} {score:>5}"
             )
             for reason, n in f["reasons"].items():
                 print(f"{'':<32} {n:>4} x {reason}")

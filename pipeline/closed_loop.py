@@ -24,6 +24,7 @@ from kitpipe.ontology.pose import Pose
 from kitpipe.ontology.workstation import Workstation
 from kitpipe.pddl.steps import StepLike
 from kitpipe.pipeline.faults import Fault, FaultModel, befalls, execute_with, vanish
+from kitpipe.status import JobStatus
 
 if TYPE_CHECKING:
     from kitpipe.crcl.model import Command
@@ -174,13 +175,13 @@ class Replan:
 class LoopResult:
     """What a closed-loop run did and how it ended.
 
-    ``outcome``: ``succeeded`` (every goal object of the last goal where it wants it, no error),
-    ``failed`` (the program ran to its end and the goal is not met), ``unrecoverable`` (the
-    loop stopped: ``reason`` says why, e.g. a part SKU short, no plan after a fault) or
-    ``no_plan`` (the planner found none for the order: nothing was executed).
+    ``outcome``, a job status: ``ok`` (every goal object of the last goal where it wants it, no
+    error), ``goal_not_met`` (the program ran to its end and the goal is not met),
+    ``unrecoverable`` (the loop stopped: ``reason`` says why, e.g. a part SKU short, no plan
+    after a fault) or ``no_plan`` (the planner found none for the order: nothing was executed).
     """
 
-    outcome: str
+    outcome: JobStatus
     reason: str
     commands: list[Command]
     departures: list[Departure]
@@ -303,13 +304,13 @@ def run_closed_loop(
     goal = order_goal(known, order)
     initial = World(ws)
     sim = Simulator(World(ws), World(goal.state))
-    result = LoopResult("succeeded", "", [], [], [], [], [], 0, goal)
+    result = LoopResult(JobStatus.OK, "", [], [], [], [], [], 0, goal)
     result.states.append((known, goal))
     started = time.perf_counter()
     try:
         steps = _plan_steps(known, goal, planner, timeout_s, result.problems)
     except _NoPlan as exc:
-        result.outcome, result.reason = "no_plan", str(exc)
+        result.outcome, result.reason = JobStatus.NO_PLAN, str(exc)
         return result
     result.plan_s = time.perf_counter() - started
     result.planned = len(steps)
@@ -335,7 +336,7 @@ def run_closed_loop(
             try:
                 commands = interpreter.action(step, index)  # (the history: the run's action)
             except KitpipeError as exc:
-                result.outcome = "unrecoverable"
+                result.outcome = JobStatus.UNRECOVERABLE
                 result.reason = f"action {index} ({step.action}) cannot be carried out: {exc}"
                 break
             result.commands += execute_with(sim, commands, fault, step)
@@ -349,17 +350,20 @@ def run_closed_loop(
                     result.detected.append(fault)
                 break
         result.actions = index
-        if not departed or result.outcome != "succeeded":
+        if not departed or result.outcome != JobStatus.OK:
             break
         # recovery: the database learns what the world shows; plan again from it
         if len(result.replans) >= max_replans:
-            result.outcome, result.reason = "unrecoverable", f"gave up after {max_replans} replans"
+            result.outcome, result.reason = (
+                JobStatus.UNRECOVERABLE,
+                f"gave up after {max_replans} replans",
+            )
             break
         started = time.perf_counter()
         write_sensed(db, sim.world, departed)
         left = _sensed(store, sim.world, names, index, text)
         if left:  # (a defect: the database cannot say what was sensed)
-            result.outcome = "unrecoverable"
+            result.outcome = JobStatus.UNRECOVERABLE
             result.reason = "the pose database cannot say what was sensed: " + left[0].describe()
             break
         now = db.workstation()
@@ -370,7 +374,7 @@ def run_closed_loop(
         except (GoalError, _NoPlan) as exc:
             reason = exc.message if isinstance(exc, GoalError) else str(exc)
             result.replans.append(Replan(index, planner, time.perf_counter() - started, 0, reason))
-            result.outcome, result.reason = "unrecoverable", reason
+            result.outcome, result.reason = JobStatus.UNRECOVERABLE, reason
             break
         sim.goal = World(goal.state)
         interpreter = ActionInterpreter(now, goal, store, settings)
@@ -387,8 +391,8 @@ def run_closed_loop(
         if name in wanted.things:  # gone (a part found missing): not wanted where it is not
             vanish(wanted, name)
     result.evaluation = goal_check(sim, initial, wanted, interchangeable=True)
-    if result.outcome == "succeeded" and not result.evaluation.goal_met:
-        result.outcome = "failed"
+    if result.outcome == JobStatus.OK and not result.evaluation.goal_met:
+        result.outcome = JobStatus.GOAL_NOT_MET
         result.reason = "; ".join(result.evaluation.not_located[:5])
     return result
 

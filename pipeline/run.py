@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from kitpipe.errors import UsageError
+from kitpipe.status import JobStatus
 
 if TYPE_CHECKING:
     from kitpipe.db import PoseDatabase
@@ -63,7 +64,7 @@ class Stage:
 class RunReport:
     """What the job did: its status, stages, files and (with a plan) the evaluation."""
 
-    status: str  # "ok" | "goal_not_met" | "no_plan"
+    status: JobStatus  # ok, goal_not_met, unrecoverable (closed loop) or no_plan
     stages: tuple[Stage, ...]
     files: tuple[str, ...]
     planner: str
@@ -258,7 +259,9 @@ def _run_stages(
         result = solve_pddl(kitting.pddl, planner=planner, timeout_s=timeout_s, on_wait=on_wait)
         if not result.status.has_plan:
             clock.done("plan", result.describe())
-            return _finish(out, clock, files, planner, 0, None, (), "no_plan", result.describe())
+            return _finish(
+                out, clock, files, planner, 0, None, (), JobStatus.NO_PLAN, result.describe()
+            )
         summary = f"{result.length} steps ({planner}, planner {result.time_s:.2f} s)"
     else:
         symbols = read_external_plan(plan_path, kitting.pddl)
@@ -308,9 +311,9 @@ def _run_stages(
     # the verdict: "ok" only when every goal object is where the goal wants it, with no error
     not_located = evaluation.not_located
     errors = tuple(playback.errors()) if evaluation.metrics.errors else ()
-    status, message = "ok", ""
+    status, message = JobStatus.OK, ""
     if not evaluation.goal_met:
-        status, message = "goal_not_met", goal_not_met_message(evaluation, errors)
+        status, message = JobStatus.GOAL_NOT_MET, goal_not_met_message(evaluation, errors)
 
     # 7. the viewer's report
     from kitpipe.viewer.report import write_report
@@ -393,9 +396,8 @@ def _closed_loop_stages(
     _write(out / "actions.txt", "".join(f"{i} {a}\n" for i, a in enumerate(result.executed, 1)))
     files.append("actions.txt")
     data: dict[str, Any] | None = None
-    status = {"succeeded": "ok", "failed": "goal_not_met"}.get(result.outcome, result.outcome)
-    message = result.reason
-    if result.outcome != "no_plan":
+    status, message = result.outcome, result.reason
+    if status != JobStatus.NO_PLAN:
         evaluation = result.evaluation
         assert evaluation is not None  # a loop that ran ends with its goal check
         text, xml_text = chain.program_texts(result.commands, source=str(shown / "program.xml"))
@@ -407,9 +409,9 @@ def _closed_loop_stages(
         unit = ws.meters_per_unit
         _write(out / "history.json", json.dumps([change_json(h, unit) for h in history], indent=1))
         files.append("history.json")
-        if result.outcome == "unrecoverable":
+        if status == JobStatus.UNRECOVERABLE:
             message = f"unrecoverable after action {result.actions}: {result.reason}"
-        elif result.outcome == "failed":
+        elif status == JobStatus.GOAL_NOT_MET:
             message = f"the goal is not met: {', '.join(evaluation.not_located)}"
     clock.done("records", "executed program (text and XML), departures, replans, history")
     return _finish(
@@ -521,13 +523,13 @@ def _abandon_output(out: Path, staging: Path, exc: BaseException, finished: list
 
     shutil.rmtree(staging, ignore_errors=True)
     if isinstance(exc, KitpipeError):
-        status, why = "error", str(exc)
+        status, why = JobStatus.ERROR, str(exc)
     elif isinstance(exc, KeyboardInterrupt):
-        status, why = "stopped", "interrupted (SIGINT)"
+        status, why = JobStatus.STOPPED, "interrupted (SIGINT)"
     elif isinstance(exc, Terminated):
-        status, why = "stopped", f"stopped by {exc.name}"
+        status, why = JobStatus.STOPPED, f"stopped by {exc.name}"
     else:
-        status, why = "error", one_line(f"{type(exc).__name__}: {exc}")
+        status, why = JobStatus.ERROR, one_line(f"{type(exc).__name__}: {exc}")
     stage = next((s for s in _STAGES if s not in finished), "")
     data = {
         "status": status,
@@ -578,7 +580,7 @@ def _finish(
     plan_steps: int,
     evaluation: dict[str, Any] | None,
     warnings: tuple[str, ...],
-    status: str,
+    status: JobStatus,
     message: str,
     *,
     not_located: tuple[str, ...] = (),

@@ -34,6 +34,7 @@ from typing import TYPE_CHECKING, Any
 
 from kitpipe.errors import KitpipeError, UsageError
 from kitpipe.pipeline.faults import FAULT_KINDS, Fault, FaultModel
+from kitpipe.status import JobStatus
 
 if TYPE_CHECKING:
     from kitpipe.ontology.workstation import Workstation
@@ -44,7 +45,14 @@ METHODS = {
     3: "several kit varieties in one order",
     4: "construction errors",
 }
-OUTCOMES = ("succeeded", "failed", "unrecoverable", "no_plan", "error")
+#: a trial's outcome: its run's status, or ``error`` when the trial could not be made or run
+OUTCOMES = (
+    JobStatus.OK,
+    JobStatus.GOAL_NOT_MET,
+    JobStatus.UNRECOVERABLE,
+    JobStatus.NO_PLAN,
+    JobStatus.ERROR,
+)
 
 
 @dataclass(frozen=True)
@@ -69,7 +77,7 @@ class TrialRow:
 
     trial: int
     seed: int
-    outcome: str
+    outcome: JobStatus
     reason: str = ""
     score: float | None = None
     replans: int = 0
@@ -84,7 +92,7 @@ class TrialRow:
     @property
     def recovered(self) -> list[str]:
         """The faults detected in a trial that met its goal."""
-        return list(self.detected) if self.outcome == "succeeded" else []
+        return list(self.detected) if self.outcome == JobStatus.OK else []
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -177,7 +185,7 @@ def run_trial(trial: Trial) -> TrialRow:
     from kitpipe.pipeline.closed_loop import run_closed_loop
 
     started = time.perf_counter()
-    row = TrialRow(trial.index, trial.seed, "error")
+    row = TrialRow(trial.index, trial.seed, JobStatus.ERROR)
     try:
         ws, order = trial_workstation(trial)
         row.design = ",".join(f"{d}={n}" for d, n in order.items())
@@ -256,7 +264,7 @@ def _row(trial: Trial, outcome: object) -> TrialRow:  # a row, or what its run r
         return outcome
     kind = type(outcome).__name__
     return TrialRow(
-        trial.index, trial.seed, "error", f"the trial's process failed: {kind}: {outcome}"
+        trial.index, trial.seed, JobStatus.ERROR, f"the trial's process failed: {kind}: {outcome}"
     )
 
 
@@ -265,12 +273,13 @@ def _row(trial: Trial, outcome: object) -> TrialRow:  # a row, or what its run r
 
 def summary(method: int, rows: Sequence[TrialRow]) -> dict[str, Any]:
     """The trials' counts and rows, as ``kitpipe trial --json`` prints them."""
-    counts = {o: sum(1 for r in rows if r.outcome == o) for o in OUTCOMES}
+    counts: dict[str, int] = {o.value: sum(1 for r in rows if r.outcome == o) for o in OUTCOMES}
     replans = [t for r in rows for t in r.replan_times_s]
     return {
         "method": method,
         "method_name": METHODS[method],
         "trials": len(rows),
+        "succeeded": counts[JobStatus.OK],  # the trials whose run is ok
         **counts,
         "faults_injected": sum(len(r.faults) for r in rows),
         "faults_detected": sum(len(r.detected) for r in rows),
@@ -327,7 +336,7 @@ def summary_lines(data: Mapping[str, Any]) -> list[str]:
     """The summary for people, one line each."""
     lines = [
         f"method {data['method']} ({data['method_name']}): {data['trials']} trials, "
-        + ", ".join(f"{data[o]} {o}" for o in OUTCOMES if data[o] or o == "succeeded"),
+        + ", ".join(f"{data[o]} {o}" for o in OUTCOMES if data[o] or o == JobStatus.OK),
         f"faults: {data['faults_injected']} injected, {data['faults_detected']} detected, "
         f"{data['faults_recovered']} recovered",
     ]
@@ -371,11 +380,11 @@ def plot(data: Mapping[str, Any], rows: Sequence[TrialRow], path: Path) -> None:
     kinds = list(data["by_fault_kind"])
     bottom = [0] * len(kinds)
     colors = {
-        "succeeded": "#2e7d32",
-        "failed": "#ef6c00",
-        "unrecoverable": "#c62828",
-        "no_plan": "#6a1b9a",
-        "error": "#424242",
+        JobStatus.OK: "#2e7d32",
+        JobStatus.GOAL_NOT_MET: "#ef6c00",
+        JobStatus.UNRECOVERABLE: "#c62828",
+        JobStatus.NO_PLAN: "#6a1b9a",
+        JobStatus.ERROR: "#424242",
     }
     for outcome in OUTCOMES:
         values = [data["by_fault_kind"][k][outcome] for k in kinds]

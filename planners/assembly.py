@@ -44,7 +44,7 @@ class _AssemblyPlanner:
             f"{self.algorithm}: {result.num_windows} windows, lower bound {result.lower_bound:g}, "
             f"{result.time_s:.3f} s, status {result.status}\n"
         )
-        if result.status == "no-sequence":
+        if result.status == Status.TIMEOUT:
             return PlannerOutput(Status.TIMEOUT, message="no sequence within the time limit")
         steps = plan_steps(result.windows, robots=robots)
         proven = result.optimal and self.algorithm != "distance"

@@ -7,31 +7,15 @@ an exception: only a planner that cannot be found or configured raises ``Planner
 from __future__ import annotations
 
 from dataclasses import dataclass
-from enum import StrEnum
 from typing import Any
 
 from kitpipe.errors import one_line
+from kitpipe.status import Status
+
+__all__ = ["PlanResult", "PlannerOutput", "Status", "Step", "render_plan"]
 
 Step = tuple[str, ...]
 """One plan step: the action's PDDL name followed by its arguments."""
-
-
-class Status(StrEnum):
-    """How a planner run ended."""
-
-    SOLVED = "solved"
-    SOLVED_OPTIMALLY = "solved_optimally"
-    UNSOLVABLE = "unsolvable"
-    TIMEOUT = "timeout"
-    MEMORY_LIMIT = "memory_limit"
-    UNSUPPORTED = "unsupported"
-    PLANNER_ERROR = "planner_error"
-    INVALID_PLAN = "invalid_plan"
-
-    @property
-    def has_plan(self) -> bool:
-        """True for the statuses that come with an accepted (validated) plan."""
-        return self in (Status.SOLVED, Status.SOLVED_OPTIMALLY)
 
 
 @dataclass(frozen=True)

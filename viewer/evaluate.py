@@ -21,6 +21,7 @@ from dataclasses import asdict, dataclass
 from kitpipe.crcl.model import Command
 from kitpipe.errors import EvaluationError
 from kitpipe.ontology import Workstation
+from kitpipe.status import JobStatus
 from kitpipe.viewer.motion import ROBOT_MAX_SPEED
 from kitpipe.viewer.scoring import DEFAULT_SCORING, Scoring
 from kitpipe.viewer.simulation import PhaseOneMetrics, Simulator
@@ -91,11 +92,18 @@ class Evaluation:
         """Every goal object located correctly, and no error of any kind."""
         return self.metrics.total_errors == 0 and not self.not_located
 
+    @property
+    def status(self) -> JobStatus:
+        """``ok`` when the goal is met, else ``goal_not_met`` (kitpipe's job statuses)."""
+        return JobStatus.OK if self.goal_met else JobStatus.GOAL_NOT_MET
+
     def to_json(self) -> dict[str, object]:
-        """The metrics, score and factors, keyed as ``kitpipe evaluate --json`` prints them."""
+        """The metrics, score, factors and status, keyed as ``kitpipe evaluate --json`` prints
+        them."""
         data: dict[str, object] = asdict(self.metrics)
         data["score"] = self.score
         data["factors"] = asdict(self.factors)
+        data["status"] = self.status
         return data
 
 

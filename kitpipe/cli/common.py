@@ -19,12 +19,14 @@ import json
 import math
 import sys
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from typing import IO, TYPE_CHECKING, Any
 
 from kitpipe.errors import UsageError, one_line
+from kitpipe.status import JobStatus
 
 if TYPE_CHECKING:
     from kitpipe.pipeline.faults import FaultModel
+    from kitpipe.pipeline.run import RunReport
     from kitpipe.viewer.playback import Playback
 
 EXIT_OK = 0
@@ -111,7 +113,10 @@ def one_planner(values: list[str] | None, *, default: str, command: str) -> str:
 
 
 def add_fault_options(
-    parser: Any, *, count_default: int, seed_help: str = "the faults' seed (default 0)"
+    parser: argparse.ArgumentParser,
+    *,
+    count_default: int,
+    seed_help: str = "the faults' seed (default 0)",
 ) -> None:
     """--faults KINDS, --fault-count N, --fault KIND:OBJECT:ACTION and --seed S: the faults of
     ``kitpipe run --closed-loop`` and ``kitpipe trial``."""
@@ -153,7 +158,7 @@ def _argument(parse: Callable[[str], Any]) -> Callable[[str], Any]:
     return parsed
 
 
-def fault_model(args: Any, *, seed_offset: int = 0) -> FaultModel:
+def fault_model(args: argparse.Namespace, *, seed_offset: int = 0) -> FaultModel:
     """The faults the command line asks for."""
     from kitpipe.pipeline.faults import FaultModel
 
@@ -264,7 +269,7 @@ def add_job_files_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def output_stream(args: argparse.Namespace) -> Any:
+def output_stream(args: argparse.Namespace) -> IO[str]:
     """Where a command prints its progress lines: standard error with ``--json`` (standard
     output is the JSON), standard output otherwise."""
     return sys.stderr if args.json else sys.stdout
@@ -274,7 +279,7 @@ def _faults(args: argparse.Namespace) -> FaultModel | None:
     return fault_model(args) if getattr(args, "closed_loop", False) else None
 
 
-def main_job(args: argparse.Namespace, *, command: str) -> Any:
+def main_job(args: argparse.Namespace, *, command: str) -> RunReport:
     """The main job with the command line's arguments (one planner), its stages, metrics or
     JSON printed as they come, the planner's progress on a terminal; the report (its status
     not ok: one line on standard error)."""
@@ -316,6 +321,6 @@ def main_job(args: argparse.Namespace, *, command: str) -> Any:
                 print(line)
         for line in group_warnings(report.warnings):
             print(f"warning: {line}")
-    if report.status != "ok":
+    if report.status != JobStatus.OK:
         print(f"kitpipe {command}: {report.message}", file=sys.stderr)
     return report

@@ -7,9 +7,13 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from kitpipe.cli.common import EXIT_OK, print_json
+
+if TYPE_CHECKING:
+    from kitpipe.db import PoseDatabase
+    from kitpipe.ontology.pose import Pose
 
 DB_HELP = (
     "database URL: sqlite:///FILE (default sqlite:///kitpipe.db in the current folder), "
@@ -57,7 +61,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def pose_json(
-    name: str, ref: str | None, pose: Any, world: Any, meters_per_unit: float
+    name: str, ref: str | None, pose: Pose | None, world: Pose, meters_per_unit: float
 ) -> dict[str, Any]:
     """The ``kitpipe db pose --json`` object; lengths in meters."""
 
@@ -158,7 +162,7 @@ def _vec(v: list[float]) -> str:
     return "(" + ", ".join(f"{c:.6g}" for c in v) + ")"
 
 
-def _history(db: Any, args: argparse.Namespace) -> int:
+def _history(db: PoseDatabase, args: argparse.Namespace) -> int:
     from kitpipe.db import LENGTH_TO_METERS
     from kitpipe.db.history import change_json
     from kitpipe.errors import DatabaseError

@@ -4,9 +4,12 @@
 from __future__ import annotations
 
 import argparse
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from kitpipe.cli.common import EXIT_FAILED, EXIT_OK, print_json
+
+if TYPE_CHECKING:
+    from kitpipe.ontology.workstation import Workstation
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -26,7 +29,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def summary(ws: Any) -> dict[str, Any]:
+def summary(ws: Workstation) -> dict[str, Any]:
     """The JSON summary of a workstation (the format of ``kitpipe inspect --json``)."""
     from kitpipe.ontology.goal import kits_allowed
 
@@ -78,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
     return EXIT_OK if report.ok else EXIT_FAILED
 
 
-def _print_summary(args: argparse.Namespace, ws: Any) -> None:
+def _print_summary(args: argparse.Namespace, ws: Workstation) -> None:
     data = summary(ws)
     if args.json:
         print_json(data)

@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 
 from kitpipe.cli.common import EXIT_FAILED, EXIT_OK, add_job_files_options, main_job, print_json
+from kitpipe.status import JobStatus
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -74,4 +75,4 @@ def run(args: argparse.Namespace) -> int:
     # the main job from the plan on: its own PDDL, which the plan must fit too, and the rest
     job = argparse.Namespace(**vars(args), planner="kitting", timeout=60.0)
     report = main_job(job, command="interpret")
-    return EXIT_OK if report.status == "ok" else EXIT_FAILED
+    return EXIT_OK if report.status == JobStatus.OK else EXIT_FAILED

@@ -36,6 +36,7 @@ from kitpipe.cli.common import (
     real,
 )
 from kitpipe.pipeline.run import DEFAULT_RUN_PLANNER
+from kitpipe.status import JobStatus
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -93,7 +94,7 @@ def run(args: argparse.Namespace) -> int:
             "(its records are in the output folder)"
         )
     report = main_job(args, command="run")
-    if report.status == "no_plan":
+    if report.status == JobStatus.NO_PLAN:
         return EXIT_FAILED
     if args.view:
         from kitpipe.viewer.web import KittingViewer, serve
@@ -104,5 +105,6 @@ def run(args: argparse.Namespace) -> int:
             print(f"Kitting Viewer: {viewer.url}  (g: next command, Ctrl-C: stop)", file=stream)
             stream.flush()
 
+        assert report.playback is not None  # a run with a plan has its program evaluated
         serve(report.playback, host=args.host, port=args.port, dump_dir=args.out, on_ready=announce)
-    return EXIT_OK if report.status == "ok" else EXIT_FAILED
+    return EXIT_OK if report.status == JobStatus.OK else EXIT_FAILED

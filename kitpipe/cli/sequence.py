@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from kitpipe.cli.common import EXIT_FAILED, EXIT_OK, integer, print_json, real
+from kitpipe.status import Status
 
 ALGORITHM_CHOICES = ("ihs", "backtracking", "astar", "optimal", "distance")
 
@@ -104,10 +105,10 @@ def run(args: argparse.Namespace) -> int:
         proof = "optimal" if result.optimal else f"lower bound {result.lower_bound:g}"
         pieces = len(structure.pieces)
         print(f"{structure.name}: {pieces} pieces, {result.algorithm}, {result.robots} robot(s)")
-        if result.status == "no-sequence":
+        if result.status == Status.TIMEOUT:
             print(f"no sequence found within {args.time_limit:g} s")
             return EXIT_FAILED
-        late = " (time limit reached)" if result.status == "timeout" else ""
+        late = " (time limit reached)" if result.limit_reached else ""
         if result.cost is not None:  # distance: the bound and the proof are about the travel
             print(f"travel cost {result.cost:g} ({proof}); {result.time_s:.3f} s{late}")
             print(f"{result.num_windows} windows")
@@ -115,4 +116,4 @@ def run(args: argparse.Namespace) -> int:
             print(f"{result.num_windows} windows ({proof}); {result.time_s:.3f} s{late}")
         for t, window in enumerate(result.windows, start=1):
             print(f"  {t:>4}: {' '.join(str(p) for p in window)}")
-    return EXIT_FAILED if result.status == "no-sequence" else EXIT_OK
+    return EXIT_OK if result.status.has_plan else EXIT_FAILED

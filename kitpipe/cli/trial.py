@@ -27,6 +27,7 @@ from kitpipe.cli.common import (
     print_json,
     real,
 )
+from kitpipe.status import JobStatus
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -117,9 +118,9 @@ def run(args: argparse.Namespace) -> int:
         for line in summary_lines(data):
             print(line)
         for row in rows:
-            if row.outcome not in ("succeeded",):
+            if row.outcome != JobStatus.OK:
                 print(f"trial {row.trial} (seed {row.seed}): {row.outcome}: {row.reason}")
         if args.out:
             print(f"reports in {args.out}/")
-    bad = data["failed"] + data["no_plan"] + data["error"]
+    bad = data[JobStatus.GOAL_NOT_MET] + data[JobStatus.NO_PLAN] + data[JobStatus.ERROR]
     return EXIT_FAILED if bad else EXIT_OK

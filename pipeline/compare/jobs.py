@@ -30,6 +30,7 @@ from kitpipe.pipeline import registry
 from kitpipe.pipeline.compare.report import Row
 from kitpipe.pipeline.solve import PddlProblem, lacks, run_spec, unsupported_result
 from kitpipe.planners.results import PlanResult, Status
+from kitpipe.status import JobStatus
 
 if TYPE_CHECKING:
     from kitpipe.ontology.goal import Goal, KitGoal
@@ -99,7 +100,9 @@ def _rebuild_scoring(
 class CrclScore:
     """A plan's CRCL program as the evaluator sees it (or why it could not be scored)."""
 
-    status: str  # "scored", "interpret_error" or "evaluate_error"
+    #: a job status: ok (the program meets the goal), goal_not_met, or error (the message says
+    #: which stage failed: interpretation or evaluation)
+    status: JobStatus
     score: float | None = None
     robot_distance_m: float | None = None
     execution_time_s: float | None = None
@@ -179,18 +182,18 @@ def score_plan(scoring: KittingScoring, result: PlanResult) -> CrclScore:
         )
         program = interpretation.program
     except KitpipeError as exc:
-        return CrclScore("interpret_error", message=str(exc))
+        return CrclScore(JobStatus.ERROR, message=f"interpretation: {exc}")
     except Exception as exc:  # a defect of another stage: reported in the row, the run goes on
-        return CrclScore("interpret_error", message=f"{type(exc).__name__}: {exc}")
+        return CrclScore(JobStatus.ERROR, message=f"interpretation: {type(exc).__name__}: {exc}")
     try:
         evaluation = chain.score_program(program.commands, ws, goal)
     except KitpipeError as exc:
-        return CrclScore("evaluate_error", message=str(exc))
+        return CrclScore(JobStatus.ERROR, message=f"evaluation: {exc}")
     except Exception as exc:  # as above: RecursionError, ValueError, ... of the evaluator
-        return CrclScore("evaluate_error", message=f"{type(exc).__name__}: {exc}")
+        return CrclScore(JobStatus.ERROR, message=f"evaluation: {type(exc).__name__}: {exc}")
     metrics = evaluation.metrics
     return CrclScore(
-        "scored",
+        JobStatus.OK if evaluation.goal_met else JobStatus.GOAL_NOT_MET,
         score=round(evaluation.score, 4),
         robot_distance_m=round(metrics.total_robot_distance_m, 4),
         execution_time_s=round(metrics.total_execution_time_s, 3),

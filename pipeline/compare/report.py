@@ -63,7 +63,7 @@ class Row:
     valid: bool
     variant: str
     message: str
-    score_status: str = ""  # "" (no plan, or not a kitting problem), "scored", "..._error"
+    score_status: str = ""  # "" (no plan, or not a kitting problem), or the program's job status
     score: float | None = None
     robot_distance_m: float | None = None
     execution_time_s: float | None = None
@@ -458,7 +458,7 @@ def render_runs_markdown(rows: Sequence[Row]) -> list[str]:
         "|---|---:|---|---:|---|---:|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
-        status = r.status if r.score_status in ("", "scored") else f"{r.status}, {r.score_status}"
+        status = r.status if r.score_status in ("", "ok") else f"{r.status}, {r.score_status}"
         values = [
             r.problem,
             str(r.size),

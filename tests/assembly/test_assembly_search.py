@@ -90,5 +90,5 @@ def test_deep_structures_within_the_time_limit(algorithm: str) -> None:
     start = time.perf_counter()
     r = sequence(s, algorithm=algorithm, robots=2, time_limit_s=1.0)
     assert time.perf_counter() - start < 6
-    if r.status != "no-sequence":
+    if r.status.has_plan:
         assert respects(s, r.sequence) and r.lower_bound == n <= r.num_windows

@@ -28,7 +28,7 @@ def test_a_closed_loop_run_with_no_fault_writes_its_records(
     code, report, err = run(["run", "--closed-loop", "--out", str(tmp_path)], capsys)
     assert code == 0 and report["status"] == "ok", err
     loop = report["closed_loop"]
-    assert loop["outcome"] == "succeeded" and loop["replans"] == []
+    assert loop["outcome"] == "ok" and loop["replans"] == []
     assert loop["actions"] == loop["planned_actions"] == report["plan_steps"] == 21
     assert report["objects_located_correctly"] == 13 and report["total_errors"] == 0
     for name in ("actions.txt", "program.crcl", "program.xml", "history.json", "domain.pddl"):

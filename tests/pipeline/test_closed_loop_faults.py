@@ -48,12 +48,12 @@ def loop(ws: Workstation, order: dict[str, int], faults: FaultModel, tmp: Path) 
 def actions_of(ws: Workstation, order: dict[str, int], kind: str, tmp: Path) -> list[int]:
     """The indices of the actions carried out (no fault) that ``kind`` can befall."""
     clean = loop(ws, order, FaultModel(), tmp)
-    assert clean.outcome == "succeeded" and not clean.replans
+    assert clean.outcome == "ok" and not clean.replans
     return [i for i, a in enumerate(clean.executed, 1) if a.split()[0] in BEFALLS[kind]]
 
 
 def recovered(result: LoopResult, fault: Fault) -> None:
-    assert result.outcome == "succeeded", result.reason
+    assert result.outcome == "ok", result.reason
     assert result.faults == [fault] and result.detected == [fault]
     assert len(result.replans) == 1 and result.replans[0].plan_length > 0
     assert result.evaluation.goal_met
@@ -105,7 +105,7 @@ def test_a_dropped_part_is_taken_again_where_it_lies_or_reported_lost(tmp_path: 
             part = result.executed[index - 1].split()[2]
             landed = next((d for d in result.departures if d.name == part), None)
             if landed is None:  # it fell where it was to be put down (within the tolerance)
-                assert result.outcome == "succeeded" and not result.replans
+                assert result.outcome == "ok" and not result.replans
                 seen.add("in place")
                 continue
             where = landed.sensed.split()[2]  # "relative to REF at (...)"
@@ -145,7 +145,7 @@ def test_multi_kit_workstations_recover_from_every_kind(
     if result.detected:
         recovered(result, result.faults[0])
     else:  # (a drop where the part was to be put: nothing to mend)
-        assert kind == "drop-part" and result.outcome == "succeeded"
+        assert kind == "drop-part" and result.outcome == "ok"
     assert len(result.kits) == sum(order.values())
 
 
@@ -155,7 +155,7 @@ def test_a_fault_named_on_an_action_it_cannot_befall_is_not_injected(tmp_path: P
     fault = Fault("missing-part", attach)
     result = loop(ws, A2B1C1, FaultModel(named=(fault,)), tmp_path)
     assert result.skipped == [fault] and result.faults == []
-    assert result.outcome == "succeeded" and not result.replans
+    assert result.outcome == "ok" and not result.replans
 
 
 def test_several_faults_in_one_run(tmp_path: Path) -> None:
@@ -163,7 +163,7 @@ def test_several_faults_in_one_run(tmp_path: Path) -> None:
     kinds = ("grasp-miss", "misplace-part", "tool-change-fail")
     result = loop(ws, order, FaultModel(kinds, 3, 11), tmp_path)
     assert len(result.faults) == 3 and len(result.detected) == 3
-    assert result.outcome == "succeeded" and len(result.replans) == 3
+    assert result.outcome == "ok" and len(result.replans) == 3
     assert [f.action for f in result.faults] == sorted({f.action for f in result.faults})
 
 

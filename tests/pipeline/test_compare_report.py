@@ -148,7 +148,7 @@ def rows_of(table: dict[str, list[tuple[str, float, int, float | None, float | N
                     valid=solved,
                     variant="classical",
                     message="",
-                    score_status="scored" if score is not None else "",
+                    score_status="ok" if score is not None else "",
                     score=score,
                     robot_distance_m=distance,
                     execution_time_s=None if distance is None else distance * 1.1,

@@ -44,7 +44,7 @@ def test_a_compare_row_scores_the_plan_as_kitpipe_run_does(
     # The same planner on the same problem: the same plan, so the same program and score
     # (kitpipe run interprets it with the pose database and evaluates the written program).
     assert row["status"] == "solved" and row["length"] == report["plan_steps"]
-    assert row["score_status"] == "scored"
+    assert row["score_status"] == "ok"
     assert row["score"] == pytest.approx(report["score"], abs=1e-3)
     assert row["robot_distance_m"] == pytest.approx(report["total_robot_distance_m"], abs=1e-3)
     assert row["execution_time_s"] == pytest.approx(report["total_execution_time_s"], abs=1e-2)
@@ -86,11 +86,11 @@ def test_a_plan_that_cannot_be_scored_keeps_its_row_with_the_reason() -> None:
     assert jobs[0].scoring is not None and jobs[1].scoring is None
     bad, plain = compare(jobs, runner=LocalRunner(2))
     assert bad.status == "solved" and bad.valid  # the plan itself stands
-    assert bad.score_status == "interpret_error" and bad.score is None
-    assert "scoring: step 1: the problem has no action 'pick'" in bad.message
+    assert bad.score_status == "error" and bad.score is None
+    assert "scoring: interpretation: step 1: the problem has no action 'pick'" in bad.message
     assert plain.score_status == "" and plain.status == "solved"
     # the CSV reads back as it was written, the table names the failed step
     assert parse_csv(render_csv([bad, plain])) == [bad, plain]
-    assert "| solved, interpret error |" in render_markdown([bad, plain])
+    assert "| solved, error |" in render_markdown([bad, plain])
     header, line = csv.reader(io.StringIO(render_csv([bad])))
     assert line[header.index("score")] == "" and line[header.index("status")] == "solved"
