@@ -100,5 +100,5 @@ def test_kitting_plans_are_scored_on_the_workers_as_they_are_here() -> None:
         return [(r.planner, r.score_status, r.score, r.goal_objects_ok) for r in rows]
 
     assert scores(remote) == scores(local)
-    assert [s[1] for s in scores(local)] == ["scored", "scored"]
+    assert [s[1] for s in scores(local)] == ["ok", "ok"]
     assert all(s[3] == "13/13" for s in scores(local))  # NIST's a2b1c1: 13 movable goal objects

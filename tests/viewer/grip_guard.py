@@ -17,6 +17,10 @@ the documented mode's digests changed only by the warning on a release in mid-ai
 the same with that message left out), the 2013 mode's by its rotation rate and its stop at
 such a release.
 
+Its program digests were written anew once more when CRCL's pose class was renamed: they
+now digest each command's name and values, no class names; the programs were checked to be
+the same as those of the previous digests, in a checkout of the commit before the rename.
+
 Regenerate it only on purpose, when the simulation's behaviour is meant to change.
 
 A program is a list of CRCL command objects made from a seeded random.Random (only random(),
@@ -38,6 +42,7 @@ the digests were made with CPython 3.11 on x86-64 Linux (glibc).
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import io
 import json
@@ -401,7 +406,10 @@ def digest(
 
 
 def program_digest(program: list[Command]) -> str:
-    return hashlib.sha256(repr(program).encode()).hexdigest()
+    """The program's commands by name and values (nested values as plain tuples, so that the
+    digest does not depend on what the model's classes are called)."""
+    canon = [(type(c).__name__, dataclasses.astuple(c)) for c in program]
+    return hashlib.sha256(repr(canon).encode()).hexdigest()
 
 
 def digests() -> dict[str, str]:
