@@ -11,15 +11,26 @@ from kitpipe.ontology.io import load_workstation, read_tree, write_workstation
 from kitpipe.ontology.node import Node
 from kitpipe.ontology.pose import Pose
 from kitpipe.ontology.schema import KittingSchema, load_schema
-from kitpipe.ontology.workstation import KitDesign, Shape, Sku, Slot, SolidObject, Workstation
+from kitpipe.ontology.workstation import (
+    BoxVolume,
+    KitDesign,
+    RobotInfo,
+    Shape,
+    Sku,
+    Slot,
+    SolidObject,
+    Workstation,
+)
 
 __all__ = [
+    "BoxVolume",
     "Goal",
     "KitDesign",
     "KitGoal",
     "KittingSchema",
     "Node",
     "Pose",
+    "RobotInfo",
     "Shape",
     "Sku",
     "Slot",

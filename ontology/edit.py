@@ -11,6 +11,7 @@ from kitpipe.errors import OntologyError
 from kitpipe.ontology.node import Node, Value
 from kitpipe.ontology.pose import Pose
 from kitpipe.ontology.schema import KittingSchema
+from kitpipe.ontology.workstation import Workstation
 
 
 def rebuild(
@@ -127,3 +128,26 @@ def relocate(
     return set_field(
         node, "PrimaryLocation", pose_location(loc_cls, loc_name, ref_object, pose, old=old), schema
     )
+
+
+def first_robots(ws: Workstation, count: int) -> Workstation:
+    """The workstation with its first ``count`` robots only (file order): every later robot
+    is removed with what it holds (its end effector, anything in that), and the removed end
+    effectors are struck from the SKUs' ``EndEffectorName`` lists. The stations, supplies and
+    work tables, and the end effectors in holders, stay. The same workstation if it has no
+    more robots than ``count``."""
+    if count < 1:
+        raise OntologyError(f"a workstation keeps at least one robot, not {count}", name=ws.name)
+    robots = ws.robots
+    if len(robots) <= count:
+        return ws
+    removed = [r.name for r in robots[count:]]
+    gone = {n for r in removed for n in (r, *ws.contents(r))}
+    replace: dict[str, Node | None] = {name: None for name in removed}
+    for sku in ws.skus:
+        node = ws.node(sku)
+        kept = tuple((k, v) for k, v in node.fields if not (k == "EndEffectorName" and v in gone))
+        if len(kept) != len(node.fields):
+            replace[sku] = node.with_fields(kept)
+    root = rebuild(ws.root, replace=replace, schema=ws.schema)
+    return Workstation(root, schema=ws.schema, source=ws.source)

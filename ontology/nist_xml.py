@@ -16,7 +16,8 @@ from lxml import etree
 from kitpipe import files
 from kitpipe.errors import OntologyError
 from kitpipe.ontology.node import Node, Value
-from kitpipe.ontology.schema import ClassDef, KittingSchema, load_schema
+from kitpipe.ontology.schema import ClassDef, FieldDef, KittingSchema, load_schema
+from kitpipe.ontology.workstation import DEFAULT_ROBOT_SPEED_M_S, METERS_PER_UNIT
 
 KITTING_XML_NS = "urn:kitting"
 XSI_NS = "http://www.w3.org/2001/XMLSchema-instance"
@@ -185,8 +186,12 @@ class _Reader:
 
 
 def render_kitting_xml(root: Node, *, schema: KittingSchema | None = None) -> str:
-    """Write a node tree as a NIST kitting instance file (valid against kitting.xsd)."""
+    """Write a node tree as a NIST kitting instance file (valid against kitting.xsd).
+
+    What kitting.xsd cannot hold is refused (``nist_form``): several robots, a robot's
+    ``MaximumSpeed`` other than the Kitting Viewer's."""
     schema = schema or load_schema()
+    root = nist_form(root, schema)
     nsmap = {None: KITTING_XML_NS, "xsi": XSI_NS}
     top = etree.Element(f"{_NS}{schema.root_element}", nsmap=nsmap)
     top.set(f"{{{XSI_NS}}}schemaLocation", f"{KITTING_XML_NS} kitting.xsd")
@@ -194,6 +199,72 @@ def render_kitting_xml(root: Node, *, schema: KittingSchema | None = None) -> st
     etree.indent(top, space="  ")
     body = etree.tostring(top, encoding="unicode")
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + body + "\n"
+
+
+#: kitpipe's own properties that NIST's files imply (class, element: value in meters): a
+#: robot's MaximumSpeed of the Kitting Viewer's 1 m/s says nothing a NIST file does not
+_IMPLIED = {("Robot", "MaximumSpeed"): DEFAULT_ROBOT_SPEED_M_S}
+
+
+def nist_form(root: Node, schema: KittingSchema | None = None) -> Node:
+    """The tree as NIST's kitting.xsd can hold it: kitpipe's own properties that NIST's files
+    imply (``_IMPLIED``) left out. Raises OntologyError if it has more values of a property
+    than kitting.xsd allows (several robots) or another property of kitpipe's own (the fields
+    whose ``nist_max_occurs`` kitting.owl gives): such a workstation is written in kitpipe's
+    OWL instead."""
+    schema = schema or load_schema()
+    per_unit = METERS_PER_UNIT.get(root.text("LengthUnit") or "meter", 1.0)
+    by_class: dict[str, dict[str, FieldDef]] = {}
+
+    def visit(node: Node) -> Node:
+        limited = by_class.get(node.cls)
+        if limited is None:
+            fields = schema.cls(node.cls).fields
+            limited = {f.element: f for f in fields if f.nist_max_occurs is not None}
+            by_class[node.cls] = limited
+        kept: list[tuple[str, Value]] = []
+        found: dict[str, list[Value]] = {}
+        changed = False
+        for element, value in node.fields:
+            if element in limited and not _implied(node.cls, element, value, per_unit):
+                found.setdefault(element, []).append(value)
+            elif element in limited:
+                changed = True
+                continue
+            if isinstance(value, Node):
+                nested = visit(value)
+                changed |= nested is not value
+                value = nested
+            kept.append((element, value))
+        for element, values in found.items():
+            most = limited[element].nist_max_occurs or 0
+            if len(values) <= most:
+                continue
+            if most == 0:
+                raise OntologyError(
+                    f"{element} {values[0]} is kitpipe's own property of a {node.cls}, not in "
+                    "NIST's kitting.xsd: write the workstation as kitpipe OWL (.owl) instead",
+                    name=node.name,
+                )
+            names = [(v.name or "?") if isinstance(v, Node) else v for v in values]
+            raise OntologyError(
+                f"NIST's kitting.xsd allows {most} {element} in a {node.cls}; this one has "
+                f"{len(values)} ({', '.join(names)}): write it as kitpipe OWL (.owl) instead",
+                name=node.name,
+            )
+        return node.with_fields(tuple(kept)) if changed else node
+
+    return visit(root)
+
+
+def _implied(cls: str, element: str, value: Value, per_unit: float) -> bool:
+    meters = _IMPLIED.get((cls, element))
+    if meters is None or not isinstance(value, str):
+        return False
+    try:
+        return abs(float(value) * per_unit - meters) <= 1e-9 * meters
+    except ValueError:
+        return False
 
 
 def _fill(element: etree._Element, node: Node, schema: KittingSchema) -> None:

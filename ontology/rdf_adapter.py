@@ -117,6 +117,7 @@ def schema_from_owl(path: str) -> KittingSchema:
         max_text = str(g.value(prop, KIT.maxOccurs, default=Literal("1")))
         min_value = g.value(prop, KIT.minOccurs, default=Literal(1))
         position = g.value(prop, KIT.position, default=Literal(999))
+        nist_max = g.value(prop, KIT.nistMaxOccurs)
         fdef = FieldDef(
             prop=pname,
             element=str(g.value(prop, KIT.xmlElement)),
@@ -125,6 +126,7 @@ def schema_from_owl(path: str) -> KittingSchema:
             range=local(rng),
             min_occurs=int(str(min_value)),
             max_occurs=None if max_text == "unbounded" else int(max_text),
+            nist_max_occurs=None if nist_max is None else int(str(nist_max)),
         )
         own[owner].append((int(str(position)), fdef))
     for items in own.values():

@@ -29,6 +29,9 @@ class FieldDef:
     range: str  # class (object, reference) or datatype (data: "decimal", "LengthUnitType", ...)
     min_occurs: int
     max_occurs: int | None  # None: unbounded
+    #: at most this many in NIST's kitting.xsd, where kitpipe's model allows more (0: kitpipe's
+    #: own property, not in kitting.xsd); None: as ``max_occurs``
+    nist_max_occurs: int | None = None
 
     @property
     def multiple(self) -> bool:

@@ -37,6 +37,11 @@ KINDS = (
 #: the length units of the kitting schema, in meters
 METERS_PER_UNIT = {"meter": 1.0, "millimeter": 0.001, "inch": 0.0254}
 
+#: a robot's maximum speed (m/s) when its ``MaximumSpeed`` (kitpipe's own property, in the
+#: workstation's length unit per second) is not given: the Kitting Viewer's 1000 mm/s, the
+#: speed kitpipe's evaluator moves every robot at (``ROBOT_MAX_SPEED`` of viewer/motion.py)
+DEFAULT_ROBOT_SPEED_M_S = 1.0
+
 
 @dataclass(frozen=True, slots=True)
 class SolidObject:
@@ -90,6 +95,39 @@ class KitDesign:
         for slot in self.slots:
             counts[slot.sku] = counts.get(slot.sku, 0) + 1
         return counts
+
+
+@dataclass(frozen=True, slots=True)
+class BoxVolume:
+    """A box of space, its corners in the workstation's frame and length unit."""
+
+    minimum: Vec3
+    maximum: Vec3
+
+    def contains(self, point: Vec3, margin: float = 0.0) -> bool:
+        """True if ``point`` lies in the box (grown by ``margin`` on every side)."""
+        return all(
+            lo - margin <= v <= hi + margin
+            for v, lo, hi in zip(point, self.minimum, self.maximum, strict=True)
+        )
+
+
+@dataclass(frozen=True, slots=True)
+class RobotInfo:
+    """A robot of the workstation: where it is mounted (``pose``, in the workstation's frame),
+    where it can reach (its work volumes: the union of the boxes), how fast it moves (in the
+    workstation's length unit per second) and the end effector it holds (None: none)."""
+
+    name: str
+    pose: Pose
+    work_volume: tuple[BoxVolume, ...]
+    max_speed: float
+    max_load: float | None
+    end_effector: str | None
+
+    def reaches(self, point: Vec3, margin: float = 0.0) -> bool:
+        """True if ``point`` lies in one of the robot's work volumes (True without any)."""
+        return not self.work_volume or any(b.contains(point, margin) for b in self.work_volume)
 
 
 def _number(value: str | Node | None) -> float:
@@ -405,19 +443,53 @@ class Workstation:
         tray = self.world_pose(kit_tray)
         return tuple((slot, tray.compose(slot.pose)) for slot in self.kit_design(design).slots)
 
-    # ---- robot ----------------------------------------------------------------------------
+    # ---- robots ---------------------------------------------------------------------------
+    @property
+    def robots(self) -> tuple[SolidObject, ...]:
+        """Every robot of the workstation, in file order (kitpipe's model allows several;
+        NIST's kitting.xsd one)."""
+        return self.of_class("Robot")
+
     @property
     def robot(self) -> SolidObject:
-        robots = self.of_class("Robot")
+        """The first robot: the robot of every single-robot stage."""
+        robots = self.robots
         if not robots:
             raise OntologyError("the workstation has no robot", path=self.source, name=self.name)
         return robots[0]
 
     @property
     def robot_end_effector(self) -> str | None:
-        held = self.children(self.robot.name)
+        """The end effector the first robot holds (None: none)."""
+        return self.end_effector_of(self.robot.name)
+
+    def end_effector_of(self, robot: str) -> str | None:
+        """The end effector a robot holds (None: none)."""
+        held = self.children(robot)
         effectors = [n for n in held if self.is_a(n, "EndEffector")]
         return effectors[0] if effectors else None
+
+    def robot_info(self, robot: str) -> RobotInfo:
+        """A robot's pose, work volume, speed, load and end effector."""
+        if not self.has_object(robot) or not self.is_a(robot, "Robot"):
+            raise OntologyError("no such robot in the workstation", path=self.source, name=robot)
+        node = self.node(robot)
+        volumes = []
+        for value in node.all("WorkVolume"):
+            if isinstance(value, Node):
+                low, high = value.child("MinimumPoint"), value.child("MaximumPoint")
+                volumes.append(BoxVolume(_vec(low, _POINT, robot), _vec(high, _POINT, robot)))
+        speed = _float(node.text("MaximumSpeed"))
+        return RobotInfo(
+            name=robot,
+            pose=self.world_pose(robot),
+            work_volume=tuple(volumes),
+            max_speed=speed
+            if speed is not None
+            else DEFAULT_ROBOT_SPEED_M_S / self.meters_per_unit,
+            max_load=_float(node.text("MaximumLoadWeight")),
+            end_effector=self.end_effector_of(robot),
+        )
 
     def holder_of(self, end_effector: str) -> str | None:
         """The holder an end effector rests in, or None if the robot holds it."""

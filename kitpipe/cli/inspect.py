@@ -51,6 +51,19 @@ def summary(ws: Workstation) -> dict[str, Any]:
             for d in ws.kit_designs.values()
         },
         "skus": list(ws.skus),
+        "robots": [_robot(ws, robot.name) for robot in ws.robots],
+    }
+
+
+def _robot(ws: Workstation, name: str) -> dict[str, Any]:
+    info = ws.robot_info(name)
+    return {
+        "name": name,
+        "point": list(info.pose.point),
+        "end_effector": info.end_effector,
+        "max_speed": info.max_speed,
+        "max_load": info.max_load,
+        "work_volume": [{"min": list(b.minimum), "max": list(b.maximum)} for b in info.work_volume],
     }
 
 
@@ -92,6 +105,14 @@ def _print_summary(args: argparse.Namespace, ws: Workstation) -> None:
     for cls, n in data["counts"].items():
         print(f"    {n:6d} {cls}")
     print(f"  {len(data['skus'])} SKUs: {', '.join(data['skus'])}")
+    unit = ws.length_unit
+    for robot in data["robots"]:
+        x, y, z = robot["point"]
+        print(
+            f"  robot {robot['name']} at ({x:g}, {y:g}, {z:g}) {unit}, holding "
+            f"{robot['end_effector'] or 'no end effector'}, at most {robot['max_speed']:g} "
+            f"{unit}/s, {len(robot['work_volume'])} work volume(s)"
+        )
     for name, design in data["kit_designs"].items():
         parts = ", ".join(f"{n} x {sku}" for sku, n in design["parts"].items())
         print(f"  kit design {name}: tray {design['kit_tray_sku']}; {parts}")

@@ -11,6 +11,7 @@ from kitpipe.cli import main
 from kitpipe.examples import EXAMPLES, example_path
 from kitpipe.examples.generate import build_workstation, large_spec, three_designs_spec
 from kitpipe.ontology import Workstation, load_goal, load_workstation, order_goal
+from kitpipe.ontology.edit import first_robots
 from kitpipe.ontology.nist_xml import parse_kitting_xml, render_kitting_xml
 
 
@@ -23,7 +24,10 @@ def _example(name: str) -> Workstation:
 @pytest.mark.parametrize("name", EXAMPLES)
 def test_example_loads_and_is_valid_nist_xml(name: str) -> None:
     ws = _example(name)
-    parse_kitting_xml(render_kitting_xml(ws.root).encode())  # validates against kitting.xsd
+    # validates against kitting.xsd; with several robots, kitpipe OWL only, the first robot alone
+    one = first_robots(ws, 1)
+    assert (one is ws) == (len(ws.robots) == 1)
+    parse_kitting_xml(render_kitting_xml(one.root).encode())
     assert ws.kit_designs and ws.robot_end_effector is not None
 
 
@@ -50,7 +54,7 @@ def test_inspect_json_has_exactly_the_documented_keys(capsys: pytest.CaptureFixt
     data = json.loads(capsys.readouterr().out)
     assert list(data) == [
         "workstation", "length_unit", "angle_unit", "weight_unit", "objects", "counts",
-        "kit_designs", "skus",
+        "kit_designs", "skus", "robots",
     ]  # fmt: skip
     assert data["workstation"] == "kitting_workstation_1"
     assert (data["length_unit"], data["angle_unit"], data["weight_unit"]) == (
@@ -73,6 +77,13 @@ def test_inspect_json_has_exactly_the_documented_keys(capsys: pytest.CaptureFixt
         }
     }
     assert len(data["skus"]) == 6
+    assert data["robots"] == [
+        {
+            "name": "robot_1", "point": [0.25, 0.0, 2.0], "end_effector": "tray_gripper",
+            "max_speed": 1.0, "max_load": 7.0,
+            "work_volume": [{"min": [-1.0, -1.0, 0.0], "max": [1.0, 1.0, 2.0]}],
+        }
+    ]  # fmt: skip
 
 
 @pytest.mark.parametrize("name", EXAMPLES)

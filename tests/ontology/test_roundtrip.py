@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 from lxml import etree
 
+from kitpipe.errors import OntologyError
 from kitpipe.ontology import Workstation, load_workstation, read_tree, write_workstation
 from kitpipe.ontology.io import detect_format
 from kitpipe.ontology.nist_xml import parse_kitting_xml, render_kitting_xml
@@ -50,6 +51,10 @@ def test_every_kind_of_file_is_found_and_loads(tmp_path: Path) -> None:
 @pytest.mark.parametrize("path", ALL_FILES, ids=IDS)
 def test_xml_round_trip_is_lossless_and_valid(path: Path) -> None:
     root = read_tree(path)
+    if len(root.all("Robot")) > 1:  # kitting.xsd has one robot: refused, said why
+        with pytest.raises(OntologyError, match=r"kitting\.xsd allows 1 Robot"):
+            render_kitting_xml(root)
+        return
     text = render_kitting_xml(root)
     # valid against NIST's own copy of kitting.xsd, not only the packaged one
     parser = etree.XMLParser(resolve_entities=False, no_network=True, load_dtd=False)
