@@ -2,7 +2,8 @@
 
 ``a2b1c1`` (the default) is NIST's example workstation with one kit design, in kitpipe's OWL;
 ``three_designs`` has three kit designs and vacuum and finger grippers; ``large`` has supplies for
-120 kits of one design.
+120 kits of one design; ``two_robots`` has two robots sharing one workstation and supplies for
+10 kits.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from pathlib import Path
 from kitpipe.errors import UsageError
 
 DEFAULT_EXAMPLE = "a2b1c1"
-EXAMPLES = ("a2b1c1", "three_designs", "large")
+EXAMPLES = ("a2b1c1", "three_designs", "large", "two_robots")
 
 
 def example_path(name: str = DEFAULT_EXAMPLE, kind: str = "init") -> Path:

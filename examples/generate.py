@@ -15,6 +15,7 @@ trip past the last parts tray as in NIST's example (changing station at x = 8.5 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -66,6 +67,14 @@ class WorkstationSpec:
     kit_box: tuple[float, float, float] = (0.9, 0.7, 0.8)  # length, width, height of the boxes
     #: X of the changing station; None: beside the work table, between it and the parts trays
     station_x: float | None = None
+    #: how many robots: ``robot_1`` above the first box of kit trays, each further one at the
+    #: far end of the parts trays, each with its own copy of ``effectors`` (names suffixed
+    #: ``_2``, ``_3``, ...) in the one changing station; every robot reaches the whole
+    #: workstation (one work volume, as gantry carriages on one bridge)
+    robots: int = 1
+    #: the robots' MaximumSpeed (m/s, kitpipe's own property); None: not written (the
+    #: Kitting Viewer's 1 m/s)
+    robot_speed: float | None = None
 
 
 #: the work table: its place and size (length along X, width along Y, height)
@@ -167,9 +176,79 @@ def _effector(spec: EffectorSpec, ref: str, *, on_robot: bool = False) -> Node:
     return Node(spec.cls, tuple(fields))
 
 
+def robot_effectors(spec: WorkstationSpec) -> tuple[tuple[EffectorSpec, ...], ...]:
+    """The end effectors of each robot: the first robot's are ``spec.effectors``, the others'
+    copies of them named with the robot's number (``part_gripper_2``)."""
+    if spec.robots < 1:
+        raise ValueError(f"{spec.name}: a workstation needs a robot, not {spec.robots}")
+    return tuple(
+        spec.effectors
+        if k == 1
+        else tuple(dataclasses.replace(e, name=f"{e.name}_{k}") for e in spec.effectors)
+        for k in range(1, spec.robots + 1)
+    )
+
+
+def _copies(spec: WorkstationSpec, effector: str) -> tuple[str, ...]:
+    """An end effector of the first robot and its copies for the other robots."""
+    return (effector, *(f"{effector}_{k}" for k in range(2, spec.robots + 1)))
+
+
+def _point(name: str, x: float, y: float, z: float) -> Node:
+    return Node("Point", (("Name", name), ("X", _f(x)), ("Y", _f(y)), ("Z", _f(z))))
+
+
+def _robot(
+    name: str,
+    ws: str,
+    home: tuple[float, float, float],
+    effectors: tuple[EffectorSpec, ...],
+    spots: list[tuple[float, float]],
+    speed: float | None,
+    number: int,
+) -> Node:
+    """A gantry robot at ``home``, holding its effector marked ``on_robot``, its work volume
+    the floor around every station (``spots``) 1.5 m beyond, 2.5 m high."""
+    on_robot = [e for e in effectors if e.on_robot]
+    suffix = "" if number == 1 else f"_{number}"  # the first robot's names as they always were
+    fields: list[tuple[str, Value]] = [
+        ("Name", name),
+        _loc("robot" + suffix, ws, Pose(home, (1.0, 0.0, 0.0), (0.0, 0.0, -1.0))),
+        ("Description", "gantry robot"),
+    ]
+    if on_robot:
+        fields.append(("EndEffector", _effector(on_robot[0], name, on_robot=True)))
+    high = _point(
+        "point_max" + suffix,
+        max(x for x, _ in spots) + 1.5,
+        max(y for _, y in spots) + 1.5,
+        2.5,
+    )
+    low = _point(
+        "point_min" + suffix,
+        min(0.0, min(x for x, _ in spots) - 1.5),
+        min(y for _, y in spots) - 1.5,
+        0.0,
+    )
+    fields += [
+        ("MaximumLoadWeight", _f(7.0)),
+        (
+            "WorkVolume",
+            Node(
+                "BoxVolume",
+                (("Name", f"box_volume_{number}"), ("MaximumPoint", high), ("MinimumPoint", low)),
+            ),
+        ),
+    ]
+    if speed is not None:
+        fields.append(("MaximumSpeed", _f(speed)))
+    return Node("Robot", tuple(fields))
+
+
 def build_workstation(spec: WorkstationSpec) -> Workstation:
     """A complete, consistent workstation for the given description."""
     ws = spec.name
+    sets = robot_effectors(spec)
     kit_tray_sku = "stock_keeping_unit_kit_tray"
     parts_tray_sku = "stock_keeping_unit_parts_tray"
     box_sku = "stock_keeping_unit_kit_box"
@@ -182,7 +261,7 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
             f"SKU for {p.sku}",
             _box_shape(f"shape_{p.sku}", f"Shape of {p.sku}", p.length, p.width, p.height, True),
             p.weight,
-            (p.end_effector,),
+            _copies(spec, p.end_effector),
         )
         for p in spec.parts
     ]
@@ -198,7 +277,7 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
             "SKU for KitTrays",
             _box_shape("shape_kit_tray", "Shape of KitTrays", *KIT_TRAY_SIZE, False),
             0.2,
-            (spec.tray_effector,),
+            _copies(spec, spec.tray_effector),
         ),
         _sku(
             box_sku,
@@ -214,7 +293,7 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
             "SKU for PartsTrays",
             _box_shape("shape_parts_tray", "Shape of PartsTrays", tray_l, tray_w, 0.2, False),
             0.2,
-            (spec.tray_effector,),
+            _copies(spec, spec.tray_effector),
         ),
     ]
 
@@ -250,7 +329,7 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
     # empty (so that the robot can put its effector down and take another). It stands beside
     # the table's +X edge, its holders in a row along Y.
     holders: list[tuple[str, Value]] = []
-    spare = list(spec.effectors)
+    spare = [e for effectors in sets for e in effectors]
     table_edge = TABLE_AT[0] + TABLE_SIZE[0] / 2
     beside = spec.station_x is None
     station_x = (
@@ -522,50 +601,14 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
                 )
             )
 
-    on_robot = [e for e in spec.effectors if e.on_robot]
-    robot_fields: list[tuple[str, Value]] = [
-        ("Name", "robot_1"),
-        _loc("robot", ws, Pose(home, (1.0, 0.0, 0.0), (0.0, 0.0, -1.0))),
-        ("Description", "gantry robot"),
-    ]
-    if on_robot:
-        robot_fields.append(("EndEffector", _effector(on_robot[0], "robot_1", on_robot=True)))
-    robot_fields += [
-        ("MaximumLoadWeight", _f(7.0)),
-        (
-            "WorkVolume",
-            Node(
-                "BoxVolume",
-                (
-                    ("Name", "box_volume_1"),
-                    (
-                        "MaximumPoint",
-                        Node(
-                            "Point",
-                            (
-                                ("Name", "point_max"),
-                                ("X", _f(max(x for x, _ in spots) + 1.5)),
-                                ("Y", _f(max(y for _, y in spots) + 1.5)),
-                                ("Z", _f(2.5)),
-                            ),
-                        ),
-                    ),
-                    (
-                        "MinimumPoint",
-                        Node(
-                            "Point",
-                            (
-                                ("Name", "point_min"),
-                                ("X", _f(min(0.0, min(x for x, _ in spots) - 1.5))),
-                                ("Y", _f(min(y for _, y in spots) - 1.5)),
-                                ("Z", _f(0.0)),
-                            ),
-                        ),
-                    ),
-                ),
-            ),
-        ),
-    ]
+    # the first robot waits above the first box of kit trays, the others at the far end of
+    # the parts trays, a meter apart along -Y
+    far_x = max(x for x, _ in spots)
+    robots = []
+    for k, effectors in enumerate(sets, start=1):
+        rname = f"robot_{k}"
+        at = home if k == 1 else (far_x, TABLE_AT[1] - (k - 2) * 1.0, home[2])
+        robots.append(("Robot", _robot(rname, ws, at, effectors, spots, spec.robot_speed, k)))
     root = Node(
         "KittingWorkstation",
         (
@@ -586,7 +629,7 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
             *designs,
             ("LengthUnit", "meter"),
             *objects,
-            ("Robot", Node("Robot", tuple(robot_fields))),
+            *robots,
             *(("Sku", s) for s in skus),
             ("WeightUnit", "kilogram"),
             (
@@ -690,4 +733,19 @@ def large_spec(kits: int = 120) -> WorkstationSpec:
         parts_per_tray=20,
         trays_per_box=10,
         kit_box=(1.1, 1.0, 0.8),  # six kit trays side by side on its floor
+    )
+
+
+def two_robots_spec(kits: int = 10) -> WorkstationSpec:
+    """Two gantry robots sharing one workstation: the changing station (each robot's own
+    vacuum grippers in it), the supplies for ``kits`` kits of a2b1c1, the work table and the
+    boxes of finished kits. ``robot_1`` starts above the box of kit trays, ``robot_2`` above
+    the far end of the parts trays; both reach the whole workstation."""
+    return dataclasses.replace(
+        large_spec(kits),
+        name="kitting_workstation_two_robots",
+        parts_per_tray=10,
+        trays_per_box=12,
+        robots=2,
+        robot_speed=1.0,
     )

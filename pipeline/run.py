@@ -201,7 +201,7 @@ def _run_stages(
     """The stages of ``run_job``, writing into ``out`` (files named as in ``shown``)."""
     from kitpipe.examples import resolve_workstation
     from kitpipe.ontology import load_workstation, write_workstation
-    from kitpipe.ontology.goal import load_goal, order_goal
+    from kitpipe.ontology.goal import Goal, load_goal, order_goal
 
     if order and goal_path:
         raise UsageError("give either an order or a goal file, not both")
@@ -210,17 +210,27 @@ def _run_stages(
     files: list[str] = []
     clock = _Clock(on_stage)
 
-    # 1. workstation and goal
+    # 1. workstation and goal (the main job plans for one robot: the first)
     ws = load_workstation(resolve_workstation(workstation))
+    robots = len(ws.robots)
+    if robots > 1:
+        from kitpipe.ontology.edit import first_robots
+
+        ws = first_robots(ws, 1)
     if goal_path:
         goal = load_goal(goal_path, init=ws)
+        if len(goal.state.robots) > 1:
+            from kitpipe.ontology.edit import first_robots
+
+            goal = Goal(first_robots(goal.state, 1), goal.kits)
     else:
         if not order:
             order = default_order(ws, workstation)
         goal = order_goal(ws, order)
     write_workstation(goal.state, out / "goal.xml")
     files.append("goal.xml")
-    clock.done("goal", f"{ws.name}: {len(goal.kits)} kit(s) to build")
+    alone = f", {ws.robot.name} alone of {robots} robots" if robots > 1 else ""
+    clock.done("goal", f"{ws.name}: {len(goal.kits)} kit(s) to build{alone}")
     if closed_loop is not None:
         if plan_path is not None:
             raise UsageError("a closed-loop run plans again after a fault: give no plan file")

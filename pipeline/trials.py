@@ -153,9 +153,11 @@ def make_trials(
 
 @cache
 def _base(path: str) -> Workstation:
+    """The trials' workstation: its first robot alone, as ``kitpipe run`` plans for."""
     from kitpipe.ontology import load_workstation
+    from kitpipe.ontology.edit import first_robots
 
-    return load_workstation(path)
+    return first_robots(load_workstation(path), 1)
 
 
 def trial_workstation(trial: Trial) -> tuple[Workstation, dict[str, int]]:

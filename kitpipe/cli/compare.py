@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import re
+import sys
 
 from kitpipe.cli.common import EXIT_OK, add_planner_option, integer, planner_names, print_json, real
 
@@ -202,6 +203,11 @@ def run(args: argparse.Namespace) -> int:
 
         size_label = "kits"
         ws = load_workstation(resolve_workstation(args.workstation))
+        if len(ws.robots) > 1:  # the plan -> program -> score chain is for one robot
+            from kitpipe.ontology.edit import first_robots
+
+            print(f"{ws.name}: {ws.robot.name} alone of {len(ws.robots)} robots", file=sys.stderr)
+            ws = first_robots(ws, 1)
         wanted_variants = [args.variant] if args.variant else sorted({s.variant for s in specs})
         if not args.variant and "numeric" in wanted_variants and "classical" not in wanted_variants:
             wanted_variants.append("classical")  # the fallback of numeric planners
