@@ -3,7 +3,9 @@
 
 Method 1 ("varied poses", the default): every station of the workstation (each object
 standing directly on it, the robot excepted) is turned about its vertical axis and moved,
-everything in it with it; with ``--turn-parts`` the parts turn in their trays too. Method 2
+everything in it with it; with ``--turn-parts`` the parts turn in their trays too; with
+``--robots N`` copies of the first robot are added, each with its own changing station and
+end effectors (``kitpipe.examples.robots``). Method 2
 ("new variety of basic kit"): a new part SKU, its parts tray, a new kit design using it, a box
 for its kits and the supplies for ``--kits`` of them. Method 3 ("basic kit, multiple
 varieties"): new varieties beside the designs of ``--order`` (drawn without one), with the
@@ -13,6 +15,7 @@ supplies and box room for the whole order. The same seed gives the same workstat
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 from typing import TYPE_CHECKING
 
@@ -22,7 +25,7 @@ if TYPE_CHECKING:
     from kitpipe.ontology.workstation import Workstation
 
 #: the options of method 1 alone
-METHOD_1 = ("turn", "shift", "turn_parts", "fixed")
+METHOD_1 = ("turn", "shift", "turn_parts", "fixed", "robots")
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -65,6 +68,15 @@ def configure(parser: argparse.ArgumentParser) -> None:
         default=[],
         metavar="NAME",
         help="method 1: a station left where it is (repeatable)",
+    )
+    parser.add_argument(
+        "--robots",
+        type=int,
+        metavar="N",
+        help="method 1: then give the workstation N robots: copies of its first robot, each "
+        "with a copy of the first changing station and of its end effectors, placed clear of "
+        "the stations and of the other robots, reaching its own effectors (several robots: "
+        "written as kitpipe OWL only, --out FILE.owl)",
     )
     parser.add_argument(
         "--kits",
@@ -127,6 +139,7 @@ def _write(args: argparse.Namespace, ws: Workstation) -> None:
 
 def _method_1(args: argparse.Namespace, ws: Workstation) -> int:
     from kitpipe.errors import UsageError
+    from kitpipe.examples.robots import AddedRobot, add_robots
     from kitpipe.examples.vary import Turn, Variation, vary_workstation
 
     turn: Turn = args.turn or "any"
@@ -138,6 +151,11 @@ def _method_1(args: argparse.Namespace, ws: Workstation) -> int:
         seed=args.seed, turn=turn, shift_m=shift, turn_parts=turn_parts, fixed=tuple(args.fixed)
     )
     varied = vary_workstation(ws, variation)
+    added: tuple[AddedRobot, ...] = ()
+    if args.robots is not None:
+        more = add_robots(varied.workstation, args.robots, seed=args.seed)
+        varied = dataclasses.replace(varied, workstation=more.workstation)
+        added = more.added
     unit = varied.workstation.length_unit
     if args.json:
         if args.out:
@@ -156,6 +174,16 @@ def _method_1(args: argparse.Namespace, ws: Workstation) -> int:
                 "parts": [
                     {"name": m.name, "turn_deg": math.degrees(m.angle)} for m in varied.parts
                 ],
+                "robots": [
+                    {
+                        "name": r.name,
+                        "changing_station": r.station,
+                        "x": r.x,
+                        "y": r.y,
+                        "end_effectors": list(r.end_effectors),
+                    }
+                    for r in added
+                ],
             }
         )
         return EXIT_OK
@@ -168,6 +196,11 @@ def _method_1(args: argparse.Namespace, ws: Workstation) -> int:
             )
         if varied.parts:
             print(f"{len(varied.parts)} parts turned in their trays")
+        for r in added:
+            print(
+                f"{r.name} added, above its changing station {r.station} at "
+                f"({r.x:.3f}, {r.y:.3f}) {unit}: {', '.join(r.end_effectors)}"
+            )
         print(f"varied workstation written to {args.out}")
     return EXIT_OK
 
