@@ -140,3 +140,18 @@ def test_inspect_shows_every_robot(capsys: pytest.CaptureFixture[str]) -> None:
     out = capsys.readouterr().out
     assert "robot robot_1 at (1.3, 1, 1.2) meter, holding tray_gripper," in out
     assert "robot robot_2 at" in out and "holding tray_gripper_2" in out
+
+
+def test_kitpipe_run_on_two_robots_plans_and_scores_with_the_first(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "out"
+    goal = str(example_path("two_robots", "goal"))
+    assert main(["run", "two_robots", "--goal", goal, "--out", str(out)]) == 0
+    assert "10 kit(s) to build, robot_1 alone of 2 robots" in capsys.readouterr().out
+    report = json.loads((out / "report.json").read_text())
+    assert report["status"] == "ok" and report["score"] == 100.0
+    assert report["objects_located_correctly"] == 70 and report["total_errors"] == 0
+    program = (out / "program.crcl").read_text()
+    assert "robot_2" not in program and "tray_gripper_2" not in (out / "plan.txt").read_text()
+    assert load_workstation(out / "goal.xml").robots == (load_workstation(out / "goal.xml").robot,)
