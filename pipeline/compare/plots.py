@@ -100,6 +100,7 @@ def _lines_figure(
     cells = summarise(rows)
     fig, axes = plt.subplots(1, len(panels), figsize=(6 * len(panels), 5), squeeze=False)
     axes = axes[0]
+    plotted: list[Axes] = []  # the panels given a point
     for i, planner in enumerate(planners):
         style = _style(i, planner)
         series = values(planner, problems, cells)
@@ -110,9 +111,11 @@ def _lines_figure(
         for ax, points in zip(axes, series, strict=True):
             if points:
                 ax.plot([max(s, 1) for s, _ in points], [y for _, y in points], **style)
+                plotted.append(ax)
     ticks = sorted({max(size, 1) for _, size in problems})
     for ax, (what, log_y) in zip(axes, panels, strict=True):
-        _log_axes(ax, ticks, size_label, what, log_y=log_y)
+        # a panel without a point (nothing solved, nothing scored) has no values to scale
+        _log_axes(ax, ticks, size_label, what, log_y=log_y and ax in plotted)
     legend: dict[str, Any] = {}  # label -> handle, over every panel, in the planners' order
     for ax in axes:
         for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):

@@ -311,3 +311,29 @@ def test_compare_takes_an_order_as_run_does_and_its_sizes_with_scale(
     )
     assert main(["compare", *pddl, *two, "--scatter", "kairos"]) == 2
     assert "is not two different planners" in capsys.readouterr().err
+
+
+def test_a_comparison_where_every_run_failed_still_has_its_report_and_plots(
+    tmp_path: Path,
+) -> None:
+    failed = rows_of(
+        {
+            "x": [("timeout", 60.1, 0, None, None)] * 3,
+            "y": [
+                ("planner_error", 0.2, 0, None, None),
+                ("unsupported", 0.0, 0, None, None),
+                ("timeout", 60.0, 0, None, None),
+            ],
+        }
+    )
+    paths = write_reports(failed, tmp_path, size_label="kits", scatter=("x", "y"))
+    assert paths["csv"].read_text().count("\n") == 1 + len(failed)
+    assert section(paths["markdown"].read_text(), "Coverage")[-1] == [
+        "**coverage**",
+        "",
+        "0/3",
+        "0/3",
+    ]
+    for kind in ("plot", "scatter_plot"):
+        assert paths[kind].read_bytes()[:8] == PNG
+    assert plot(failed, tmp_path / "a.png") == ["x: nothing solved", "y: nothing solved"]
