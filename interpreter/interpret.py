@@ -531,6 +531,13 @@ class _Interpreter:
                 f"(it knows: {', '.join(_HANDLERS)})",
                 name=named.action,
             )
+        if "robot" in named.params and named.arg("robot") != self.robot.name:
+            where = f"step {number}: " if number is not None else ""
+            raise InterpretationError(
+                f"{where}{named} is for {named.arg('robot')}; the interpreter writes one program, "
+                f"for the workstation's first robot {self.robot.name}",
+                name=named.arg("robot"),
+            )
         self.commands.append(Message(f"{named.action} {' '.join(named.args)}".strip()))
         self.store.transact(lambda view: handler(self, view, named), action=number)
 

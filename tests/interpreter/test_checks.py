@@ -22,7 +22,7 @@ from kitpipe.examples.vary import Variation, vary_workstation
 from kitpipe.interpreter import MemoryStore, interpret_plan
 from kitpipe.interpreter.rules import Candidate, gripped, located_on, resting_surface, taken
 from kitpipe.ontology import load_goal, load_workstation, write_workstation
-from kitpipe.ontology.edit import rebuild, relocate
+from kitpipe.ontology.edit import first_robots, rebuild, relocate
 from kitpipe.ontology.goal import Goal, order_goal
 from kitpipe.ontology.pose import Pose
 from kitpipe.ontology.workstation import Workstation
@@ -176,3 +176,18 @@ def test_the_interpreter_ends_where_the_evaluator_does(name: str, seed: int) -> 
     ws = vary_workstation(BASES[name](), Variation(seed=seed, turn_parts="any")).workstation
     goal = order_goal(ws, {ORDERS[name]: 1})
     assert final_states_differ(ws, goal) == []
+
+
+def test_a_step_for_another_robot_than_the_first_is_refused_naming_it() -> None:
+    ws = load_workstation(example_path("two_robots"))
+    first, second = (r.name for r in ws.robots)
+    alone = first_robots(ws, 1)
+    goal = order_goal(alone, {"kit_design_a2b1c1": 1})
+    steps = plan(alone, goal)
+    interpret_plan(steps, MemoryStore(ws), workstation=ws, goal=goal)  # the first robot's plan
+    moved_to = [
+        PlanStep(s.action, tuple(second if a == first else a for a in s.args), s.params)
+        for s in steps
+    ]
+    with pytest.raises(InterpretationError, match=rf"step 1: .* is for {second}; .* {first}"):
+        interpret_plan(moved_to, MemoryStore(ws), workstation=ws, goal=goal)
