@@ -76,6 +76,8 @@ class RunReport:
     not_located: tuple[str, ...] = ()
     #: the first commands that drew an error: (command number, line, message)
     errors: tuple[tuple[int, int, str], ...] = ()
+    #: every collision of a move (viewer/collisions.py): line, command, moving, obstacle
+    collisions: tuple[tuple[int | None, str, str, str], ...] = ()
     #: the evaluated program, to be stepped through in the viewer (not part of the report)
     playback: Playback | None = field(default=None, repr=False, compare=False)
 
@@ -95,6 +97,10 @@ class RunReport:
             data["not_located"] = list(self.not_located)
             data["errors"] = [
                 {"command": n, "line": line, "message": message} for n, line, message in self.errors
+            ]
+            data["collision_list"] = [
+                {"line": line, "command": command, "moving": moving, "obstacle": obstacle}
+                for line, command, moving, obstacle in self.collisions
             ]
         return data
 
@@ -339,6 +345,7 @@ def _run_stages(
         message,
         not_located=not_located,
         errors=errors,
+        collisions=tuple((c.line, c.command, c.moving, c.obstacle) for c in evaluation.collisions),
     )
     return replace(report, playback=playback)
 
@@ -585,6 +592,7 @@ def _finish(
     *,
     not_located: tuple[str, ...] = (),
     errors: tuple[tuple[int, int, str], ...] = (),
+    collisions: tuple[tuple[int | None, str, str, str], ...] = (),
 ) -> RunReport:
     files = [*files, "report.json", "report.md"]
     report = RunReport(
@@ -598,6 +606,7 @@ def _finish(
         message,
         not_located,
         errors,
+        collisions,
     )
     _write(out / "report.json", json.dumps(report.to_json(), indent=2) + "\n")
     _write(out / "report.md", render_report_md(report))
@@ -609,6 +618,7 @@ METRICS = (
     ("objects_located_correctly", "objects located correctly", "{}"),
     ("object_location_errors", "object location errors", "{}"),
     ("total_errors", "total errors", "{}"),
+    ("collisions", "collisions", "{}"),
     ("useless_commands", "useless commands", "{}"),
     ("action_commands_executed", "action commands", "{}"),
     ("other_commands_executed", "other commands", "{}"),
@@ -621,7 +631,10 @@ METRICS = (
 
 def metric_lines(evaluation: Mapping[str, Any]) -> list[str]:
     """The metrics, factors and score as lines for people."""
-    lines = [f"{label}: {fmt.format(evaluation[key])}" for key, label, fmt in METRICS]
+    lines = [
+        f"{label}: {'not checked' if evaluation.get(key) is None else fmt.format(evaluation[key])}"
+        for key, label, fmt in METRICS
+    ]
     factors = evaluation.get("factors", {})
     if factors:
         from kitpipe.viewer.scoring import DEFAULT_SCORING  # (the main job's scoring)
@@ -674,6 +687,10 @@ def render_report_md(report: RunReport) -> str:
     if report.errors:
         lines += ["", "## Errors", "", "| command | line | message |", "|---|---|---|"]
         lines += [f"| {n} | {line} | {message} |" for n, line, message in report.errors]
+    if report.collisions:
+        lines += ["", "## Collisions", "", "| line | command | moving | obstacle |"]
+        lines += ["|---|---|---|---|"]
+        lines += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in report.collisions]
     loop = (report.evaluation or {}).get("closed_loop")
     if loop:
         lines += ["", "## Closed loop", ""] + [f"- {line}" for line in loop_lines(loop)]

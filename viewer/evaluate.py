@@ -22,6 +22,7 @@ from kitpipe.crcl.model import Command
 from kitpipe.errors import EvaluationError
 from kitpipe.ontology import Workstation
 from kitpipe.status import JobStatus
+from kitpipe.viewer.collisions import Collision, CollisionChecker
 from kitpipe.viewer.motion import ROBOT_MAX_SPEED
 from kitpipe.viewer.scoring import DEFAULT_SCORING, Scoring
 from kitpipe.viewer.simulation import PhaseOneMetrics, Simulator
@@ -81,6 +82,8 @@ class Evaluation:
     factors: Factors
     score: float
     checks: tuple[GoalCheck, ...]
+    #: every collision of a move, in program order (none when they are not checked)
+    collisions: tuple[Collision, ...] = ()
 
     @property
     def not_located(self) -> tuple[str, ...]:
@@ -325,12 +328,15 @@ def evaluate(
     compat: bool = False,
     timing: str = "nist",
     trace: TraceSink | None = None,
+    collisions: bool | None = None,
 ) -> Evaluation:
     """Simulate ``commands`` from ``init``, check the result against ``goal``, and score it.
 
     ``commands`` may be any iterable (a generator streams a long program); ``init`` and ``goal``
     are never modified. ``compat`` reproduces the 2013 program where it departs from its
     documentation; ``timing="trapezoid"`` adds acceleration and deceleration to every move.
+    ``collisions``: sweep every move against the workstation (viewer/collisions.py); by
+    default in the documented mode only (never with ``compat``, as the 2013 program).
     """
     if tolerance_mm < 0:
         raise EvaluationError(f"negative location tolerance {tolerance_mm}")
@@ -338,6 +344,8 @@ def evaluate(
     initial_points = {n: t.world.point for n, t in start.things.items()}
     initial_kinds = {n: t.kind for n, t in start.things.items()}
     sim = Simulator(start, World(goal), compat=compat, tolerance_mm=tolerance_mm, timing=timing)
+    if not compat if collisions is None else collisions:
+        sim.collisions = CollisionChecker.of(init, start)
     after = None
     if trace is not None:
         sink = trace
@@ -362,7 +370,8 @@ def _checked(
 ) -> Evaluation:
     checker = _GoalChecker(sim, initial_points, initial_kinds, scoring, interchangeable)
     checks, factors, score = checker.run(trace)
-    return Evaluation(checker.metrics(), factors, score, checks)
+    found = tuple(sim.collisions.found) if sim.collisions is not None else ()
+    return Evaluation(checker.metrics(), factors, score, checks, found)
 
 
 def goal_check(

@@ -304,6 +304,11 @@ def render_report(
         metrics=[
             (label, format_metric(key, cast(float, data[key]))) for key, label in METRIC_LABELS
         ],
+        collision_count=_collision_count(evaluation.metrics.collisions),
+        collisions=[
+            (c.line if c.line is not None else "", c.command, c.moving, c.obstacle)
+            for c in evaluation.collisions
+        ],
         factors=factors,
         distance_chart=Markup(
             svg_line_chart(
@@ -331,6 +336,10 @@ def render_report(
         messages=messages,
         message_count=message_count,
     )
+
+
+def _collision_count(count: int | None) -> str:
+    return "not checked" if count is None else str(count)
 
 
 def _source(inputs: ViewInputs) -> str:

@@ -50,6 +50,7 @@ from kitpipe.crcl.model import (
 from kitpipe.crcl.text import USUAL_X, USUAL_Z, TextFile, iter_text_crcl
 from kitpipe.errors import EvaluationError
 from kitpipe.ontology.pose import Vec3
+from kitpipe.viewer.collisions import CollisionChecker
 from kitpipe.viewer.grasp import Handling, grip, release
 from kitpipe.viewer.motion import (
     ANGLE_FACTOR,
@@ -61,6 +62,7 @@ from kitpipe.viewer.motion import (
     place_robot,
     plain_move_path,
     rotation_rate,
+    target,
     trapezoid,
 )
 from kitpipe.viewer.tool_changer import holder_to_put_down, put_down, take_up, tool_to_take_up
@@ -101,6 +103,8 @@ class PhaseOneMetrics:
     gripper_use_errors: int
     tool_change_errors: int
     motion_errors: int
+    #: moves through an obstacle (viewer/collisions.py); None: not checked (compat mode)
+    collisions: int | None
 
     @property
     def errors(self) -> int:
@@ -161,6 +165,8 @@ class Simulator:
         self.gripper_errors = 0
         self.tool_errors = 0
         self.motion_errors = 0
+        #: the sweeper of every move, if collisions are checked (see viewer/collisions.py)
+        self.collisions: CollisionChecker | None = None
         # robot settings (internal units: mm, degrees, percent)
         self.state = UNREADY
         self.length_unit = "millimeter"
@@ -259,7 +265,12 @@ class Simulator:
         alternating command by command, and memory stays bounded. A text file not yet started
         (``TextFile``) is read by ``run_lines`` when ``after`` is None.
         """
-        if after is None and isinstance(commands, TextFile) and not commands.started:
+        if (
+            after is None
+            and self.collisions is None  # (the kernel's moves are not swept)
+            and isinstance(commands, TextFile)
+            and not commands.started
+        ):
             with commands.lines() as lines:
                 self.run_lines(lines, compat=commands.compat)
             return
@@ -295,7 +306,7 @@ class Simulator:
         this does without the kernel.
         """
         kernel = KERNEL
-        if kernel is None:
+        if kernel is None or self.collisions is not None:  # (the kernel's moves are not swept)
             self.run(iter_text_crcl(lines, compat=compat))
             return
         feed = kernel.Feed(lines)
@@ -457,6 +468,7 @@ class Simulator:
             gripper_use_errors=self.gripper_errors,
             tool_change_errors=self.tool_errors,
             motion_errors=self.motion_errors,
+            collisions=None if self.collisions is None else len(self.collisions.found),
         )
 
     # ================================================================ simple commands
@@ -586,12 +598,35 @@ class Simulator:
     # ================================================================ motion
     def _move_one(self, cmd: MoveTo | MoveStraightTo) -> None:
         pose = cmd.pose
-        if not self._plain_move((pose,)):
+        if self.collisions is not None:
+            self._swept_move(cmd, (pose,))
+        elif not self._plain_move((pose,)):
             self._move(cmd, (pose,))
 
     def _move_through(self, cmd: MoveThroughTo) -> None:
-        if not self._plain_move(cmd.poses):
+        if self.collisions is not None:
+            self._swept_move(cmd, cmd.poses)
+        elif not self._plain_move(cmd.poses):
             self._move(cmd, cmd.poses)
+
+    def _swept_move(self, cmd: Command, poses: tuple[CrclPose, ...]) -> None:
+        """The move, then its sweep: the collisions of the effector and what it holds with the
+        workstation on the way, counted and named in the command's message."""
+        checker = self.collisions
+        assert checker is not None
+        self.fresh()  # the poses where the move starts
+        start = (self.now, self.now_x, self.now_z)
+        if not self._plain_move(poses):
+            self._move(cmd, poses)
+        if self.world.robot_effector is None:
+            return  # the robot's own geometry is not checked
+        factor = self.length_factor
+        legs = [target(cmd, pose, factor) for pose in poses]
+        legs[-1] = (self.now, self.now_x, self.now_z)  # where the move ended
+        found = checker.check(cmd.line, cmd.name, self.world.robot_effector, start, legs)
+        if found:
+            text = "; ".join(c.message for c in found)
+            self.message = f"{self.message}; {text}" if self.message else text
 
     def _plain_move(self, poses: tuple[CrclPose, ...]) -> bool:
         """The usual move, as _move does it, in fewer steps; False (nothing done) otherwise.

@@ -84,5 +84,9 @@ def run(args: argparse.Namespace) -> int:
         return 0
     for key, label, fmt in _LABELS:
         print(f"{label}: {fmt.format(data[key])}")
+    count = data["collisions"]
+    print(f"collisions: {'not checked' if count is None else count}")
+    for c in result.collisions:
+        print(f"  line {c.line}: {c.command} swept {c.moving} through {c.obstacle}")
     print(scoring.factor_line(result.factors.as_tuple(), digits=6))
     return 0

@@ -19,7 +19,7 @@ KEYS = [
     "action_commands_executed", "other_commands_executed", "total_robot_distance_m",
     "total_execution_time_s", "useless_commands", "range_errors", "parse_errors",
     "command_sequence_errors", "gripper_use_errors", "tool_change_errors", "motion_errors",
-    "total_errors", "object_location_errors", "objects_located_correctly",
+    "collisions", "total_errors", "object_location_errors", "objects_located_correctly",
     "goal_object_distance_m", "score", "factors",
 ]  # fmt: skip
 
