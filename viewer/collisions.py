@@ -253,7 +253,7 @@ class CollisionChecker:
                 self._hi[row] = center + extent
 
     def _moving_set(self, effector: str) -> list[str]:
-        """The effector and everything located relative to it."""
+        """The object (the effector) and everything located relative to it."""
         things = self.world.things
         out: list[str] = []
         stack = [effector]
@@ -290,10 +290,14 @@ class CollisionChecker:
         effector: str | None,
         start: tuple[Vec3, Vec3, Vec3],
         legs: Sequence[tuple[Vec3, Vec3, Vec3]],
+        *,
+        grasped: str | None = None,
     ) -> list[Collision]:
         """Sweep one move: the controlled point and its axes (point, X, Z) at ``start``, then
-        at the end of each leg. The world's poses are those at the start. The collisions
-        found (also added to ``found``)."""
+        at the end of each leg. The world's poses are those at the start; ``grasped``: what
+        the open gripper would take where the move ends (it and everything in it are not
+        obstacles of the effector on the last leg). The collisions found (also added to
+        ``found``)."""
         if effector is None or not legs:
             return []
         world = self.world
@@ -323,12 +327,13 @@ class CollisionChecker:
         found: dict[tuple[str, str], None] = {}
         prev = (tip, r0)
         length = size[1] if size is not None else 0.0
-        for point, x_axis, z_axis in legs:
+        taken = set(self._moving_set(grasped)) if grasped is not None else set()
+        for n, (point, x_axis, z_axis) in enumerate(legs, start=1):
             nxt = (np.array(point), _axes(x_axis, z_axis))
-            excluded: set[str] = set()
+            excluded: set[str] = taken if n == len(legs) else set()
             if size is not None:  # the effector put into its holder or taken out of it
                 for p, r in (prev, nxt):
-                    excluded |= self._holder_near(p - length * r[:, 2])
+                    excluded = excluded | self._holder_near(p - length * r[:, 2])
             for name, corners in bodies:
                 for obstacle in self._sweep(corners, prev, nxt):
                     if name == effector and obstacle in excluded:

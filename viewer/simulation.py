@@ -51,7 +51,7 @@ from kitpipe.crcl.text import USUAL_X, USUAL_Z, TextFile, iter_text_crcl
 from kitpipe.errors import EvaluationError
 from kitpipe.ontology.pose import Vec3
 from kitpipe.viewer.collisions import CollisionChecker
-from kitpipe.viewer.grasp import Handling, grip, release
+from kitpipe.viewer.grasp import Handling, find_gripped, grip, release
 from kitpipe.viewer.motion import (
     ANGLE_FACTOR,
     LENGTH_FACTOR,
@@ -620,10 +620,22 @@ class Simulator:
             self._move(cmd, poses)
         if self.world.robot_effector is None:
             return  # the robot's own geometry is not checked
+        w = self.world
+        effector = w.robot_effector
         factor = self.length_factor
         legs = [target(cmd, pose, factor) for pose in poses]
         legs[-1] = (self.now, self.now_x, self.now_z)  # where the move ended
-        found = checker.check(cmd.line, cmd.name, self.world.robot_effector, start, legs)
+        grasped = None  # what the open gripper would take where the move ends
+        if self.gripper_open and not w.things[effector].children:
+            grasped = find_gripped(w, self.now, self.tolerance)
+        found = checker.check(
+            cmd.line,
+            cmd.name,
+            effector,
+            start,
+            legs,
+            grasped=grasped.name if grasped is not None else None,
+        )
         if found:
             text = "; ".join(c.message for c in found)
             self.message = f"{self.message}; {text}" if self.message else text

@@ -1,0 +1,98 @@
+"""The interpreter's transfers are collision-free: its programs for every embedded example and
+for varied copies (NIST's test method 1: stations turned and moved, parts turned in their
+trays) sweep no end effector and no held object through anything (the evaluator's documented
+mode, viewer/collisions.py).
+
+Four of the test workstations do collide, for reasons that are not the evaluator's: they are
+pinned here so that a change shows (see docs/evaluator.md, "Collisions").
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from kitpipe.crcl import parse_text_crcl, render_text_crcl
+from kitpipe.examples import example_path
+from kitpipe.examples.vary import Variation, vary_workstation
+from kitpipe.interpreter import MemoryStore, interpret_plan
+from kitpipe.ontology import load_workstation
+from kitpipe.ontology.goal import order_goal
+from kitpipe.ontology.workstation import Workstation
+from kitpipe.pipeline.solve import check_planner, kitting_problem_for, ontology_plan, solve_pddl
+from kitpipe.viewer.evaluate import Evaluation, evaluate
+from tests.workstations import FAMILIES
+
+
+def _evaluated(ws: Workstation, order: dict[str, int]) -> Evaluation:
+    """The interpreter's program for the order, as written, evaluated in the documented mode."""
+    goal = order_goal(ws, order)
+    spec = check_planner("kitting")
+    problem = kitting_problem_for(spec, ws, goal)
+    result = solve_pddl(problem.pddl, planner=spec.name, timeout_s=120)
+    assert result.status.has_plan, result.describe()
+    steps = list(ontology_plan(problem.task, result))
+    program = interpret_plan(steps, MemoryStore(ws), workstation=ws, goal=goal).program
+    return evaluate(parse_text_crcl(render_text_crcl(program)).commands, ws, goal.state)
+
+
+def _varied(ws: Workstation, seed: int) -> Workstation:
+    """Test method 1's copy for ``seed``, as bench/method1.py makes them."""
+    turn = "quarter" if seed % 5 == 4 else "any"
+    parts = "any" if seed % 2 else "none"
+    return vary_workstation(ws, Variation(seed=seed, turn=turn, turn_parts=parts)).workstation
+
+
+EXAMPLES = [
+    ("a2b1c1", {"kit_design_a2b1c1": 1}),
+    ("three_designs", {"kit_design_a2b1": 1, "kit_design_peg2gear2": 1}),
+    ("large", {"kit_design_a2b1c1": 3}),
+]
+
+
+@pytest.mark.parametrize(("name", "order"), EXAMPLES, ids=[e[0] for e in EXAMPLES])
+def test_every_embedded_example_is_collision_free(name: str, order: dict[str, int]) -> None:
+    result = _evaluated(load_workstation(example_path(name)), order)
+    assert result.metrics.collisions == 0, result.collisions
+    assert result.goal_met
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_varied_nist_workstations_are_collision_free(seed: int) -> None:
+    ws = _varied(load_workstation(example_path("a2b1c1")), seed)
+    result = _evaluated(ws, {"kit_design_a2b1c1": 1})
+    assert result.metrics.collisions == 0, result.collisions
+    assert result.goal_met
+
+
+FREE = ["three_designs", "large", "thirteen_parts", "two_tables", "mixed_parts_tray"]
+
+
+@pytest.mark.parametrize("family", FREE)
+@pytest.mark.parametrize("seed", range(3))
+def test_varied_test_workstations_are_collision_free(family: str, seed: int) -> None:
+    build, order = FAMILIES[family]
+    result = _evaluated(_varied(build(), seed), order)
+    assert result.metrics.collisions == 0, result.collisions
+    assert result.goal_met
+
+
+def test_the_workstations_that_collide_collide_where_they_are_built_to() -> None:
+    found = {}
+    for family, seed in (("nist2", None), ("two_designs", None), ("tower", None), ("stacked", 2)):
+        build, order = FAMILIES[family]
+        ws = build() if seed is None else _varied(build(), seed)
+        found[family] = {(c.moving, c.obstacle) for c in _evaluated(ws, order).collisions}
+    # nist2: slots of its design overhang the kit tray's wall (part_b_1 at x -0.372 m, 0.12 m
+    # long, in a 0.8 m tray), and the 0.7 m wide tray goes into a 0.7 m wide box
+    assert ("kit_tray_1", "finished_kit_box") in found["nist2"]
+    assert {obstacle for _, obstacle in found["nist2"]} == {"kit_tray_1", "finished_kit_box"}
+    # two_designs: its two empty kit trays are stacked in their box, and the goal takes the
+    # bottom one first: the cup goes down through the tray on top of it
+    assert found["two_designs"] == {("tray_gripper", "kit_tray_2")}
+    # the transfers keep the side clearance (20 mm) free around the controlled point when it
+    # carries nothing, not the cup's reach (0.08 m square: 57 mm): the approach to a kit
+    # clips a part standing on a part near the tray's middle (tower), the way from a kit tray
+    # just put down, the cup turning, clips the tray's rim (stacked, turned by seed 2)
+    assert found["tower"] == {("tray_gripper", "part_a_1")}
+    assert {moving for moving, _ in found["stacked"]} == {"tray_gripper"}
+    assert all(obstacle.startswith("kit_tray_") for _, obstacle in found["stacked"])
