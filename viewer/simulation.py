@@ -618,10 +618,10 @@ class Simulator:
         start = (self.now, self.now_x, self.now_z)
         if not self._plain_move(poses):
             self._move(cmd, poses)
-        if self.world.robot_effector is None:
-            return  # the robot's own geometry is not checked
         w = self.world
         effector = w.robot_effector
+        if effector is None:
+            return  # the robot's own geometry is not checked
         factor = self.length_factor
         legs = [target(cmd, pose, factor) for pose in poses]
         legs[-1] = (self.now, self.now_x, self.now_z)  # where the move ended
