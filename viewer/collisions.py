@@ -39,7 +39,7 @@ carrying a tray counts the effector's and the tray's, once each, however many le
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 import fcl
@@ -99,9 +99,9 @@ class _Piece:
 
 def rotation(frame: Frame) -> FloatArray:
     """The rotation matrix of a frame (columns: its X, Y and Z axes)."""
-    x = np.array(frame.x_axis, dtype=float)
-    z = np.array(frame.z_axis, dtype=float)
-    return np.column_stack((x, np.cross(z, x), z))
+    (xi, xj, xk), (zi, zj, zk) = frame.x_axis, frame.z_axis
+    yi, yj, yk = zj * xk - zk * xj, zk * xi - zi * xk, zi * xj - zj * xi
+    return np.array(((xi, yi, zi), (xj, yj, zj), (xk, yk, zk)), dtype=float)
 
 
 def pieces(shape: BoxShape) -> tuple[_Piece, ...]:
@@ -186,6 +186,7 @@ class CollisionChecker:
         self._lo = np.array(los).reshape(-1, 3)
         self._hi = np.array(his).reshape(-1, 3)
         self._active = np.ones(len(self._owner), dtype=bool)
+        self._left_out: set[str] = set()  # the objects whose boxes are left out (moving)
 
     def _add_row(
         self, name: str, piece: _Piece, los: list[FloatArray], his: list[FloatArray]
@@ -229,22 +230,29 @@ class CollisionChecker:
         """Bring every obstacle's boxes to its pose now; those of ``moving`` left out."""
         things = self.world.things
         placed = self._placed
-        for name, rows in self._rows.items():
-            if name not in placed:
-                continue  # an OtherObstacle: it never moves
+        rows_of = self._rows
+        active = self._active
+        # what moved before and moves no more is an obstacle again, and the other way round
+        for name in self._left_out - moving:
+            if name in things and name in rows_of:
+                active[rows_of[name]] = True
+        for name in moving - self._left_out:
+            if name in rows_of:
+                active[rows_of[name]] = False
+        self._left_out = set(moving)
+        for name, frame in placed.items():
             thing = things.get(name)
-            if thing is None or name in moving:
-                self._active[rows] = False
+            if thing is None:  # (gone: a dissolved supply's tray is not, but be safe)
+                active[rows_of[name]] = False
+                self._left_out.add(name)
                 continue
-            self._active[rows] = True
-            frame = thing.world
-            if placed[name] is frame:
+            if thing.world is frame or name in moving:
                 continue
-            placed[name] = frame
+            frame = placed[name] = thing.world
             r = rotation(frame)
             p = np.array(frame.point)
             absr = np.abs(r)
-            for row in rows:
+            for row in rows_of[name]:
                 piece = self._pieces[row]
                 center = p + r @ np.array(piece.center)
                 extent = absr @ np.array(piece.half)
@@ -291,13 +299,13 @@ class CollisionChecker:
         start: tuple[Vec3, Vec3, Vec3],
         legs: Sequence[tuple[Vec3, Vec3, Vec3]],
         *,
-        grasped: str | None = None,
+        grasped: Callable[[], str | None] | None = None,
     ) -> list[Collision]:
         """Sweep one move: the controlled point and its axes (point, X, Z) at ``start``, then
         at the end of each leg. The world's poses are those at the start; ``grasped``: what
-        the open gripper would take where the move ends (it and everything in it are not
-        obstacles of the effector on the last leg). The collisions found (also added to
-        ``found``)."""
+        the open gripper would take where the move ends, asked only when needed (it and
+        everything in it are not obstacles of the effector on the last leg). The collisions
+        found (also added to ``found``)."""
         if effector is None or not legs:
             return []
         world = self.world
@@ -327,17 +335,24 @@ class CollisionChecker:
         found: dict[tuple[str, str], None] = {}
         prev = (tip, r0)
         length = size[1] if size is not None else 0.0
-        taken = set(self._moving_set(grasped)) if grasped is not None else set()
+        taken: set[str] | None = None  # what the gripper is about to take, once asked
         for n, (point, x_axis, z_axis) in enumerate(legs, start=1):
             nxt = (np.array(point), _axes(x_axis, z_axis))
-            excluded: set[str] = taken if n == len(legs) else set()
-            if size is not None:  # the effector put into its holder or taken out of it
-                for p, r in (prev, nxt):
-                    excluded = excluded | self._holder_near(p - length * r[:, 2])
+            excluded: set[str] | None = None  # the holder's, once asked
             for name, corners in bodies:
                 for obstacle in self._sweep(corners, prev, nxt):
-                    if name == effector and obstacle in excluded:
-                        continue
+                    if name == effector:
+                        if excluded is None:  # the effector put into its holder or taken out
+                            excluded = set()
+                            for p, r in (prev, nxt):
+                                excluded |= self._holder_near(p - length * r[:, 2])
+                        if n == len(legs) and grasped is not None:
+                            if taken is None:
+                                what = grasped()
+                                taken = set(self._moving_set(what)) if what else set()
+                            excluded |= taken
+                        if obstacle in excluded:
+                            continue
                     if (name, obstacle) not in found and not self._meets_at(
                         corners, prev, obstacle
                     ):

@@ -625,17 +625,15 @@ class Simulator:
         factor = self.length_factor
         legs = [target(cmd, pose, factor) for pose in poses]
         legs[-1] = (self.now, self.now_x, self.now_z)  # where the move ended
-        grasped = None  # what the open gripper would take where the move ends
+        grasped = None
         if self.gripper_open and not w.things[effector].children:
-            grasped = find_gripped(w, self.now, self.tolerance)
-        found = checker.check(
-            cmd.line,
-            cmd.name,
-            effector,
-            start,
-            legs,
-            grasped=grasped.name if grasped is not None else None,
-        )
+            end, tolerance = self.now, self.tolerance
+
+            def grasped() -> str | None:  # what the open gripper would take where it ends
+                found = find_gripped(w, end, tolerance)
+                return found.name if found is not None else None
+
+        found = checker.check(cmd.line, cmd.name, effector, start, legs, grasped=grasped)
         if found:
             text = "; ".join(c.message for c in found)
             self.message = f"{self.message}; {text}" if self.message else text
