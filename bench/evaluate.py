@@ -12,7 +12,9 @@ MoveThroughTo over two lines). Two programs are measured:
   reader's cache of parsed lines cannot help, as in a real program whose poses all differ;
 * repeating: every cycle is the same text.
 
-Each is measured in both the documented grammar and rules and ``--compat`` (the 2013 program).
+Each is measured in both the documented grammar and rules and ``--compat`` (the 2013 program);
+the documented mode without its collision check (``collisions=False``: the simulation alone;
+``bench/collisions.py`` measures the check).
 Figures are medians over ``--repeat`` runs in one process, each in wall time and in CPU time
 of the process (the machine's load average is printed before and after; CPU time is the
 figure to compare when other jobs share the cores):
@@ -152,7 +154,10 @@ def time_evaluate(path: Path, compat: bool, kernel: bool = True) -> tuple[Times,
         simulation.KERNEL = None
     try:
         start = _clocks()
-        result = evaluate(iter_program(path, compat=compat), init, goal, compat=compat)
+        # (the simulation alone: bench/collisions.py measures the documented mode's sweep)
+        result = evaluate(
+            iter_program(path, compat=compat), init, goal, compat=compat, collisions=False
+        )
         elapsed = _since(start)
     finally:
         simulation.KERNEL = built

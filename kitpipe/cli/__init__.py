@@ -28,7 +28,7 @@ COMMANDS: dict[str, str] = {
     "inspect": "load a workstation file and summarise it",
     "goal": "write the goal state of an order",
     "vary": "workstations for NIST's test methods 1-3: varied poses, new kit varieties",
-    "evaluate": "simulate a CRCL program and score it like NIST",
+    "evaluate": "simulate a CRCL program, score it like NIST, count its collisions",
     "view": "the Kitting Viewer in the browser (g: next command)",
     "render": "image of the workstation after command N",
     "sequence": "sequence the assembly of a structure for k robots",

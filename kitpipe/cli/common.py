@@ -208,7 +208,8 @@ def add_evaluation_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--compat",
         choices=["kittingviewer-2013"],
-        help="reproduce the 2013 program where it departs from its documentation",
+        help="reproduce the 2013 program where it departs from its documentation "
+        "(no collision check)",
     )
     parser.add_argument(
         "--timing",

@@ -20,7 +20,7 @@ KEYS = [
     "total_execution_time_s", "useless_commands", "range_errors", "parse_errors",
     "command_sequence_errors", "gripper_use_errors", "tool_change_errors", "motion_errors",
     "collisions", "total_errors", "object_location_errors", "objects_located_correctly",
-    "goal_object_distance_m", "score", "factors",
+    "goal_object_distance_m", "score", "factors", "status",
 ]  # fmt: skip
 
 
