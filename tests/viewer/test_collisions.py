@@ -171,3 +171,36 @@ def test_kitpipe_evaluate_names_the_collisions(capsys, tmp_path: Path) -> None:
     compat = ["--compat", "kittingviewer-2013", "--json"]
     assert main(["evaluate", "--commands", str(program), *states, *compat]) == 0
     assert json.loads(capsys.readouterr().out)["collisions"] is None
+
+
+def test_the_reports_name_the_collisions() -> None:
+    from kitpipe.pipeline.run import RunReport, render_report_md
+    from kitpipe.status import JobStatus
+    from kitpipe.viewer.playback import Playback, ViewInputs
+    from kitpipe.viewer.report import render_report
+
+    commands = parse_text_crcl(THROUGH_THE_TABLE).commands
+    playback = Playback(ViewInputs(commands, load_workstation(INIT), load_workstation(GOAL)))
+    page = render_report(playback, images=False)
+    assert '<b id="collision-count">3</b>' in page
+    assert "<td>4</td><td>MoveTo</td><td>tray_gripper</td><td>work_table_1</td>" in page
+    compat = parse_text_crcl(THROUGH_THE_TABLE, compat=True).commands
+    inputs = ViewInputs(compat, load_workstation(INIT), load_workstation(GOAL), compat=True)
+    unchecked = render_report(Playback(inputs), images=False)
+    assert '<b id="collision-count">not checked</b>' in unchecked
+    assert 'id="collisions"' not in unchecked
+
+    evaluation = playback.evaluation
+    found = tuple((c.line, c.command, c.moving, c.obstacle) for c in evaluation.collisions)
+    report = RunReport(JobStatus.OK, (), (), "kitting", 0, evaluation.to_json(), collisions=found)
+    data = report.to_json()
+    assert data["collisions"] == 3
+    assert data["collision_list"][0] == {
+        "line": 4,
+        "command": "MoveTo",
+        "moving": "tray_gripper",
+        "obstacle": "work_table_1",
+    }
+    text = render_report_md(report)
+    assert "## Collisions" in text and "| 4 | MoveTo | tray_gripper | work_table_1 |" in text
+    assert "- collisions: 3" in text
