@@ -8,11 +8,13 @@ CPU time of the process):
 * compat: ``--compat kittingviewer-2013`` (no collision check; the compiled kernel simulates
   the usual lines);
 * documented, unchecked: the documented mode with ``collisions=False`` (the kernel too);
+* documented, Python: the same with the kernel switched off (every command simulated in
+  Python, as the checked mode does);
 * documented, checked: the documented mode as ``kitpipe evaluate`` runs it, every move swept
   (viewer/collisions.py; the moves go through Python, not the kernel).
 
-Printed per workstation: commands, moves, collisions found, the three medians and the check's
-cost per move.
+Printed per workstation: commands, moves, collisions found, the four medians and the sweep's
+own cost per move (checked minus Python).
 
     python bench/collisions.py                        # a2b1c1 (1 kit) and large (100 kits)
     python bench/collisions.py --repeat 3 --json
@@ -63,18 +65,25 @@ def program(name: str, order: dict[str, int]) -> tuple[Any, Any, str]:
 def timed(path: Path, ws: Any, goal: Any, mode: str) -> tuple[float, float, Any]:
     """One evaluation of the program file in ``mode``: wall and CPU seconds, the evaluation."""
     from kitpipe.crcl import iter_program
+    from kitpipe.viewer import simulation
     from kitpipe.viewer.evaluate import evaluate
 
     compat = mode == "compat"
-    wall, cpu = time.perf_counter(), time.process_time()
-    result = evaluate(
-        iter_program(path, compat=compat),
-        ws,
-        goal,
-        compat=compat,
-        collisions=mode == "checked",
-    )
-    return time.perf_counter() - wall, time.process_time() - cpu, result
+    built = simulation.KERNEL
+    if mode == "python":
+        simulation.KERNEL = None
+    try:
+        wall, cpu = time.perf_counter(), time.process_time()
+        result = evaluate(
+            iter_program(path, compat=compat),
+            ws,
+            goal,
+            compat=compat,
+            collisions=mode == "checked",
+        )
+        return time.perf_counter() - wall, time.process_time() - cpu, result
+    finally:
+        simulation.KERNEL = built
 
 
 def measure(name: str, order: dict[str, int], repeat: int) -> dict[str, Any]:
@@ -92,14 +101,14 @@ def measure(name: str, order: dict[str, int], repeat: int) -> dict[str, Any]:
             "commands": len(commands),
             "moves": moves,
         }
-        for mode in ("compat", "unchecked", "checked"):
+        for mode in ("compat", "unchecked", "python", "checked"):
             runs = [timed(path, ws, goal, mode) for _ in range(repeat)]
             row[f"{mode}_wall_s"] = statistics.median(r[0] for r in runs)
             row[f"{mode}_cpu_s"] = statistics.median(r[1] for r in runs)
             if mode == "checked":
                 row["collisions"] = runs[0][2].metrics.collisions
                 row["score"] = runs[0][2].score
-    cost = row["checked_cpu_s"] - row["unchecked_cpu_s"]
+    cost = row["checked_cpu_s"] - row["python_cpu_s"]
     row["check_us_per_move"] = 1e6 * cost / moves if moves else 0.0
     return row
 
@@ -118,8 +127,9 @@ def main() -> None:
             print(
                 f"{name:<8} {row['commands']:>6} commands {row['moves']:>5} moves  "
                 f"collisions {row['collisions']}  compat {row['compat_cpu_s']:.3f} s  "
-                f"documented {row['unchecked_cpu_s']:.3f} s  checked {row['checked_cpu_s']:.3f} s"
-                f"  ({row['check_us_per_move']:.0f} us per move, CPU medians)",
+                f"documented {row['unchecked_cpu_s']:.3f} s  Python {row['python_cpu_s']:.3f} s  "
+                f"checked {row['checked_cpu_s']:.3f} s  (sweep {row['check_us_per_move']:.0f} us "
+                "per move, CPU medians)",
                 flush=True,
             )
     if args.json:
