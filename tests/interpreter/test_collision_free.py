@@ -3,8 +3,9 @@ for varied copies (NIST's test method 1: stations turned and moved, parts turned
 trays) sweep no end effector and no held object through anything (the evaluator's documented
 mode, viewer/collisions.py).
 
-Four of the test workstations do collide, for reasons that are not the evaluator's: they are
-pinned here so that a change shows (see docs/evaluator.md, "Collisions").
+The full order of ``three_designs`` and four of the test workstations do collide, for reasons
+that are not the evaluator's: they are pinned here so that a change shows (see
+docs/interpreter.md, "Limits").
 """
 
 from __future__ import annotations
@@ -54,6 +55,25 @@ def test_every_embedded_example_is_collision_free(name: str, order: dict[str, in
     result = _evaluated(load_workstation(example_path(name)), order)
     assert result.metrics.collisions == 0, result.collisions
     assert result.goal_met
+
+
+def test_a_hundred_kits_of_large_are_collision_free() -> None:
+    result = _evaluated(load_workstation(example_path("large")), {"kit_design_a2b1c1": 100})
+    assert result.metrics.collisions == 0, result.collisions[:3]
+    assert result.goal_met
+
+
+def test_three_designs_full_order_takes_kit_trays_from_under_others() -> None:
+    # its empty kit trays are stacked three high (kit_tray_1 under 3 under 5, 2 under 4 under
+    # 6): for its full order of six kits the cup goes down to kit_tray_1 and kit_tray_2 through
+    # kit_tray_3 and kit_tray_4, still on them, and comes back up through them
+    order = {"kit_design_a2b1": 2, "kit_design_peg2gear2": 2, "kit_design_a1peg1gear1": 2}
+    result = _evaluated(load_workstation(example_path("three_designs")), order)
+    assert {(c.moving, c.obstacle) for c in result.collisions} == {
+        ("tray_gripper", "kit_tray_3"),
+        ("tray_gripper", "kit_tray_4"),
+    }
+    assert result.metrics.collisions == 4 and result.goal_met
 
 
 @pytest.mark.parametrize("seed", range(12))
