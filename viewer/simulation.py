@@ -16,7 +16,7 @@ millimeters (as in the 2013 program), times seconds.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from itertools import islice
 from typing import Any, NoReturn
 
@@ -103,8 +103,10 @@ class PhaseOneMetrics:
     gripper_use_errors: int
     tool_change_errors: int
     motion_errors: int
-    #: moves through an obstacle (viewer/collisions.py); None: not checked (compat mode)
-    collisions: int | None
+    #: moves through an obstacle (viewer/collisions.py); None: not checked (compat mode).
+    #: Left out of the repr, which stays that of NIST's metrics (the recorded digests of
+    #: tests/viewer/test_simulation_grip_guard.py pin it)
+    collisions: int | None = field(repr=False)
 
     @property
     def errors(self) -> int:
