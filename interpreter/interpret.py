@@ -161,6 +161,7 @@ class _Interpreter:
         self._kinds: dict[str, str] = {}
         self._rule_shapes: dict[str, Shape | None] = {}
         self._resting: dict[str, dict[str, Rest]] = {}  # design -> where its parts rest
+        self._reaches: dict[str | None, float] = {}  # end effector -> its cup's reach
         robot = ws.robot.name
         effector = ws.robot_end_effector
 
@@ -268,6 +269,12 @@ class _Interpreter:
                 cache.poses.pop(name, None)
                 cache.index.remove(name)
 
+    def _reach(self, effector: str | None) -> float:
+        reach = self._reaches.get(effector)
+        if reach is None:
+            reach = self._reaches[effector] = motion.effector_reach(self.ws, effector)
+        return reach
+
     def _carried_names(self) -> set[str]:
         carry = self.robot.carrying
         return set() if carry is None else set(carry.names)
@@ -299,7 +306,9 @@ class _Interpreter:
             self._obstacles(view, self._carried_names() | (exclude or set())),
             x_old=robot.x_axis,
             x_new=x_new,
-            radius=(carry.reach if carry else 0.0) + self.units.side,
+            # what is carried and the cup itself keep the side clearance from what they pass
+            radius=max(carry.reach if carry else 0.0, self._reach(robot.effector))
+            + self.units.side,
             hang=carry.hang if carry else 0.0,
             clearance=self.units.clearance,
             stop_above=stop_above,

@@ -7,6 +7,7 @@ changer, plus its ``Length`` along its Z axis), or the tool changer without one.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -90,6 +91,21 @@ def effector_length(ws: Workstation, effector: str) -> float:
         return float(text) if text else 0.0
     except ValueError:
         raise InterpretationError("end effector Length is not a number", name=effector) from None
+
+
+def effector_reach(ws: Workstation, effector: str | None) -> float:
+    """How far the end effector reaches around its controlled point, horizontally: the half
+    diagonal of its cup's square (``CupDiameter``; 0 without one, or without an effector)."""
+    if effector is None:
+        return 0.0
+    text = ws.node(effector).text("CupDiameter")
+    try:
+        cup = float(text) if text else 0.0
+    except ValueError:
+        raise InterpretationError(
+            "end effector CupDiameter is not a number", name=effector
+        ) from None
+    return cup / 2**0.5 if math.isfinite(cup) and cup > 0.0 else 0.0
 
 
 def tip_at(frame: Pose, length: float | None) -> Vec3:

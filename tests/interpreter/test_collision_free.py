@@ -3,8 +3,8 @@ for varied copies (NIST's test method 1: stations turned and moved, parts turned
 trays) sweep no end effector and no held object through anything (the evaluator's documented
 mode, viewer/collisions.py).
 
-The full order of ``three_designs`` and four of the test workstations do collide, for reasons
-that are not the evaluator's: they are pinned here so that a change shows (see
+The full order of ``three_designs`` and two of the test workstations do collide, for reasons
+that are not the transfers': they are pinned here so that a change shows (see
 docs/interpreter.md, "Limits").
 """
 
@@ -84,7 +84,15 @@ def test_varied_nist_workstations_are_collision_free(seed: int) -> None:
     assert result.goal_met
 
 
-FREE = ["three_designs", "large", "thirteen_parts", "two_tables", "mixed_parts_tray"]
+FREE = [
+    "three_designs",
+    "large",
+    "thirteen_parts",
+    "two_tables",
+    "mixed_parts_tray",
+    "tower",
+    "stacked",
+]
 
 
 @pytest.mark.parametrize("family", FREE)
@@ -98,10 +106,9 @@ def test_varied_test_workstations_are_collision_free(family: str, seed: int) -> 
 
 def test_the_workstations_that_collide_collide_where_they_are_built_to() -> None:
     found = {}
-    for family, seed in (("nist2", None), ("two_designs", None), ("tower", None), ("stacked", 2)):
+    for family in ("nist2", "two_designs"):
         build, order = FAMILIES[family]
-        ws = build() if seed is None else _varied(build(), seed)
-        found[family] = {(c.moving, c.obstacle) for c in _evaluated(ws, order).collisions}
+        found[family] = {(c.moving, c.obstacle) for c in _evaluated(build(), order).collisions}
     # nist2: slots of its design overhang the kit tray's wall (part_b_1 at x -0.372 m, 0.12 m
     # long, in a 0.8 m tray), and the 0.7 m wide tray goes into a 0.7 m wide box
     assert ("kit_tray_1", "finished_kit_box") in found["nist2"]
@@ -109,10 +116,3 @@ def test_the_workstations_that_collide_collide_where_they_are_built_to() -> None
     # two_designs: its two empty kit trays are stacked in their box, and the goal takes the
     # bottom one first: the cup goes down through the tray on top of it
     assert found["two_designs"] == {("tray_gripper", "kit_tray_2")}
-    # the transfers keep the side clearance (20 mm) free around the controlled point when it
-    # carries nothing, not the cup's reach (0.08 m square: 57 mm): the approach to a kit
-    # clips a part standing on a part near the tray's middle (tower), the way from a kit tray
-    # just put down, the cup turning, clips the tray's rim (stacked, turned by seed 2)
-    assert found["tower"] == {("tray_gripper", "part_a_1")}
-    assert {moving for moving, _ in found["stacked"]} == {"tray_gripper"}
-    assert all(obstacle.startswith("kit_tray_") for _, obstacle in found["stacked"])

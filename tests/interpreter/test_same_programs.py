@@ -11,7 +11,10 @@ Recorded again where a change of the model changed them, nothing else: when the 
 keep its axes as in the Kitting Viewer (the end effector's pose on the robot exact, not
 5.6e-17 off; the robot's height without a rounding of 1.1e-16) and the interpreter came to put
 parts where the goal puts them (NIST's goal file has part_a_2 at z 0, its design's slot at
-0.0001: one release 0.1 mm lower in NIST's commands1 and a2b1c1, and a shorter way after it).
+0.0001: one release 0.1 mm lower in NIST's commands1 and a2b1c1, and a shorter way after it),
+and when the transfers came to keep the end effector's cup clear of what they pass, not only
+what it carries (the evaluator's collision checks found the cup of an empty gripper clipping a
+part standing near its way: some way points move by a few centimetres).
 """
 
 from __future__ import annotations
@@ -124,50 +127,50 @@ CASES: dict[str, Case] = {
 #: recorded from the interpreter before its spatial index (see the module's docstring)
 EXPECTED: dict[str, dict[str, str]] = {
     "nist commands1, as planned": {
-        "text": "86ad752e51c30138f32fdc36a5cbe3de5f1ac2424f09ca22994c1d6efd933354",
-        "xml": "0bfeae6a6fa4737435aa4aa416ecf0dcd0678f76758c7e2db05c9ca089b9702d",
+        "text": "95ffc2523075bed408bf6c1bc77629b7586bd5c81d6bebfdd88f9344c360006d",
+        "xml": "7f2c4ca6a6c973a45e70e6316f2a9ccd4f187cbfc932c69dc118b2e7886d2f3e",
         "warnings": "d3e5047e9d77981ff45584fb644121005fb9a6c8cb90c3a582fbfd3015ec6da1",
         "state": "e3e6bfbeb5947010007dc7b32e6f9721b243957992dd49a595c6c31dc96297d0",
     },
     "nist commands1": {
-        "text": "55ae5752e6b1b727abc349f2c32f5d4a4b8ecade25acbade18270732ed15d93c",
-        "xml": "57d2d764cc56d6155510474595fdd08a3851c783af268a0508131e8c62792751",
+        "text": "565e692b4885b69a176da60975cd3b75b69f82bc3a9adea5db08220eeb873291",
+        "xml": "314f236aac41c00b7b58b15ec49a2d87f1b228cb8c75fa7f48a0cb5329ef0085",
         "warnings": "f5ec98857864ca4c1939e5b0cc07da0407cadd7a85fafa4f45aaa941a8eb6926",
         "state": "bde1d5453c162ac79a7bfb475dc730ff40bb0d96238721943995dd2e95c7d0ee",
     },
     "a2b1c1": {
-        "text": "55ae5752e6b1b727abc349f2c32f5d4a4b8ecade25acbade18270732ed15d93c",
-        "xml": "57d2d764cc56d6155510474595fdd08a3851c783af268a0508131e8c62792751",
+        "text": "565e692b4885b69a176da60975cd3b75b69f82bc3a9adea5db08220eeb873291",
+        "xml": "314f236aac41c00b7b58b15ec49a2d87f1b228cb8c75fa7f48a0cb5329ef0085",
         "warnings": "f5ec98857864ca4c1939e5b0cc07da0407cadd7a85fafa4f45aaa941a8eb6926",
         "state": "bde1d5453c162ac79a7bfb475dc730ff40bb0d96238721943995dd2e95c7d0ee",
     },
     "three_designs": {
-        "text": "6f804798b284f2fe95bae0e66dfa2d5f851a90699b1846ab5885e04761cf2480",
-        "xml": "0b00d9265650be75b6933f9d2643e27847f7179122e768d1f6c15478e84a288e",
+        "text": "733aeddc295baaefe12636e8dc53470b510019c7146b9ccd74bab07af506865c",
+        "xml": "74926eb9f19c408f119a03a5d92a5dfd20dc5a6c22134295e200050dc739b7fc",
         "warnings": "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855",
         "state": "58296678e19b7425e99379b00f7e52362365fa231d65b51bc108b4488d4c3841",
     },
     "a2b1c1, no goal": {
-        "text": "09b971b32715c7a11f67da5f892aca49d75437afb9d15e9508c034424819c39e",
-        "xml": "2af1c6b0255770ba75fe81add7624bad31156efc5bdd301582999ff69e616935",
+        "text": "6156b1b60c00b31d6304db119dc5ec92d51e58d6f762bc2342292c02bffcbe1e",
+        "xml": "c48826be0d60e7eafe5126d567adbf07ec94bf864cf95388dd83b8a5d991d004",
         "warnings": "c0567b2ec6ec3470938c0b912db3b005d1fc3358e8c2f13e9d09a1b077ab40cd",
         "state": "a816e57331a10172dd49acf70092e6df0d4218f46f718074acbb0afb2c4bf9a5",
     },
     "large (100 kits)": {
-        "text": "91e4107940176d4146b1fa9ac807f8b0960bbd3dfda5643a4b056f5b8dc189a6",
-        "xml": "e30a966b3062af7af596cb806d4c065090f9139dac69fe6f85284b9ecdc276e5",
+        "text": "54d402b165fa009180441bd0391c92a595a0522bd7fb4fddd950f8f2ce6bc51b",
+        "xml": "4be7bdf421df18e7f6711baaa9bdd530e122acdde9ae55068dcc4d9cb16b3e28",
         "warnings": "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855",
         "state": "eb76ee177145eeb76b0072dcf1b4c6fc661fae84c72e65562c99e2536893b1a0",
     },
     "generated for 1000 kits, 10 kits": {
-        "text": "ef4cf617ad40294d97a6e7b2cd0d049aaff520a8ef0192532f6840a9b6fe87b1",
-        "xml": "e4cfcb5a8775bd79e56abb0301aa1131bb3ce2019fe11990542ec52de74327a1",
+        "text": "9b7747e916d752bf0740c7bc44dac31c23cf4985d796ff2f46b71496b5977766",
+        "xml": "d570d74e2cb450cddf6977b1acdc20a52109b74cc2d5d3440243d706945b7c6d",
         "warnings": "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855",
         "state": "63531ba34f2828c758b44802c4ebff367018e75029ffe79285e0406e1dcb789b",
     },
     "generated for 1000 kits, 10 kits, as planned": {
-        "text": "c3b4e8a775bcbb7e40c7c13293d979c0be0fca772958484153fad4879197398f",
-        "xml": "af12a47dcbf8ba4c3235d90295f8d08ae4eef5def298878f74e83f55641d2431",
+        "text": "88dd436911ba21940643a0c3a109673a652d70e27629f43873012f69492b154d",
+        "xml": "b3832d3d5acefaff179daa1d9ac43b0dc0464374278afa3536d0d16c621edddb",
         "warnings": "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855",
         "state": "63531ba34f2828c758b44802c4ebff367018e75029ffe79285e0406e1dcb789b",
     },

@@ -14,7 +14,7 @@ from kitpipe.pipeline.solve import kitting_problem, ontology_plan, plan_task
 from kitpipe.planners.results import PlanResult, Status
 
 #: ``kitpipe run``'s score of one a2b1c1 kit with the kitting planner (docs/benchmarks.md)
-RUN_SCORE = 91.12391127544417
+RUN_SCORE = 91.11238233599963
 
 
 def test_a_kitting_plan_goes_through_the_chain_to_the_main_jobs_score() -> None:
