@@ -208,6 +208,7 @@ def run_spec(
         variant=problem.variant,
         capable=capable,
         log_tail=outcome.log_tail if failed else "",
+        schedule=output.schedule if status.has_plan and outcome.valid else None,
     )
 
 

@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, ClassVar
 
 from kitpipe.planners.request import PlanRequest
-from kitpipe.planners.results import PlannerOutput, Status, Step
+from kitpipe.planners.results import PlannerOutput, Schedule, Status, Step
 
 if TYPE_CHECKING:
     from kitpipe.ontology.goal import Goal
@@ -91,6 +91,10 @@ class KittingHints:
     positions: Mapping[str, Point] = field(default_factory=dict)
     place_offsets: Mapping[tuple[str, str], Point] = field(default_factory=dict)
     precedences: tuple[tuple[str, str, str], ...] = ()
+    #: robot symbol -> its maximum speed (the workstation's length unit per second)
+    speeds: Mapping[str, float] = field(default_factory=dict)
+    #: meters per length unit of the positions
+    meters_per_unit: float = 1.0
 
     def to_json(self) -> dict[str, Any]:
         """The hints as JSON data (they travel to the planner's process with its request)."""
@@ -98,6 +102,8 @@ class KittingHints:
             "positions": {k: list(v) for k, v in self.positions.items()},
             "place_offsets": [[k, t, list(v)] for (k, t), v in self.place_offsets.items()],
             "precedences": [list(p) for p in self.precedences],
+            "speeds": dict(self.speeds),
+            "meters_per_unit": self.meters_per_unit,
         }
 
     @classmethod
@@ -109,6 +115,8 @@ class KittingHints:
             positions={str(k): point(v) for k, v in data.get("positions", {}).items()},
             place_offsets={(str(k), str(t)): point(v) for k, t, v in data.get("place_offsets", [])},
             precedences=tuple((str(k), str(b), str(a)) for k, b, a in data.get("precedences", [])),
+            speeds={str(k): float(v) for k, v in data.get("speeds", {}).items()},
+            meters_per_unit=float(data.get("meters_per_unit", 1.0)),
         )
 
 
@@ -121,6 +129,8 @@ class KittingPlan:
     batches: int
     effector_changes: int
     time_s: float
+    #: with several robots: when each step is done, by which robot (None with one robot)
+    schedule: Schedule | None = None
 
 
 # --- reading the problem ---------------------------------------------------------------------
@@ -216,20 +226,26 @@ class _Problem:
             | {a[0] for a in args("robot-with-end-effector")}
             | {a[0] for a in args("robot-without-end-effector")}
         )
-        if len(robots) != 1:
-            raise _unsupported(f"the problem has {len(robots)} robots; the planner plans for one")
+        if not robots:
+            raise _unsupported("the problem has no robot")
+        #: every robot (several: :mod:`kitpipe.planners.multi_robot` plans for them)
+        self.robots = robots
         self.robot = robots[0]
-        if ("robot-empty", self.robot) not in init:
-            raise _unsupported(f"robot {self.robot} does not start with empty hands")
-        held = [a[1] for a in args("robot-with-end-effector") if a[0] == self.robot]
-        self.effector: str | None = held[0] if held else None
+        for robot in robots:
+            if ("robot-empty", robot) not in init:
+                raise _unsupported(f"robot {robot} does not start with empty hands")
+        #: the end effector each robot holds (None: none)
+        self.held: dict[str, str | None] = {r: None for r in robots}
+        for robot, effector in args("robot-with-end-effector"):
+            self.held[robot] = self.held.get(robot) or effector
+        self.effector: str | None = self.held[self.robot]
         self.handles: dict[str, set[str]] = {}
         for eff, sku in args("end-effector-handles-sku"):
             self.handles.setdefault(eff, set()).add(sku)
         self.holder_of = {e: h for e, h in args("end-effector-location-holder")}
         self.empty_holders = [h for (h,) in args("holder-empty")]
         # effectors the robot can have: its own and those in holders
-        usable = set(self.holder_of) | ({self.effector} if self.effector else set())
+        usable = set(self.holder_of) | {e for e in self.held.values() if e}
         if self.effector is not None and not self.empty_holders:
             usable = {self.effector}  # it can never put its effector down
             self.no_change = (
@@ -461,6 +477,7 @@ class _Writer:
     def __init__(self, problem: _Problem, hints: KittingHints) -> None:
         self.p = problem
         self.hints = hints
+        self.robot = problem.robot
         self.steps: list[Step] = []
         self.effector = problem.effector
         self.empty_holders = list(problem.empty_holders)
@@ -478,7 +495,7 @@ class _Writer:
         """Have ``effector`` in hand (detach the one held into the nearest empty holder)."""
         if effector == self.effector:
             return
-        robot = self.p.robot
+        robot = self.robot
         if self.effector is not None:
             own = self.p.holder_of.get(self.effector)
             holder = own if own in self.empty_holders else self._nearest(self.empty_holders)
@@ -499,23 +516,35 @@ class _Writer:
         return min(names, key=lambda n: math.dist(self.at, pos[n]) if n in pos else math.inf)  # type: ignore[arg-type]
 
     def finish_kit(self, kit: _Kit, table: str) -> None:
-        robot, tray = self.p.robot, self._tray(kit)
+        self.take_kit(kit, table)
+        self.place_kit(kit)
+
+    def take_kit(self, kit: _Kit, table: str) -> None:
+        tray = self._tray(kit)
         assert self.effector is not None
         self.emit(
-            "take-kit", robot=robot, kit=kit.name, kit_tray=tray, work_table=table,
+            "take-kit", robot=self.robot, kit=kit.name, kit_tray=tray, work_table=table,
             end_effector=self.effector, sku=self.p.tray_sku[tray],
         )  # fmt: skip
-        self.emit("place-kit", robot=robot, kit=kit.name, box=kit.box)
+
+    def place_kit(self, kit: _Kit) -> None:
+        self.emit("place-kit", robot=self.robot, kit=kit.name, box=kit.box)
         self.at = self.hints.positions.get(kit.box, self.at)
 
     def start_kit(self, kit: _Kit, table: str) -> None:
-        robot = self.p.robot
+        self.take_tray(kit)
+        self.place_tray(kit, table)
+
+    def take_tray(self, kit: _Kit) -> None:
         assert self.effector is not None
         self.emit(
-            "take-kit-tray", robot=robot, kit_tray=kit.tray, tray_box=self.p.tray_box[kit.tray],
-            end_effector=self.effector, sku=self.p.tray_sku[kit.tray],
+            "take-kit-tray", robot=self.robot, kit_tray=kit.tray,
+            tray_box=self.p.tray_box[kit.tray], end_effector=self.effector,
+            sku=self.p.tray_sku[kit.tray],
         )  # fmt: skip
-        self.emit("place-kit-tray", robot=robot, kit_tray=kit.tray, work_table=table)
+
+    def place_tray(self, kit: _Kit, table: str) -> None:
+        self.emit("place-kit-tray", robot=self.robot, kit_tray=kit.tray, work_table=table)
         self.emit("create-kit", kit=kit.name, kit_tray=kit.tray, work_table=table)
         self.at = self.hints.positions.get(table, self.at)
 
@@ -523,7 +552,12 @@ class _Writer:
         return kit.tray or self.p.kit_tray[kit.name]
 
     def fill(self, item: _Item, table: str) -> None:
-        robot, eff = self.p.robot, self.effector
+        self.pick(item, table)
+        self.place(item, table)
+
+    def pick(self, item: _Item, table: str) -> None:
+        """Find and take the item's part (the robot then holds it); ``table``: its kit's."""
+        robot, eff = self.robot, self.effector
         assert eff is not None
         if self.p.counted:
             stock = self.stock[(item.vessel, item.sku)]
@@ -531,7 +565,6 @@ class _Writer:
             common = {"robot": robot, "sku": item.sku, "vessel": item.vessel}
             self.emit("look-for-part", **common, end_effector=eff, stock=stock, less=less)
             self.emit("take-part", **common, stock=stock, less=less)
-            self.emit("place-part", **common, kit=item.kit, slot=item.target, work_table=table)
             self.stock[(item.vessel, item.sku)] = less
         else:
             common = {"robot": robot, "part": item.target}
@@ -550,7 +583,21 @@ class _Writer:
                     "look-for-part", **common, vessel=item.vessel, end_effector=eff, sku=item.sku
                 )
                 self.emit("take-part", **common, vessel=item.vessel)
-            self.emit("place-part", **common, kit=item.kit, work_table=table, sku=item.sku)
+        self.at = self.pick_point(item) or self.at
+
+    def place(self, item: _Item, table: str) -> None:
+        """Put the part held into its kit on ``table``."""
+        robot = self.robot
+        if self.p.counted:
+            self.emit(
+                "place-part", robot=robot, sku=item.sku, vessel=item.vessel, kit=item.kit,
+                slot=item.target, work_table=table,
+            )  # fmt: skip
+        else:
+            self.emit(
+                "place-part", robot=robot, part=item.target, kit=item.kit, work_table=table,
+                sku=item.sku,
+            )  # fmt: skip
         self.at = self.place_point(item, table)
 
     def pick_point(self, item: _Item) -> Point | None:
@@ -619,6 +666,10 @@ def plan_problem(problem: Any, *, hints: KittingHints | None = None) -> KittingP
     start = time.perf_counter()
     hints = hints or KittingHints()
     p = _Problem(*problem_facts(problem))
+    if len(p.robots) > 1:
+        from kitpipe.planners.multi_robot import plan_robots
+
+        return plan_robots(p, hints, start)
     tables, batches = _batches(p)
     precedence: dict[str, list[tuple[str, str]]] = {}
     for kit_name, before, after in hints.precedences:
@@ -687,6 +738,13 @@ def kitting_output(problem: Any, *, hints: KittingHints | None = None) -> Planne
         plan = plan_problem(problem, hints=hints)
     except _Refusal as refusal:
         return PlannerOutput(refusal.status, message=refusal.message)
+    if plan.schedule is not None:
+        message = (
+            f"{plan.kits} kits by {len(plan.schedule.robots)} robots, "
+            f"{plan.effector_changes} end-effector changes, "
+            f"makespan {plan.schedule.makespan_s:.1f} s"
+        )
+        return PlannerOutput(Status.SOLVED, plan.steps, message, plan.schedule)
     message = (
         f"{plan.kits} kits in {plan.batches} batches, {plan.effector_changes} end-effector changes"
     )
@@ -733,7 +791,12 @@ def workstation_hints(task: PlanningTask, workstation: Workstation, goal: Goal) 
         for before, after in structures[kit.design]:
             if before in target and after in target:
                 precedences.append((ksym, target[before], target[after]))
-    return KittingHints(positions, offsets, tuple(precedences))
+    speeds = {
+        names.symbol(r.name): workstation.robot_info(r.name).max_speed
+        for r in workstation.robots
+        if names.has_name(r.name)
+    }
+    return KittingHints(positions, offsets, tuple(precedences), speeds, workstation.meters_per_unit)
 
 
 def _resting_order(workstation: Workstation, design: str) -> list[tuple[str, str]]:

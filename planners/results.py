@@ -12,10 +12,45 @@ from typing import Any
 from kitpipe.errors import one_line
 from kitpipe.status import Status
 
-__all__ = ["PlanResult", "PlannerOutput", "Status", "Step", "render_plan"]
+__all__ = ["PlanResult", "PlannerOutput", "Schedule", "Status", "Step", "render_plan"]
 
 Step = tuple[str, ...]
 """One plan step: the action's PDDL name followed by its arguments."""
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """When the steps of a plan for several robots are done: ``timings[i]`` is (robot, start
+    s, end s) of step ``i`` (a step naming no robot, ``create-kit``, has the robot whose step
+    it follows); the makespan is the last end."""
+
+    timings: tuple[tuple[str, float, float], ...]
+    makespan_s: float
+
+    @property
+    def robots(self) -> tuple[str, ...]:
+        """The robots of the schedule, in the order they first act."""
+        return tuple(dict.fromkeys(r for r, _, _ in self.timings))
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "makespan_s": round(self.makespan_s, 3),
+            "steps": [
+                {"robot": r, "start_s": round(a, 3), "end_s": round(b, 3)}
+                for r, a, b in self.timings
+            ],
+        }
+
+    def to_dict(self) -> dict[str, Any]:
+        """Exact (unrounded) data, for the way from the planner's process."""
+        return {"makespan_s": self.makespan_s, "timings": [list(t) for t in self.timings]}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Schedule:
+        return cls(
+            timings=tuple((str(r), float(a), float(b)) for r, a, b in data["timings"]),
+            makespan_s=float(data["makespan_s"]),
+        )
 
 
 @dataclass(frozen=True)
@@ -29,20 +64,27 @@ class PlannerOutput:
     status: Status
     steps: tuple[Step, ...] = ()
     message: str = ""
+    #: the joint schedule of a plan for several robots (the ``kitting`` planner's); else None
+    schedule: Schedule | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        return {
+        data: dict[str, Any] = {
             "status": self.status.value,
             "steps": [list(s) for s in self.steps],
             "message": self.message,
         }
+        if self.schedule is not None:
+            data["schedule"] = self.schedule.to_dict()
+        return data
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> PlannerOutput:
+        schedule = data.get("schedule")
         return cls(
             status=Status(data["status"]),
             steps=tuple(tuple(str(a) for a in s) for s in data.get("steps", ())),
             message=str(data.get("message", "")),
+            schedule=Schedule.from_dict(schedule) if schedule is not None else None,
         )
 
 
@@ -65,6 +107,8 @@ class PlanResult:
     variant: str = ""
     capable: tuple[str, ...] = ()
     log_tail: str = ""
+    #: the joint schedule of a plan for several robots, when the planner gave one
+    schedule: Schedule | None = None
 
     @property
     def length(self) -> int:
@@ -72,8 +116,9 @@ class PlanResult:
         return len(self.steps)
 
     def to_json(self) -> dict[str, Any]:
-        """The ``--json`` form: exactly status, planner, length, steps, time_s, valid."""
-        return {
+        """The ``--json`` form: status, planner, length, steps, time_s, valid; with a joint
+        schedule also ``makespan_s`` and ``schedule`` (each step's robot, start and end)."""
+        data: dict[str, Any] = {
             "status": self.status.value,
             "planner": self.planner,
             "length": self.length,
@@ -81,12 +126,19 @@ class PlanResult:
             "time_s": round(self.time_s, 3),
             "valid": self.valid,
         }
+        if self.schedule is not None:
+            data["makespan_s"] = round(self.schedule.makespan_s, 3)
+            data["schedule"] = self.schedule.to_json()["steps"]
+        return data
 
     def describe(self) -> str:
         """One line for people: what happened, and what to do where that is known."""
         head = f"{self.planner}: {self.status.value}"
         if self.status.has_plan:
             head += f", {self.length} steps in {self.time_s:.2f} s"
+            if self.schedule is not None:
+                robots = len(self.schedule.robots)
+                head += f", makespan {self.schedule.makespan_s:.1f} s with {robots} robots"
         if self.message:
             head += f" ({one_line(self.message, 500)})"
         if self.capable:

@@ -1,0 +1,654 @@
+"""The kitting planner's multi-robot mode: roles, windows of parts, and reservations on a timeline.
+
+With several robots in the task (:mod:`kitpipe.planners.kitting` hands such a task here):
+
+1. **Effectors.** Each robot keeps the end effector it holds; the effectors in holders are
+   shared out among the robots, each kind of effector (the SKUs it handles) in turn, so that
+   copies go to different robots. Each effector has a *home holder* (the one it rests in, or
+   for one a robot holds, an empty holder given to it): a robot changes effectors at its own
+   holders only, so no two robots ever want one holder.
+2. **Roles.** The *tray robot* (the first holding an effector for kit trays, else the first
+   owning one) does all the tray work: kit trays onto the work tables, finished kits to their
+   boxes. The other robots that can pick parts place the parts (the tray robot too, for a
+   SKU no other robot handles, or when its tray effector handles parts).
+3. **Windows.** The parts of one kit are placed in the windows of
+   :func:`kitpipe.assembly.windows.optimal_windows` for the part robots (its k-robot
+   schedules, with the precedences of parts resting on parts); the parts of a window go to
+   different robots, each to the robot with the least work so far.
+4. **Timeline.** Every robot works through its own blocks (one move and what it does at its
+   end: take a kit tray, put it on a table and create the kit, find and take a part, place
+   it, take a kit, put it into its box, detach or attach an effector). A block starts when
+   its robot is free, what it needs is done (a kit created before its parts, a part after
+   those it rests on, a kit's parts before it is taken, a free work table before a tray) and
+   the object it works at is free: each block *reserves* its object (the box of kit trays, a
+   work table, a parts vessel, a holder, a box of kits) for its interval, and a robot waits
+   for a reservation. The block that can start first is scheduled next, so the plan's steps,
+   in that order, are a sequential plan of the PDDL task.
+
+Durations come from :func:`step_duration`: the robot's travel (straight to the object, and
+down and up ``APPROACH_M``) at its speed, plus the evaluator's time for each gripper or tool
+changer action. Paths between objects are not checked here: robots are kept apart at the
+objects they work at.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+from kitpipe.planners.kitting import (
+    KittingHints,
+    KittingPlan,
+    Point,
+    _Item,
+    _Kit,
+    _Problem,
+    _Refusal,
+    _unsolvable,
+    _unsupported,
+    _Writer,
+)
+from kitpipe.planners.results import Schedule, Status, Step
+
+#: time taken by opening or closing the gripper or the tool changer (s): the evaluator's
+#: ``kitpipe.viewer.simulation.GRIPPER_ACTION_TIME`` (a test keeps them equal)
+GRIPPER_ACTION_S = 0.2
+#: how far a robot goes down to an object and up again at each end of a move (m)
+APPROACH_M = 0.1
+#: a robot's speed when the task does not say (m/s: the Kitting Viewer's robot)
+DEFAULT_SPEED_M_S = 1.0
+#: the travel of a move whose ends are unknown (m: plans from the PDDL alone)
+UNKNOWN_MOVE_M = 1.0
+
+#: actions that end with a gripper or tool changer action, and which argument is the object
+#: the robot works at (its reservation); create-kit is instant, at its work table
+_WORKS_AT = {
+    "take-kit-tray": "tray_box",
+    "place-kit-tray": "work_table",
+    "create-kit": "work_table",
+    "look-for-part": "vessel",
+    "take-part": "vessel",
+    "take-part-from-table": "work_table",
+    "take-part-from-kit": "work_table",
+    "place-part": "work_table",
+    "take-kit": "work_table",
+    "place-kit": "box",
+    "attach-end-effector": "holder",
+    "detach-end-effector": "holder",
+}
+#: actions that move the robot (look-for-part goes to the part; take-part only grips)
+_MOVES = frozenset(_WORKS_AT) - {"take-part", "create-kit"}
+#: actions that end with one gripper or tool changer action
+_GRIPS = frozenset(_WORKS_AT) - {"look-for-part", "create-kit"}
+
+
+def step_duration(distance_m: float | None, speed_m_s: float, action: str) -> float:
+    """Seconds a step takes: its travel (None: unknown) at the speed, down and up at the
+    object, plus the gripper or tool changer action it ends with."""
+    travel = 0.0
+    if action in _MOVES:
+        travel = (UNKNOWN_MOVE_M if distance_m is None else distance_m) + 2 * APPROACH_M
+    return travel / speed_m_s + (GRIPPER_ACTION_S if action in _GRIPS else 0.0)
+
+
+def works_at(step: Step, params: dict[str, tuple[str, ...]]) -> str:
+    """The object a step works at (its reservation): a box, a table, a vessel, a holder."""
+    names = params.get(step[0], ())
+    key = _WORKS_AT.get(step[0], "")
+    return step[1 + names.index(key)] if key in names else ""
+
+
+def step_robot(step: Step, params: dict[str, tuple[str, ...]]) -> str:
+    """The robot a step names ("" for create-kit, which names none)."""
+    names = params.get(step[0], ())
+    return step[1 + names.index("robot")] if "robot" in names else ""
+
+
+# --- the timeline --------------------------------------------------------------------------
+
+
+@dataclass
+class _Block:
+    """Steps of one robot done together: one move and what it does at its end."""
+
+    robot: str
+    emit: Callable[[], None]  # writes the block's steps through the robot's writer
+    ready: Callable[[], float | None]  # when what it needs is done (None: not yet known)
+    done: Callable[[float], None] = lambda end: None  # told when it ends
+    obj: Callable[[], str] = lambda: ""  # the object it reserves (after ``ready``)
+
+
+@dataclass
+class _Robot:
+    name: str
+    writer: _Writer
+    own: list[str]  # the effectors it may use
+    home: dict[str, str]  # effector -> its home holder
+    speed: float  # length units per second
+    at: Point | None
+    blocks: list[_Block] = field(default_factory=list)
+    free: float = 0.0
+
+
+class _Timeline:
+    """Schedules the robots' blocks: the one that can start first, next."""
+
+    def __init__(self, problem: _Problem, hints: KittingHints, steps: list[Step]) -> None:
+        self.p = problem
+        self.hints = hints
+        self.steps = steps
+        self.timings: list[tuple[str, float, float]] = []
+        self.busy: dict[str, float] = {}  # object -> end of its last reservation
+
+    def run(self, robots: list[_Robot]) -> None:
+        next_block = {r.name: 0 for r in robots}
+        while True:
+            best: tuple[float, int, _Robot] | None = None
+            for order, robot in enumerate(robots):
+                i = next_block[robot.name]
+                if i >= len(robot.blocks):
+                    continue
+                block = robot.blocks[i]
+                ready = block.ready()
+                if ready is None:
+                    continue
+                start = max(robot.free, ready, self.busy.get(block.obj(), 0.0))
+                if best is None or (start, order) < best[:2]:
+                    best = (start, order, robot)
+            if best is None:
+                break
+            start, _, robot = best
+            block = robot.blocks[next_block[robot.name]]
+            next_block[robot.name] += 1
+            obj = block.obj()
+            end = self._emit(robot, block, start)
+            robot.free = end
+            if obj:
+                self.busy[obj] = end
+            block.done(end)
+        left = [r.name for r in robots if next_block[r.name] < len(r.blocks)]
+        if left:
+            raise _Refusal(Status.PLANNER_ERROR, f"internal: robots {left} wait on each other")
+
+    def _emit(self, robot: _Robot, block: _Block, start: float) -> float:
+        first = len(self.steps)
+        block.emit()
+        t = start
+        unit = self.hints.meters_per_unit
+        for step in self.steps[first:]:
+            target = self._target(step)
+            distance = None
+            if step[0] in _MOVES and target is not None and robot.at is not None:
+                distance = math.dist(robot.at, target) * unit
+            seconds = step_duration(distance, robot.speed * unit, step[0])
+            self.timings.append((robot.name, t, t + seconds))
+            t += seconds
+            if step[0] in _MOVES and target is not None:
+                robot.at = target
+        return t
+
+    def _target(self, step: Step) -> Point | None:
+        """Where a moving step goes: the part (look-for-part), else the object it works at."""
+        positions = self.hints.positions
+        names = self.p.params.get(step[0], ())
+        for key in ("part", "slot") if step[0] == "look-for-part" else ():
+            if key in names and step[1 + names.index(key)] in positions:
+                return positions[step[1 + names.index(key)]]
+        return positions.get(works_at(step, self.p.params))
+
+
+# --- roles and blocks ----------------------------------------------------------------------
+
+
+def _share_effectors(
+    p: _Problem, hints: KittingHints
+) -> tuple[dict[str, list[str]], dict[str, str]]:
+    """Each robot's effectors, and each effector's home holder."""
+    own: dict[str, list[str]] = {r: [e] if (e := p.held[r]) else [] for r in p.robots}
+    kinds: dict[frozenset[str], list[str]] = {}
+    for effector in sorted(p.holder_of):
+        kinds.setdefault(frozenset(p.handles.get(effector, ())), []).append(effector)
+    for kind, effectors in kinds.items():
+        # robots that hold no effector of this kind first, in order
+        having = {r for r in p.robots if any(p.handles.get(e, set()) == kind for e in own[r])}
+        turn = [r for r in p.robots if r not in having] + [r for r in p.robots if r in having]
+        for n, effector in enumerate(effectors):
+            own[turn[n % len(turn)]].append(effector)
+    home = dict(p.holder_of)
+    empty = list(p.empty_holders)
+    for robot in p.robots:
+        held = p.held[robot]
+        if held is None or not empty:
+            continue
+        named = [h for h in empty if h == f"{held}_holder"]
+        at = hints.positions.get(robot)
+        pos = hints.positions
+        holder = (
+            named[0]
+            if named
+            else min(empty, key=lambda h: math.dist(at, pos[h]) if at and h in pos else math.inf)
+        )
+        empty.remove(holder)
+        home[held] = holder
+    return own, home
+
+
+def _const(value: str) -> Callable[[], str]:
+    return lambda: value
+
+
+def _can(p: _Problem, own: Sequence[str], sku: str) -> list[str]:
+    return [e for e in own if sku in p.handles.get(e, set())]
+
+
+def plan_robots(p: _Problem, hints: KittingHints, started: float) -> KittingPlan:
+    """Plan a kitting problem with several robots (see the module text): the tray robot
+    placing parts too, or not, whichever ends sooner."""
+    plans = [_plan(p, hints, started, tray_picks=False)]
+    if plans[0].picks_differ:
+        plans.append(_plan(p, hints, started, tray_picks=True))
+    best = min(plans, key=lambda plan: plan.makespan)
+    return KittingPlan(
+        steps=tuple(best.steps),
+        kits=len(p.kits),
+        batches=len(p.kits),
+        effector_changes=sum(1 for s in best.steps if s[0] == "attach-end-effector"),
+        time_s=time.perf_counter() - started,
+        schedule=Schedule(tuple(best.timings), best.makespan),
+    )
+
+
+@dataclass
+class _Joint:
+    steps: list[Step]
+    timings: list[tuple[str, float, float]]
+    makespan: float
+    picks_differ: bool  # whether the tray robot placing parts would change the roles
+
+
+def _plan(p: _Problem, hints: KittingHints, started: float, *, tray_picks: bool) -> _Joint:
+    from kitpipe.planners.kitting import _Effectors
+
+    steps: list[Step] = []
+    own, home = _share_effectors(p, hints)
+    tray_skus = set(p.tray_sku.values())
+    robots: list[_Robot] = []
+    for name in p.robots:
+        writer = _Writer(p, hints)
+        writer.robot, writer.effector, writer.steps = name, p.held[name], steps
+        speed = hints.speeds.get(name, DEFAULT_SPEED_M_S / hints.meters_per_unit)
+        robots.append(_Robot(name, writer, own[name], home, speed, hints.positions.get(name)))
+    shared_stock = robots[0].writer.stock
+    for robot in robots:
+        robot.writer.stock = shared_stock
+    tray_capable = [r for r in robots if any(_can(p, r.own, s) for s in tray_skus)]
+    holding_tray = [r for r in tray_capable if r.writer.effector in _Effectors(p).tray_effectors]
+    candidates = holding_tray or tray_capable
+    tray_robot = candidates[0] if candidates else None
+    kits = p.kits
+    if tray_robot is None and any(k.box or not k.table for k in kits):
+        raise _unsolvable("no end effector a robot can use handles the kit trays")
+    item_skus = {i.sku for k in kits for i in k.items}
+    pickers = [
+        r for r in robots if r is not tray_robot and any(_can(p, r.own, s) for s in item_skus)
+    ]
+    differ = False
+    if tray_robot is not None and any(_can(p, tray_robot.own, s) for s in item_skus):
+        in_hand = p.handles.get(tray_robot.writer.effector or "", set())
+        always = not pickers or bool(in_hand & item_skus)
+        differ = not always
+        if always or tray_picks:
+            pickers.append(tray_robot)
+    plan = _Blocks(p, hints, robots, tray_robot, pickers)
+    plan.build()
+    timeline = _Timeline(p, hints, steps)
+    timeline.run(robots)
+    makespan = max((end for _, _, end in timeline.timings), default=0.0)
+    return _Joint(steps, timeline.timings, makespan, differ)
+
+
+class _Blocks:
+    """Each robot's blocks: the tray robot's tray work, the part robots' parts in windows."""
+
+    def __init__(
+        self,
+        p: _Problem,
+        hints: KittingHints,
+        robots: list[_Robot],
+        tray_robot: _Robot | None,
+        pickers: list[_Robot],
+    ) -> None:
+        self.p, self.hints, self.robots = p, hints, robots
+        self.tray_robot, self.pickers = tray_robot, pickers
+        self.created: dict[str, float] = {}  # kit -> when it stands created on its table
+        self.placed: dict[tuple[str, str], float] = {}  # (kit, target) -> when placed
+        self.table_of: dict[str, str] = {k.name: k.table for k in p.kits if k.table}
+        self.kit_named = {k.name: k for k in p.kits}
+        # table -> when it is free (None: a kit stands on it, not yet taken away)
+        self.table_free: dict[str, float | None] = {t: 0.0 for t in p.empty_tables}
+        for kit in p.kits:
+            if kit.table:
+                self.table_free[kit.table] = None
+                if kit.made:
+                    self.created[kit.name] = 0.0
+        self.effector_of: dict[str, str | None] = {r.name: r.writer.effector for r in robots}
+        self.windows: dict[
+            tuple[tuple[str, tuple[int, ...]], ...], tuple[tuple[int, ...], ...]
+        ] = {}
+
+    # the blocks' conditions
+    def _after(self, *keys: tuple[str, str]) -> Callable[[], float | None]:
+        def ready() -> float | None:
+            times = [self.placed.get(k) for k in keys]
+            return None if any(t is None for t in times) else max([0.0, *times])  # type: ignore[type-var]
+
+        return ready
+
+    def build(self) -> None:
+        items = self._assign()
+        tray = self.tray_robot
+        width = len(self.p.empty_tables) + sum(1 for k in self.p.kits if k.table)
+        on_tables: list[_Kit] = [k for k in self.p.kits if k.table]
+        free = len(self.p.empty_tables)
+        for kit in self.p.kits:
+            if not kit.table:
+                if free == 0:
+                    boxed = [k for k in on_tables if k.box]
+                    if not boxed:
+                        raise _unsupported(
+                            "no work table is empty or will be freed to build the kits on"
+                        )
+                    self._finish(boxed[0])
+                    on_tables.remove(boxed[0])
+                    free += 1
+                assert tray is not None
+                self._start(tray, kit)
+                on_tables.append(kit)
+                free -= 1
+            elif not kit.made:
+                assert tray is not None
+                self._create(tray, kit)
+            for robot in self.robots:
+                for item in items.get((robot.name, kit.name), []):
+                    self._part(robot, item)
+        stay = [k for k in on_tables if not k.box]
+        if len(stay) > width:
+            raise _unsupported(f"{len(stay)} kits stay on {width} work tables")
+        for kit in on_tables:
+            if kit.box:
+                self._finish(kit)
+
+    def _assign(self) -> dict[tuple[str, str], list[_Item]]:
+        """(robot, kit) -> the kit's items that robot places, in window order."""
+        from kitpipe.assembly.model import Piece, Structure, build_graph
+        from kitpipe.assembly.windows import optimal_windows
+
+        pairs: dict[str, list[tuple[str, str]]] = {}
+        for kit_name, before, after in self.hints.precedences:
+            pairs.setdefault(kit_name, []).append((before, after))
+        out: dict[tuple[str, str], list[_Item]] = {}
+        for kit in self.p.kits:
+            index = {it.target: i for i, it in enumerate(kit.items)}
+            preds: list[list[int]] = [[] for _ in kit.items]
+            for before, after in pairs.get(kit.name, ()):
+                if before in index and after in index:
+                    preds[index[after]].append(index[before])
+            for i, item in enumerate(kit.items):
+                item.preds = preds[i]
+            shape = tuple((it.sku, tuple(preds[i])) for i, it in enumerate(kit.items))
+            windows = self.windows.get(shape)
+            if windows is None:
+                structure = Structure(
+                    kit.name,
+                    tuple(Piece(i) for i in range(len(kit.items))),
+                    tuple((b, i) for i in range(len(kit.items)) for b in preds[i]),
+                )
+                k = max(1, len(self.pickers))
+                windows = optimal_windows(build_graph(structure), k, time_limit_s=1.0).windows
+                self.windows[shape] = windows
+            load = {r.name: 0 for r in self.robots}
+            for window in windows:
+                used: set[str] = set()
+                for i in window:
+                    item = kit.items[i]
+                    able = [r for r in self.pickers if _can(self.p, r.own, item.sku)]
+                    able = able or [r for r in self.robots if _can(self.p, r.own, item.sku)]
+                    if not able:
+                        raise _unsolvable(
+                            f"{item.target} ({item.sku}) cannot be picked: no end effector a "
+                            "robot can use handles it"
+                        )
+                    robot = min(able, key=lambda r: (r.name in used, load[r.name]))
+                    used.add(robot.name)
+                    load[robot.name] += 1
+                    out.setdefault((robot.name, kit.name), []).append(item)
+        return out
+
+    # the blocks
+    def _use(self, robot: _Robot, skus: set[str]) -> None:
+        """Blocks changing the robot's effector to one of its own handling ``skus``."""
+        held = self.effector_of[robot.name]
+        if held is not None and skus & self.p.handles.get(held, set()):
+            return
+        able = [e for e in robot.own if skus & self.p.handles.get(e, set())]
+        if not able:
+            raise _unsolvable(f"robot {robot.name} has no end effector for {sorted(skus)[0]}")
+        effector = able[0]
+        writer = robot.writer
+        if held is not None:
+            holder = robot.home.get(held)
+            if holder is None:
+                raise _unsolvable(f"robot {robot.name} cannot put {held} down: no holder is free")
+
+            def detach(h: str = holder, e: str = held) -> None:
+                writer.emit("detach-end-effector", robot=robot.name, end_effector=e, holder=h)
+                writer.effector = None
+
+            robot.blocks.append(_Block(robot.name, detach, lambda: 0.0, obj=_const(holder)))
+        holder = robot.home[effector]
+
+        def attach(h: str = holder, e: str = effector) -> None:
+            writer.emit("attach-end-effector", robot=robot.name, end_effector=e, holder=h)
+            writer.effector = e
+            writer.changes += 1
+
+        robot.blocks.append(_Block(robot.name, attach, lambda: 0.0, obj=_const(holder)))
+        self.effector_of[robot.name] = effector
+
+    def _start(self, robot: _Robot, kit: _Kit) -> None:
+        self._use(robot, {self.p.tray_sku[kit.tray]})
+        writer = robot.writer
+        box = self.p.tray_box[kit.tray]
+        robot.blocks.append(
+            _Block(robot.name, lambda: writer.take_tray(kit), lambda: 0.0, obj=lambda: box)
+        )
+        chosen: list[str] = []
+
+        def ready() -> float | None:
+            free = [(t, name) for name, t in self.table_free.items() if t is not None]
+            if not free:
+                return None
+            t, name = min(free)
+            chosen[:] = [name]
+            return t
+
+        def put() -> None:
+            table = chosen[0]
+            self.table_free[table] = None
+            self.table_of[kit.name] = table
+            writer.place_tray(kit, table)
+
+        def created(end: float) -> None:
+            self.created[kit.name] = end
+
+        robot.blocks.append(_Block(robot.name, put, ready, created, obj=lambda: chosen[0]))
+
+    def _create(self, robot: _Robot, kit: _Kit) -> None:
+        def create() -> None:
+            robot.writer.emit("create-kit", kit=kit.name, kit_tray=kit.tray, work_table=kit.table)
+
+        def created(end: float) -> None:
+            self.created[kit.name] = end
+
+        robot.blocks.append(_Block(robot.name, create, lambda: 0.0, created, obj=lambda: kit.table))
+
+    def _part(self, robot: _Robot, item: _Item) -> None:
+        self._use(robot, {item.sku})
+        writer = robot.writer
+        kit = item.kit
+
+        def pick_ready() -> float | None:
+            if item.source == "vessel":
+                return 0.0
+            return self.created.get(kit)  # from a table or the kit: once the kit stands
+
+        def place_ready() -> float | None:
+            made = self.created.get(kit)
+            before = self._after(*((kit, self._target(kit, j)) for j in item.preds))()
+            return None if made is None or before is None else max(made, before)
+
+        def placed(end: float) -> None:
+            self.placed[(kit, item.target)] = end
+
+        robot.blocks.append(
+            _Block(
+                robot.name, lambda: writer.pick(item, self.table_of.get(kit, "")), pick_ready,
+                obj=lambda: item.vessel if item.source != "kit" else self.table_of[kit],
+            )
+        )  # fmt: skip
+        robot.blocks.append(
+            _Block(
+                robot.name, lambda: writer.place(item, self.table_of[kit]), place_ready, placed,
+                obj=lambda: self.table_of[kit],
+            )
+        )  # fmt: skip
+
+    def _target(self, kit: str, index: int) -> str:
+        return self.kit_named[kit].items[index].target
+
+    def _finish(self, kit: _Kit) -> None:
+        robot = self.tray_robot
+        assert robot is not None
+        tray = kit.tray or self.p.kit_tray[kit.name]
+        self._use(robot, {self.p.tray_sku[tray]})
+        writer = robot.writer
+        keys = tuple((kit.name, it.target) for it in kit.items)
+        after_parts = self._after(*keys)
+
+        def ready() -> float | None:
+            made = self.created.get(kit.name)
+            parts = after_parts()
+            return None if made is None or parts is None else max(made, parts)
+
+        def taken(end: float) -> None:
+            self.table_free[self.table_of[kit.name]] = end
+
+        robot.blocks.append(
+            _Block(
+                robot.name, lambda: writer.take_kit(kit, self.table_of[kit.name]), ready, taken,
+                obj=lambda: self.table_of[kit.name],
+            )
+        )  # fmt: skip
+        robot.blocks.append(
+            _Block(robot.name, lambda: writer.place_kit(kit), lambda: 0.0, obj=lambda: kit.box)
+        )
+
+
+# --- checking a schedule -------------------------------------------------------------------
+
+
+def check_schedule(
+    steps: Sequence[Step],
+    schedule: Schedule,
+    params: dict[str, tuple[str, ...]],
+    precedences: Sequence[tuple[str, str, str]] = (),
+) -> list[str]:
+    """What is wrong with a joint schedule ([] when nothing): one timing per step, a robot's
+    steps one after the other in the plan's order, no two robots working at one object at
+    once, a kit's parts placed after it is created and before it is taken, and a part placed
+    after the parts it rests on (``precedences``: kit, before, after)."""
+    problems: list[str] = []
+    if len(steps) != len(schedule.timings):
+        return [f"{len(steps)} steps but {len(schedule.timings)} timings"]
+    eps = 1e-9
+    last_end: dict[str, float] = {}
+    uses: dict[str, list[tuple[float, float, str, int]]] = {}
+    created: dict[str, float] = {}
+    placed: dict[tuple[str, str], tuple[float, float]] = {}
+    taken: dict[str, float] = {}
+    for i, (step, (robot, start, end)) in enumerate(zip(steps, schedule.timings, strict=True)):
+        named = step_robot(step, params)
+        if named and named != robot:
+            problems.append(f"step {i} ({step[0]}) names {named}, scheduled for {robot}")
+        if end < start - eps:
+            problems.append(f"step {i} ends before it starts")
+        if start < last_end.get(robot, 0.0) - eps:
+            problems.append(f"step {i} of {robot} starts before its previous step ends")
+        last_end[robot] = end
+        obj = works_at(step, params)
+        if obj:
+            uses.setdefault(obj, []).append((start, end, robot, i))
+        args = dict(zip(params.get(step[0], ()), step[1:], strict=False))
+        if step[0] == "create-kit":
+            created[args["kit"]] = end
+        elif step[0] == "place-part":
+            kit, target = args["kit"], args.get("part") or args.get("slot", "")
+            placed[(kit, target)] = (start, end)
+            if kit in taken:
+                problems.append(f"step {i} places {target} into {kit} after it was taken")
+            if start < created.get(kit, 0.0) - eps:
+                problems.append(f"step {i} places {target} before {kit} is created")
+        elif step[0] == "take-kit":
+            taken[args["kit"]] = start
+    for obj, spans in uses.items():
+        spans.sort()
+        until: dict[str, tuple[float, int]] = {}  # robot -> latest end at obj so far, its step
+        for start, end, robot, i in spans:
+            for other, (other_end, j) in until.items():
+                if other != robot and start < other_end - eps:
+                    problems.append(f"{other} (step {j}) and {robot} (step {i}) both work at {obj}")
+            if end > until.get(robot, (-math.inf, 0))[0]:
+                until[robot] = (end, i)
+    for kit, before, after in precedences:
+        both = (kit, before) in placed and (kit, after) in placed
+        if both and placed[(kit, after)][0] < placed[(kit, before)][1] - eps:
+            problems.append(f"{after} is placed in {kit} before {before}, which it rests on")
+    for (kit, target), (_s, end) in placed.items():
+        if kit in taken and taken[kit] < end - eps:
+            problems.append(f"{kit} is taken before {target} is placed")
+    return problems
+
+
+def serial_schedule(
+    steps: Sequence[Step], params: dict[str, tuple[str, ...]], hints: KittingHints
+) -> Schedule:
+    """The steps done one after the other, with the durations of :func:`step_duration` (the
+    makespan of a one-robot plan, to compare with a joint schedule)."""
+    unit = hints.meters_per_unit
+    at: dict[str, Point | None] = {}
+    timings: list[tuple[str, float, float]] = []
+    t, robot = 0.0, ""
+    for step in steps:
+        robot = step_robot(step, params) or robot
+        here = at.get(robot, hints.positions.get(robot))
+        names = params.get(step[0], ())
+        target = None
+        if step[0] == "look-for-part":
+            target = next(
+                (hints.positions[step[1 + names.index(k)]] for k in ("part", "slot")
+                 if k in names and step[1 + names.index(k)] in hints.positions),
+                None,
+            )  # fmt: skip
+        target = target or hints.positions.get(works_at(step, params))
+        distance = None
+        if step[0] in _MOVES and target is not None and here is not None:
+            distance = math.dist(here, target) * unit
+        speed = hints.speeds.get(robot, DEFAULT_SPEED_M_S / unit) * unit
+        seconds = step_duration(distance, speed, step[0])
+        timings.append((robot, t, t + seconds))
+        t += seconds
+        if step[0] in _MOVES and target is not None:
+            at[robot] = target
+    return Schedule(tuple(timings), t)
