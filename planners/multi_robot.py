@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 from kitpipe.planners.kitting import (
@@ -84,13 +84,21 @@ _MOVES = frozenset(_WORKS_AT) - {"take-part", "create-kit"}
 _GRIPS = frozenset(_WORKS_AT) - {"look-for-part", "create-kit"}
 
 
+def step_times(distance_m: float | None, speed_m_s: float, action: str) -> tuple[float, float]:
+    """(travel, at the object) in seconds of a step: its travel to the object (None: unknown)
+    at the speed, then down and up at the object and the gripper or tool changer action it
+    ends with."""
+    if action not in _MOVES:
+        return 0.0, GRIPPER_ACTION_S if action in _GRIPS else 0.0
+    travel = (UNKNOWN_MOVE_M if distance_m is None else distance_m) / speed_m_s
+    at = 2 * APPROACH_M / speed_m_s + (GRIPPER_ACTION_S if action in _GRIPS else 0.0)
+    return travel, at
+
+
 def step_duration(distance_m: float | None, speed_m_s: float, action: str) -> float:
-    """Seconds a step takes: its travel (None: unknown) at the speed, down and up at the
-    object, plus the gripper or tool changer action it ends with."""
-    travel = 0.0
-    if action in _MOVES:
-        travel = (UNKNOWN_MOVE_M if distance_m is None else distance_m) + 2 * APPROACH_M
-    return travel / speed_m_s + (GRIPPER_ACTION_S if action in _GRIPS else 0.0)
+    """Seconds a step takes (:func:`step_times`, both parts)."""
+    travel, at = step_times(distance_m, speed_m_s, action)
+    return travel + at
 
 
 def works_at(step: Step, params: dict[str, tuple[str, ...]]) -> str:
@@ -98,6 +106,17 @@ def works_at(step: Step, params: dict[str, tuple[str, ...]]) -> str:
     names = params.get(step[0], ())
     key = _WORKS_AT.get(step[0], "")
     return step[1 + names.index(key)] if key in names else ""
+
+
+def step_target(
+    step: Step, params: dict[str, tuple[str, ...]], positions: Mapping[str, Point]
+) -> Point | None:
+    """Where a moving step goes: the part (look-for-part), else the object it works at."""
+    names = params.get(step[0], ())
+    for key in ("part", "slot") if step[0] == "look-for-part" else ():
+        if key in names and step[1 + names.index(key)] in positions:
+            return positions[step[1 + names.index(key)]]
+    return positions.get(works_at(step, params))
 
 
 def step_robot(step: Step, params: dict[str, tuple[str, ...]]) -> str:
@@ -140,6 +159,7 @@ class _Timeline:
         self.hints = hints
         self.steps = steps
         self.timings: list[tuple[str, float, float]] = []
+        self.arrivals: list[float] = []  # when each step reaches the object it works at
         self.busy: dict[str, float] = {}  # object -> end of its last reservation
 
     def run(self, robots: list[_Robot]) -> None:
@@ -154,7 +174,9 @@ class _Timeline:
                 ready = block.ready()
                 if ready is None:
                     continue
-                start = max(robot.free, ready, self.busy.get(block.obj(), 0.0))
+                # the robot may set off before the object is free, to reach it when it is
+                travel = self._times(robot, block)[0][0]
+                start = max(robot.free, ready, self.busy.get(block.obj(), 0.0) - travel)
                 if best is None or (start, order) < best[:2]:
                     best = (start, order, robot)
             if best is None:
@@ -172,31 +194,44 @@ class _Timeline:
         if left:
             raise _Refusal(Status.PLANNER_ERROR, f"internal: robots {left} wait on each other")
 
-    def _emit(self, robot: _Robot, block: _Block, start: float) -> float:
+    def _times(self, robot: _Robot, block: _Block) -> list[tuple[float, float]]:
+        """(travel, at the object) of each step the block would write now (nothing changes)."""
+        writer = robot.writer
+        saved = (writer.at, writer.effector, writer.changes, dict(writer.stock), robot.at)
         first = len(self.steps)
         block.emit()
-        t = start
+        times = self._step_times(robot, first)
+        del self.steps[first:]
+        writer.at, writer.effector, writer.changes, stock, robot.at = saved
+        writer.stock.clear()
+        writer.stock.update(stock)
+        return times or [(0.0, 0.0)]
+
+    def _step_times(self, robot: _Robot, first: int) -> list[tuple[float, float]]:
         unit = self.hints.meters_per_unit
+        out = []
         for step in self.steps[first:]:
             target = self._target(step)
             distance = None
             if step[0] in _MOVES and target is not None and robot.at is not None:
                 distance = math.dist(robot.at, target) * unit
-            seconds = step_duration(distance, robot.speed * unit, step[0])
-            self.timings.append((robot.name, t, t + seconds))
-            t += seconds
+            out.append(step_times(distance, robot.speed * unit, step[0]))
             if step[0] in _MOVES and target is not None:
                 robot.at = target
+        return out
+
+    def _emit(self, robot: _Robot, block: _Block, start: float) -> float:
+        first = len(self.steps)
+        block.emit()
+        t = start
+        for travel, at in self._step_times(robot, first):
+            self.timings.append((robot.name, t, t + travel + at))
+            self.arrivals.append(t + travel)
+            t += travel + at
         return t
 
     def _target(self, step: Step) -> Point | None:
-        """Where a moving step goes: the part (look-for-part), else the object it works at."""
-        positions = self.hints.positions
-        names = self.p.params.get(step[0], ())
-        for key in ("part", "slot") if step[0] == "look-for-part" else ():
-            if key in names and step[1 + names.index(key)] in positions:
-                return positions[step[1 + names.index(key)]]
-        return positions.get(works_at(step, self.p.params))
+        return step_target(step, self.p.params, self.hints.positions)
 
 
 # --- roles and blocks ----------------------------------------------------------------------
@@ -244,11 +279,14 @@ def _can(p: _Problem, own: Sequence[str], sku: str) -> list[str]:
 
 
 def plan_robots(p: _Problem, hints: KittingHints, started: float) -> KittingPlan:
-    """Plan a kitting problem with several robots (see the module text): the tray robot
-    placing parts too, or not, whichever ends sooner."""
-    plans = [_plan(p, hints, started, tray_picks=False)]
-    if plans[0].picks_differ:
-        plans.append(_plan(p, hints, started, tray_picks=True))
+    """Plan a kitting problem with several robots (see the module text)."""
+    # the tray robot's share of each kit's parts: balanced kit by kit on estimates, or the
+    # same for every kit; the timeline decides which ends first
+    first = _plan(p, hints, None)
+    plans = [first]
+    if first.adjustable:
+        most = max((len(k.items) for k in p.kits), default=0)
+        plans += [_plan(p, hints, n) for n in range(most + 1)]
     best = min(plans, key=lambda plan: plan.makespan)
     return KittingPlan(
         steps=tuple(best.steps),
@@ -256,7 +294,7 @@ def plan_robots(p: _Problem, hints: KittingHints, started: float) -> KittingPlan
         batches=len(p.kits),
         effector_changes=sum(1 for s in best.steps if s[0] == "attach-end-effector"),
         time_s=time.perf_counter() - started,
-        schedule=Schedule(tuple(best.timings), best.makespan),
+        schedule=Schedule(tuple(best.timings), best.makespan, tuple(best.arrivals)),
     )
 
 
@@ -264,11 +302,14 @@ def plan_robots(p: _Problem, hints: KittingHints, started: float) -> KittingPlan
 class _Joint:
     steps: list[Step]
     timings: list[tuple[str, float, float]]
+    arrivals: list[float]
     makespan: float
-    picks_differ: bool  # whether the tray robot placing parts would change the roles
+    adjustable: bool  # whether the tray robot's share of the parts may be set
 
 
-def _plan(p: _Problem, hints: KittingHints, started: float, *, tray_picks: bool) -> _Joint:
+def _plan(p: _Problem, hints: KittingHints, tray_share: int | None) -> _Joint:
+    """The joint plan: roles, parts shared out (the tray robot placing at most ``tray_share``
+    parts of a kit; None: as the estimates balance best), the timeline."""
     from kitpipe.planners.kitting import _Effectors
 
     steps: list[Step] = []
@@ -294,19 +335,23 @@ def _plan(p: _Problem, hints: KittingHints, started: float, *, tray_picks: bool)
     pickers = [
         r for r in robots if r is not tray_robot and any(_can(p, r.own, s) for s in item_skus)
     ]
-    differ = False
+    share: int | None = 0
     if tray_robot is not None and any(_can(p, tray_robot.own, s) for s in item_skus):
         in_hand = p.handles.get(tray_robot.writer.effector or "", set())
-        always = not pickers or bool(in_hand & item_skus)
-        differ = not always
-        if always or tray_picks:
-            pickers.append(tray_robot)
-    plan = _Blocks(p, hints, robots, tray_robot, pickers)
+        share = tray_share if pickers else len(item_skus) + max(len(k.items) for k in kits)
+        if pickers and in_hand & item_skus:
+            share = max(len(k.items) for k in kits)  # it places parts without a change
+        adjustable = bool(pickers) and not in_hand & item_skus
+        pickers.append(tray_robot)
+        changes = not in_hand & item_skus
+    else:
+        changes = adjustable = False
+    plan = _Blocks(p, hints, robots, tray_robot, pickers, tray_share=share, tray_changes=changes)
     plan.build()
     timeline = _Timeline(p, hints, steps)
     timeline.run(robots)
     makespan = max((end for _, _, end in timeline.timings), default=0.0)
-    return _Joint(steps, timeline.timings, makespan, differ)
+    return _Joint(steps, timeline.timings, timeline.arrivals, makespan, adjustable)
 
 
 class _Blocks:
@@ -319,8 +364,17 @@ class _Blocks:
         robots: list[_Robot],
         tray_robot: _Robot | None,
         pickers: list[_Robot],
+        *,
+        tray_share: int | None,
+        tray_changes: bool,
     ) -> None:
         self.p, self.hints, self.robots = p, hints, robots
+        #: parts of a kit the tray robot places at most (None: the share that balances the
+        #: robots' estimated work best, kit by kit)
+        self.tray_share = tray_share
+        #: whether the tray robot changes effectors to place parts
+        self.tray_changes = tray_changes
+        self.load = {r.name: 0.0 for r in robots}  # estimated seconds of work given
         self.tray_robot, self.pickers = tray_robot, pickers
         self.created: dict[str, float] = {}  # kit -> when it stands created on its table
         self.placed: dict[tuple[str, str], float] = {}  # (kit, target) -> when placed
@@ -408,23 +462,77 @@ class _Blocks:
                 k = max(1, len(self.pickers))
                 windows = optimal_windows(build_graph(structure), k, time_limit_s=1.0).windows
                 self.windows[shape] = windows
-            load = {r.name: 0 for r in self.robots}
-            for window in windows:
-                used: set[str] = set()
-                for i in window:
-                    item = kit.items[i]
-                    able = [r for r in self.pickers if _can(self.p, r.own, item.sku)]
-                    able = able or [r for r in self.robots if _can(self.p, r.own, item.sku)]
-                    if not able:
-                        raise _unsolvable(
-                            f"{item.target} ({item.sku}) cannot be picked: no end effector a "
-                            "robot can use handles it"
-                        )
-                    robot = min(able, key=lambda r: (r.name in used, load[r.name]))
-                    used.add(robot.name)
-                    load[robot.name] += 1
-                    out.setdefault((robot.name, kit.name), []).append(item)
+            table = self._table_point(kit)
+            tray = self.tray_robot.name if self.tray_robot is not None else ""
+            self.load[tray] = self.load.get(tray, 0.0) + self._tray_seconds(kit, table)
+            shares = range(len(kit.items) + 1) if self.tray_share is None else (self.tray_share,)
+            options = [self._split(kit, windows, n, table) for n in shares]
+            split, added = min(options, key=lambda o: max(self.load[r] + o[1][r] for r in o[1]))
+            for name, seconds in added.items():
+                self.load[name] += seconds
+            for robot, item in split:
+                out.setdefault((robot, kit.name), []).append(item)
         return out
+
+    def _split(
+        self, kit: _Kit, windows: tuple[tuple[int, ...], ...], share: int, table: Point | None
+    ) -> tuple[list[tuple[str, _Item]], dict[str, float]]:
+        """The kit's items to robots, window by window, the tray robot placing at most
+        ``share`` of them; and the seconds each robot is given (estimated)."""
+        tray = self.tray_robot.name if self.tray_robot is not None else ""
+        count = {r.name: 0 for r in self.robots}
+        added = {r.name: 0.0 for r in self.robots}
+        split: list[tuple[str, _Item]] = []
+        for window in windows:
+            used: set[str] = set()
+            for i in window:
+                item = kit.items[i]
+                able = [r for r in self.pickers if _can(self.p, r.own, item.sku)]
+                if count.get(tray, 0) >= share:
+                    able = [r for r in able if r.name != tray] or able
+                able = able or [r for r in self.robots if _can(self.p, r.own, item.sku)]
+                if not able:
+                    raise _unsolvable(
+                        f"{item.target} ({item.sku}) cannot be picked: no end effector a "
+                        "robot can use handles it"
+                    )
+                robot = min(
+                    able,
+                    key=lambda r: (r.name in used, self.load[r.name] + added[r.name]),
+                )
+                used.add(robot.name)
+                if robot.name == tray and count[tray] == 0 and self.tray_changes:
+                    added[tray] += self._change_seconds(robot, table)
+                count[robot.name] += 1
+                added[robot.name] += self._item_seconds(robot, item, table)
+                split.append((robot.name, item))
+        return split, added
+
+    # estimates for sharing the work (the timeline then times every step)
+    def _seconds(self, robot: _Robot | None, a: Point | None, b: Point | None) -> float:
+        """A move there and back between two points, with its two visits to objects."""
+        speed = (robot.speed if robot else DEFAULT_SPEED_M_S) * self.hints.meters_per_unit
+        unit = self.hints.meters_per_unit
+        travel, at = step_times(math.dist(a, b) * unit if a and b else None, speed, "place-part")
+        return 2 * (travel + at)
+
+    def _table_point(self, kit: _Kit) -> Point | None:
+        tables = [kit.table] if kit.table else self.p.empty_tables
+        return self.hints.positions.get(tables[0]) if tables else None
+
+    def _item_seconds(self, robot: _Robot, item: _Item, table: Point | None) -> float:
+        return self._seconds(robot, self.hints.positions.get(item.vessel), table)
+
+    def _tray_seconds(self, kit: _Kit, table: Point | None) -> float:
+        pos = self.hints.positions
+        tray_box = self.p.tray_box.get(kit.tray, "")
+        return self._seconds(self.tray_robot, pos.get(tray_box), table) + self._seconds(
+            self.tray_robot, table, pos.get(kit.box)
+        )
+
+    def _change_seconds(self, robot: _Robot, table: Point | None) -> float:
+        holders = [self.hints.positions.get(h) for h in robot.home.values()]
+        return 2 * self._seconds(robot, table, next((h for h in holders if h), None))
 
     # the blocks
     def _use(self, robot: _Robot, skus: set[str]) -> None:
@@ -475,12 +583,11 @@ class _Blocks:
             return t
 
         def put() -> None:
-            table = chosen[0]
-            self.table_free[table] = None
-            self.table_of[kit.name] = table
-            writer.place_tray(kit, table)
+            writer.place_tray(kit, chosen[0])
 
         def created(end: float) -> None:
+            self.table_free[chosen[0]] = None
+            self.table_of[kit.name] = chosen[0]
             self.created[kit.name] = end
 
         robot.blocks.append(_Block(robot.name, put, ready, created, obj=lambda: chosen[0]))
@@ -567,8 +674,9 @@ def check_schedule(
 ) -> list[str]:
     """What is wrong with a joint schedule ([] when nothing): one timing per step, a robot's
     steps one after the other in the plan's order, no two robots working at one object at
-    once, a kit's parts placed after it is created and before it is taken, and a part placed
-    after the parts it rests on (``precedences``: kit, before, after)."""
+    once (from when a step reaches it to its end), a kit's parts placed after it is created
+    and before it is taken, and a part placed after the parts it rests on
+    (``precedences``: kit, before, after)."""
     problems: list[str] = []
     if len(steps) != len(schedule.timings):
         return [f"{len(steps)} steps but {len(schedule.timings)} timings"]
@@ -589,7 +697,7 @@ def check_schedule(
         last_end[robot] = end
         obj = works_at(step, params)
         if obj:
-            uses.setdefault(obj, []).append((start, end, robot, i))
+            uses.setdefault(obj, []).append((schedule.arrival(i), end, robot, i))
         args = dict(zip(params.get(step[0], ()), step[1:], strict=False))
         if step[0] == "create-kit":
             created[args["kit"]] = end
@@ -633,15 +741,7 @@ def serial_schedule(
     for step in steps:
         robot = step_robot(step, params) or robot
         here = at.get(robot, hints.positions.get(robot))
-        names = params.get(step[0], ())
-        target = None
-        if step[0] == "look-for-part":
-            target = next(
-                (hints.positions[step[1 + names.index(k)]] for k in ("part", "slot")
-                 if k in names and step[1 + names.index(k)] in hints.positions),
-                None,
-            )  # fmt: skip
-        target = target or hints.positions.get(works_at(step, params))
+        target = step_target(step, params, hints.positions)
         distance = None
         if step[0] in _MOVES and target is not None and here is not None:
             distance = math.dist(here, target) * unit

@@ -22,10 +22,16 @@ Step = tuple[str, ...]
 class Schedule:
     """When the steps of a plan for several robots are done: ``timings[i]`` is (robot, start
     s, end s) of step ``i`` (a step naming no robot, ``create-kit``, has the robot whose step
-    it follows); the makespan is the last end."""
+    it follows); ``arrivals[i]`` is when its robot reaches the object the step works at (it
+    works there until the end; empty: at the start); the makespan is the last end."""
 
     timings: tuple[tuple[str, float, float], ...]
     makespan_s: float
+    arrivals: tuple[float, ...] = ()
+
+    def arrival(self, i: int) -> float:
+        """When step ``i`` reaches the object it works at."""
+        return self.arrivals[i] if self.arrivals else self.timings[i][1]
 
     @property
     def robots(self) -> tuple[str, ...]:
@@ -36,20 +42,30 @@ class Schedule:
         return {
             "makespan_s": round(self.makespan_s, 3),
             "steps": [
-                {"robot": r, "start_s": round(a, 3), "end_s": round(b, 3)}
-                for r, a, b in self.timings
+                {
+                    "robot": r,
+                    "start_s": round(a, 3),
+                    "at_s": round(self.arrival(i), 3),
+                    "end_s": round(b, 3),
+                }
+                for i, (r, a, b) in enumerate(self.timings)
             ],
         }
 
     def to_dict(self) -> dict[str, Any]:
         """Exact (unrounded) data, for the way from the planner's process."""
-        return {"makespan_s": self.makespan_s, "timings": [list(t) for t in self.timings]}
+        return {
+            "makespan_s": self.makespan_s,
+            "timings": [list(t) for t in self.timings],
+            "arrivals": list(self.arrivals),
+        }
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Schedule:
         return cls(
             timings=tuple((str(r), float(a), float(b)) for r, a, b in data["timings"]),
             makespan_s=float(data["makespan_s"]),
+            arrivals=tuple(float(t) for t in data.get("arrivals", ())),
         )
 
 

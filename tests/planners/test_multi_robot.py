@@ -98,7 +98,7 @@ def test_schedule_travels_from_the_planners_process() -> None:
     data = result.to_json()
     assert data["makespan_s"] == round(result.schedule.makespan_s, 3)
     assert len(data["schedule"]) == result.length
-    assert set(data["schedule"][0]) == {"robot", "start_s", "end_s"}
+    assert set(data["schedule"][0]) == {"robot", "start_s", "at_s", "end_s"}
     # a one-robot output's data has no schedule (it is as it always was)
     assert "schedule" not in PlannerOutput(Status.SOLVED, (("a",),)).to_dict()
 
