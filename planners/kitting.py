@@ -15,6 +15,10 @@ no precedences: the PDDL does not state them). ``workstation_hints(task, ws, goa
 both from the workstation (positions of parts, tables and holders; precedences from
 :func:`kitpipe.assembly.kits.kit_structure`), which the caller sends with the request.
 
+With several robots in the task, :mod:`kitpipe.planners.multi_robot` plans for them together
+(roles, parts in k-robot windows, reservations on a joint timeline) and the output carries
+the joint schedule.
+
 It is a plug-in like any other: it imports the plug-in interface of :mod:`kitpipe.planners`
 and the ontology, PDDL and assembly stages, never the pipeline that runs it.
 
@@ -741,8 +745,7 @@ def kitting_output(problem: Any, *, hints: KittingHints | None = None) -> Planne
     if plan.schedule is not None:
         message = (
             f"{plan.kits} kits by {len(plan.schedule.robots)} robots, "
-            f"{plan.effector_changes} end-effector changes, "
-            f"makespan {plan.schedule.makespan_s:.1f} s"
+            f"{plan.effector_changes} end-effector changes"
         )
         return PlannerOutput(Status.SOLVED, plan.steps, message, plan.schedule)
     message = (

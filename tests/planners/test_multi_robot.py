@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from functools import cache
 
 import pytest
@@ -105,3 +106,17 @@ def test_schedule_travels_from_the_planners_process() -> None:
 
 def test_gripper_time_is_the_evaluators() -> None:
     assert multi_robot.GRIPPER_ACTION_S == simulation.GRIPPER_ACTION_TIME
+
+
+def test_plan_command_with_two_robots(capsys: pytest.CaptureFixture[str]) -> None:
+    from kitpipe.cli import main
+
+    order = ["plan", "two_robots", "--planner", "kitting", "--order", "kit_design_a2b1c1=10"]
+    assert main(order) == 0
+    head = capsys.readouterr().out.splitlines()[0]
+    assert "makespan" in head and "with 2 robots" in head
+    assert main([*order, "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["valid"] is True and data["makespan_s"] > 0
+    assert {s["robot"] for s in data["schedule"]} == {"robot_1", "robot_2"}
+    assert len(data["schedule"]) == data["length"]
