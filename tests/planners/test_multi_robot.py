@@ -11,7 +11,7 @@ from kitpipe.examples import resolve_workstation
 from kitpipe.examples.robots import add_robots
 from kitpipe.ontology import load_workstation
 from kitpipe.ontology.edit import first_robots
-from kitpipe.ontology.goal import order_goal, parse_order
+from kitpipe.ontology.goal import Goal, order_goal, parse_order
 from kitpipe.ontology.workstation import Workstation
 from kitpipe.pddl import build_task
 from kitpipe.pipeline.solve import kitting_problem, plan_task, solve_pddl
@@ -76,6 +76,29 @@ def test_generated_workstations_with_two_robots(seed: int) -> None:
     assert output.schedule is not None
     assert len(output.schedule.robots) == 2
     assert check_schedule(output.steps, output.schedule, params, hints.precedences) == []
+
+
+@pytest.mark.parametrize(("seed", "robots"), [(0, 2), (1, 2), (2, 3), (3, 3)])
+@pytest.mark.parametrize("variant", ["classical", "counted"])
+def test_generated_robots_on_three_designs(seed: int, robots: int, variant: str) -> None:
+    """Vacuum and finger grippers, three designs, two kits of each, 2 or 3 robots."""
+    base = load_workstation(resolve_workstation("three_designs"))
+    ws = add_robots(base, robots, seed=seed).workstation
+    goal = order_goal(ws, parse_order([f"{d}=2" for d in ws.kit_designs]))
+    task = build_task(ws, goal, variant=variant)
+    output, _, _ = plan_task(task, workstation=ws, goal=goal)  # validated
+    assert output.status is Status.SOLVED, output.message
+    assert output.schedule is not None and len(output.schedule.robots) == robots
+    hints = workstation_hints(task, ws, goal)
+    params = {a.name: tuple(p.name for p in a.parameters) for a in task.problem.actions}
+    assert check_schedule(output.steps, output.schedule, params, hints.precedences) == []
+    one = first_robots(ws, 1)
+    one_goal = Goal(first_robots(goal.state, 1), goal.kits)
+    one_task = build_task(one, one_goal, variant=variant)
+    steps = plan_task(one_task, workstation=one, goal=one_goal)[0].steps
+    assert {s[1] for s in steps if s[0] == "take-kit"} == {"robot_1"}
+    alone = serial_schedule(steps, params, hints)
+    assert output.schedule.makespan_s < alone.makespan_s
 
 
 def test_checker_finds_a_shared_object_and_a_robot_ahead_of_itself() -> None:
