@@ -9,8 +9,9 @@ With several robots in the task (:mod:`kitpipe.planners.kitting` hands such a ta
    holders only, so no two robots ever want one holder.
 2. **Roles.** The *tray robot* (the first holding an effector for kit trays, else the first
    owning one) does all the tray work: kit trays onto the work tables, finished kits to their
-   boxes. The other robots that can pick parts place the parts (the tray robot too, for a
-   SKU no other robot handles, or when its tray effector handles parts).
+   boxes. The other robots that can pick parts place the parts, and the tray robot some of
+   them: at most *s* parts of a kit, for each *s* from 0 to a kit's size, or as many as
+   balance the robots' estimated work kit by kit; the joint plan that ends first is kept.
 3. **Windows.** The parts of one kit are placed in the windows of
    :func:`kitpipe.assembly.windows.optimal_windows` for the part robots (its k-robot
    schedules, with the precedences of parts resting on parts); the parts of a window go to
@@ -21,14 +22,15 @@ With several robots in the task (:mod:`kitpipe.planners.kitting` hands such a ta
    its robot is free, what it needs is done (a kit created before its parts, a part after
    those it rests on, a kit's parts before it is taken, a free work table before a tray) and
    the object it works at is free: each block *reserves* its object (the box of kit trays, a
-   work table, a parts vessel, a holder, a box of kits) for its interval, and a robot waits
-   for a reservation. The block that can start first is scheduled next, so the plan's steps,
-   in that order, are a sequential plan of the PDDL task.
+   work table, a parts vessel, a holder, a box of kits) from when its robot reaches it to
+   the block's end; a robot may set off to reach an object as it frees, and waits for a
+   reservation. The block that can start first is scheduled next, so the plan's steps, in
+   that order, are a sequential plan of the PDDL task.
 
-Durations come from :func:`step_duration`: the robot's travel (straight to the object, and
-down and up ``APPROACH_M``) at its speed, plus the evaluator's time for each gripper or tool
-changer action. Paths between objects are not checked here: robots are kept apart at the
-objects they work at.
+Durations come from :func:`step_times`: the robot's travel (straight to the object) at its
+speed, then down and up ``APPROACH_M`` at the object and the evaluator's time for a gripper
+or tool changer action. Paths between objects are not checked here: robots are kept apart
+at the objects they work at. :func:`check_schedule` checks a joint schedule.
 """
 
 from __future__ import annotations
