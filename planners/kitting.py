@@ -248,9 +248,9 @@ class _Problem:
             self.handles.setdefault(eff, set()).add(sku)
         self.holder_of = {e: h for e, h in args("end-effector-location-holder")}
         self.empty_holders = [h for (h,) in args("holder-empty")]
-        # effectors the robot can have: its own and those in holders
+        # effectors the robots can have: their own and those in holders
         usable = set(self.holder_of) | {e for e in self.held.values() if e}
-        if self.effector is not None and not self.empty_holders:
+        if len(robots) == 1 and self.effector is not None and not self.empty_holders:
             usable = {self.effector}  # it can never put its effector down
             self.no_change = (
                 f"robot {self.robot} cannot put {self.effector} down: no holder is empty"
