@@ -13,10 +13,10 @@ from kitpipe.ontology import load_workstation
 from kitpipe.ontology.edit import first_robots
 from kitpipe.ontology.goal import Goal, order_goal, parse_order
 from kitpipe.ontology.workstation import Workstation
-from kitpipe.pddl import build_task
+from kitpipe.pddl import build_task, parse_pddl, render_pddl
 from kitpipe.pipeline.solve import kitting_problem, plan_task, solve_pddl
 from kitpipe.planners import multi_robot
-from kitpipe.planners.kitting import workstation_hints
+from kitpipe.planners.kitting import kitting_output, workstation_hints
 from kitpipe.planners.multi_robot import check_schedule, serial_schedule, step_robot
 from kitpipe.planners.results import PlannerOutput, Schedule, Status
 from kitpipe.viewer import simulation
@@ -143,3 +143,28 @@ def test_plan_command_with_two_robots(capsys: pytest.CaptureFixture[str]) -> Non
     assert data["valid"] is True and data["makespan_s"] > 0
     assert {s["robot"] for s in data["schedule"]} == {"robot_1", "robot_2"}
     assert len(data["schedule"]) == data["length"]
+
+
+def _retext(edit: dict[str, str]) -> PlannerOutput:
+    ws = two_robots()
+    goal = order_goal(ws, parse_order(["kit_design_a2b1c1=2"]))
+    domain, problem = render_pddl(build_task(ws, goal, variant="classical"))
+    for old, new in edit.items():
+        assert old in problem
+        problem = problem.replace(old, new)
+    return kitting_output(parse_pddl(domain, problem).problem)
+
+
+def test_from_the_pddl_alone_and_refusals() -> None:
+    # without positions a move counts UNKNOWN_MOVE_M; the plan is still valid and checked
+    output = _retext({})
+    assert output.status is Status.SOLVED and output.schedule is not None
+    # a robot that starts holding something
+    held = _retext({"(robot-empty robot_2)": "(robot-holds-kit-tray robot_2 kit_tray_1)"})
+    assert held.status is Status.UNSUPPORTED and "robot_2" in held.message
+    # a part SKU that no robot's effector handles
+    gone = {
+        f"(end-effector-handles-sku {e} stock_keeping_unit_part_b)": ""
+        for e in ("part_gripper", "part_gripper_2")
+    }
+    assert _retext(gone).status is Status.UNSOLVABLE
