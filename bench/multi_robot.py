@@ -10,7 +10,7 @@ order of K kits (``order_goal``); the classical PDDL variant.
    validator), median of ``--repeats``.
 2. Makespan: the joint schedule's makespan with both robots against the same order planned
    with the first robot alone (``first_robots(ws, 1)``), its plan timed step after step by the
-   same durations (``multi_robot.serial_schedule``).
+   same durations (``kitpipe.planners.schedule.serial_schedule``).
 
     python bench/multi_robot.py
     python bench/multi_robot.py --kits 10,100 --supplies 100 --repeats 3
@@ -36,7 +36,7 @@ def main() -> None:
     from kitpipe.pddl import build_task
     from kitpipe.pipeline.solve import kitting_problem, solve_pddl
     from kitpipe.planners.kitting import kitting_output, workstation_hints
-    from kitpipe.planners.multi_robot import serial_schedule
+    from kitpipe.planners.schedule import serial_schedule
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--kits", default="10,100", help="order sizes (comma list)")

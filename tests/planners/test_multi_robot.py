@@ -15,10 +15,14 @@ from kitpipe.ontology.goal import Goal, order_goal, parse_order
 from kitpipe.ontology.workstation import Workstation
 from kitpipe.pddl import build_task, parse_pddl, render_pddl
 from kitpipe.pipeline.solve import kitting_problem, plan_task, solve_pddl
-from kitpipe.planners import multi_robot
 from kitpipe.planners.kitting import kitting_output, workstation_hints
-from kitpipe.planners.multi_robot import check_schedule, serial_schedule, step_robot
 from kitpipe.planners.results import PlannerOutput, Schedule, Status
+from kitpipe.planners.schedule import (
+    GRIPPER_ACTION_S,
+    check_schedule,
+    serial_schedule,
+    step_robot,
+)
 from kitpipe.viewer import simulation
 
 
@@ -128,7 +132,7 @@ def test_schedule_travels_from_the_planners_process() -> None:
 
 
 def test_gripper_time_is_the_evaluators() -> None:
-    assert multi_robot.GRIPPER_ACTION_S == simulation.GRIPPER_ACTION_TIME
+    assert GRIPPER_ACTION_S == simulation.GRIPPER_ACTION_TIME
 
 
 def test_plan_command_with_two_robots(capsys: pytest.CaptureFixture[str]) -> None:
