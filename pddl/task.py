@@ -21,20 +21,26 @@ from kitpipe.ontology.workstation import Workstation
 from kitpipe.pddl.names import NameMap, pddl_symbol
 from kitpipe.pddl.problem import CountedParts, ProblemFacts, diagnose, problem_facts
 from kitpipe.pddl.steps import Plan, PlanStep
+from kitpipe.pddl.temporal import TemporalFacts, temporal_facts
 
 FOREIGN = "pddl"
+TEMPORAL = "temporal"
+#: the variants build_task generates: soap.owl's domains, and the temporal one made from its
+#: classical domain (kitpipe.pddl.temporal)
+TASK_VARIANTS = (*VARIANTS, TEMPORAL)
 
 
 @dataclass(frozen=True, eq=False)
 class PlanningTask:
     """A planning problem ready for a planner, and how to read its plans.
 
-    ``variant`` is "classical", "numeric", "counted" (generated from soap.owl) or "pddl"
-    (read from files). A generated task keeps its SOAP ``domain`` and its ``facts``, from which
-    its PDDL is written without unified-planning; ``problem``, the unified-planning Problem, is
-    built the first time it is asked for. ``notes``: for a generated task, reasons visible in
-    the workstation why no plan can exist (empty if none); for a read task, what the reader
-    tidied.
+    ``variant`` is "classical", "numeric", "counted" (generated from soap.owl), "temporal"
+    (soap.owl's classical domain as durative actions, ``timing`` saying how they are timed)
+    or "pddl" (read from files). A generated task keeps its SOAP ``domain`` and its
+    ``facts``, from which its PDDL is written without unified-planning; ``problem``, the
+    unified-planning Problem, is built the first time it is asked for. ``notes``: for a
+    generated task, reasons visible in the workstation why no plan can exist (empty if none);
+    for a read task, what the reader tidied.
     """
 
     names: NameMap
@@ -45,6 +51,7 @@ class PlanningTask:
     domain: Domain | None = None
     facts: ProblemFacts | None = None
     up_problem: Any = field(default=None, repr=False)
+    timing: TemporalFacts | None = None
 
     @property
     def problem(self) -> Any:
@@ -54,11 +61,13 @@ class PlanningTask:
                 raise PddlError("a planning task with neither a problem nor its facts")
             from kitpipe.pddl import up_adapter
 
-            object.__setattr__(
-                self,
-                "up_problem",
-                up_adapter.domain_to_problem(self.domain, self.facts, self.names),
-            )
+            if self.timing is not None:
+                problem = up_adapter.temporal_problem(
+                    self.domain, self.facts, self.names, self.timing
+                )
+            else:
+                problem = up_adapter.domain_to_problem(self.domain, self.facts, self.names)
+            object.__setattr__(self, "up_problem", problem)
         return self.up_problem
 
     @property
@@ -122,13 +131,18 @@ def build_task(
     variant: str = "classical",
     soap_path: str | Path | None = None,
 ) -> PlanningTask:
-    """The planning task of reaching ``goal`` from ``ws``, in one of the SOAP domain variants."""
-    if variant not in VARIANTS:
-        raise PddlError(f"unknown variant {variant!r}; expected one of {', '.join(VARIANTS)}")
+    """The planning task of reaching ``goal`` from ``ws``, in one of the SOAP domain variants
+    (or the temporal one, made from the classical domain)."""
+    if variant not in TASK_VARIANTS:
+        raise PddlError(f"unknown variant {variant!r}; expected one of {', '.join(TASK_VARIANTS)}")
     soap = load_soap(soap_path)
-    domain = soap.domain(variant)
+    domain = soap.domain("classical" if variant == TEMPORAL else variant)
     facts = problem_facts(ws, goal, domain)
     domain = without_idle_actions(domain, facts.init)
+    timing = None
+    if variant == TEMPORAL:
+        facts = replace(facts, name=f"{ws.name}-{TEMPORAL}")
+        timing = temporal_facts(ws, domain, facts)
     counted = facts.counted
     if counted is not None:
         classical = soap.domain("classical")
@@ -138,6 +152,7 @@ def build_task(
         raise PddlError(f"the problem name {facts.name!r} is not a valid PDDL symbol")
     taken = [t.name for t in domain.types] + [p.name for p in domain.predicates]
     taken += [f.name for f in domain.functions] + [a.name for a in domain.actions]
+    taken += timing.names() if timing is not None else []
     names = NameMap.build((name for name, _ in facts.objects), taken=taken)
     numeric = ((fn_name, args) for fn_name, args, _ in facts.numeric_init)
     for pred_name, args in (*facts.init, *numeric, *facts.goal):  # every fact names objects
@@ -155,13 +170,15 @@ def build_task(
         notes=diagnose(ws, goal),
         domain=domain,
         facts=facts,
+        timing=timing,
     )
 
 
 def render_pddl(task: PlanningTask) -> tuple[str, str]:
     """The texts of ``domain.pddl`` and ``problem.pddl`` (for a generated task, kitpipe's own
-    writer, which writes what unified-planning's writer does, in time linear in the task)."""
-    if task.domain is not None and task.facts is not None:
+    writer, which writes what unified-planning's writer does, in time linear in the task; for
+    the temporal variant, unified-planning's writer: PDDL 2.1 durative actions)."""
+    if task.domain is not None and task.facts is not None and task.timing is None:
         from kitpipe.pddl import plain
 
         return plain.render(task.domain, task.facts, task.names)

@@ -26,10 +26,15 @@ from unified_planning.shortcuts import (
     LE,
     LT,
     BoolType,
+    DurativeAction,
+    EndTiming,
     Equals,
+    IntType,
     Not,
+    OpenTimeInterval,
     Problem,
     RealType,
+    StartTiming,
     UserType,
     get_environment,
 )
@@ -45,6 +50,7 @@ from kitpipe.ontology.soap import (
 )
 from kitpipe.pddl.names import NameMap, pddl_symbol
 from kitpipe.pddl.problem import ProblemFacts
+from kitpipe.pddl.temporal import IDLE, TemporalFacts, deleted, free_predicate
 
 UpProblem: TypeAlias = Any  # unified_planning.model.Problem
 UpPlan: TypeAlias = Any  # unified_planning.plans.SequentialPlan
@@ -133,6 +139,106 @@ def _action(action: Action, types: dict[str, upm.Type], fluents: dict[str, upm.F
                 up_action.add_decrease_effect(target, value)
             else:
                 up_action.add_effect(target, value)
+    return up_action
+
+
+def temporal_problem(
+    domain: Domain, facts: ProblemFacts, names: NameMap, timing: TemporalFacts
+) -> UpProblem:
+    """The temporal variant's Problem: the classical domain's actions as durative actions
+    timed as ``kitpipe.pddl.temporal`` says, the makespan as the metric."""
+    from unified_planning.model.metrics import MinimizeMakespan
+
+    with up_errors("cannot build the temporal problem"):
+        problem = Problem(_check_symbol(facts.name, "problem"))
+        types = {t.name: UserType(_check_symbol(t.name, "type")) for t in domain.types}
+        fluents: dict[str, upm.Fluent] = {}
+        for pred in domain.predicates:
+            params = {p.name: types[p.type.name] for p in pred.parameters}
+            fluents[pred.name] = upm.Fluent(
+                _check_symbol(pred.name, "predicate"), BoolType(), **params
+            )
+        fluents[IDLE] = upm.Fluent(IDLE, BoolType(), robot=types["Robot"])
+        for type_name in {a.place_type for a in timing.actions if a.place_type}:
+            name = free_predicate(type_name)
+            fluents[name] = upm.Fluent(name, BoolType(), **{type_name.lower(): types[type_name]})
+        for fluent in fluents.values():
+            problem.add_fluent(fluent, default_initial_value=False)
+        by_action = {a.name: a for a in domain.actions}
+        # the predicates some action deletes: only their facts can be taken away meanwhile
+        changed = {pred for a in domain.actions for pred, _ in deleted(a)}
+        for timed in timing.actions:
+            action = by_action[timed.action]
+            duration = None
+            if timed.keyed:
+                params = {p: types[_param_type(action, p)] for p in timed.keyed}
+                duration = upm.Fluent(
+                    _check_symbol(timed.action + "-duration", "function"), IntType(), **params
+                )
+                problem.add_fluent(duration, default_initial_value=1)
+                fluents[duration.name] = duration
+            problem.add_action(_durative(action, timed, types, fluents, duration, changed))
+        objects: dict[str, upm.Object] = {}
+        for name, type_name in facts.objects:
+            objects[name] = upm.Object(names.symbol(name), types[type_name])
+            problem.add_object(objects[name])
+
+        def ground(fluent: str, args: Sequence[str]) -> upm.FNode:
+            return fluents[fluent](*(objects[a] for a in args))
+
+        for pred_name, args in (*facts.init, *timing.init):
+            if pred_name in fluents:
+                problem.set_initial_value(ground(pred_name, args), True)
+        for fn_name, args, ms in timing.durations:
+            problem.set_initial_value(ground(fn_name, args), ms)
+        for pred_name, args in facts.goal:
+            problem.add_goal(ground(pred_name, args))
+        problem.add_quality_metric(MinimizeMakespan())
+    return problem
+
+
+def _param_type(action: Action, name: str) -> str:
+    return next(p.type.name for p in action.parameters if p.name == name)
+
+
+def _durative(
+    action: Action,
+    timed: Any,
+    types: dict[str, upm.Type],
+    fluents: dict[str, upm.Fluent],
+    duration: upm.Fluent | None,
+    changed: set[str],
+) -> Any:
+    params = {p.name: types[p.type.name] for p in action.parameters}
+    up_action = DurativeAction(_check_symbol(action.name, "action"), **params)
+    var = {p.name: up_action.parameter(p.name) for p in action.parameters}
+    if duration is None:
+        up_action.set_fixed_duration(1)
+    else:
+        up_action.set_fixed_duration(duration(*(var[p] for p in timed.keyed)))
+    start, end, during = StartTiming(), EndTiming(), OpenTimeInterval(StartTiming(), EndTiming())
+    gone = deleted(action)
+    locks = []
+    if timed.robot:
+        locks.append(fluents[IDLE](var[timed.robot]))
+    if timed.place:
+        locks.append(fluents[free_predicate(timed.place_type)](var[timed.place]))
+    for lock in locks:
+        up_action.add_condition(start, lock)
+        up_action.add_effect(start, lock, False)
+        up_action.add_effect(end, lock, True)
+    for pre in action.preconditions:
+        if not isinstance(pre, PredicateLiteral):
+            continue
+        atom = fluents[pre.predicate](*(var[a] for a in pre.args))
+        up_action.add_condition(start, atom if pre.positive else Not(atom))
+        kept = (pre.predicate, pre.args) not in gone
+        if pre.positive and kept and pre.predicate in changed:
+            up_action.add_condition(during, atom)
+    for eff in action.effects:
+        if isinstance(eff, PredicateLiteral):
+            atom = fluents[eff.predicate](*(var[a] for a in eff.args))
+            up_action.add_effect(end if eff.positive else start, atom, eff.positive)
     return up_action
 
 

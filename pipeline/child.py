@@ -137,11 +137,14 @@ def _validate(
     else:
         from kitpipe.pipeline import up_engines
 
-        valid, reason = up_engines.validate_steps(_read(workdir).problem, output.steps)
+        valid, reason = up_engines.validate_steps(
+            _read(workdir).problem, output.steps, output.timing
+        )
     if valid:
         return output, True, ""
     message = f"the validator refused the plan: {reason}"
-    return PlannerOutput(Status.INVALID_PLAN, output.steps, message), False, reason
+    refused = PlannerOutput(Status.INVALID_PLAN, output.steps, message, output.timing)
+    return refused, False, reason
 
 
 def main(argv: list[str]) -> int:

@@ -36,7 +36,7 @@ from kitpipe.errors import PlannerError
 from kitpipe.planners.request import Planner
 
 ENTRY_POINT_GROUP = "kitpipe.planners"
-VARIANTS = ("classical", "numeric", "counted")  # as kitpipe.pddl generates them
+VARIANTS = ("classical", "numeric", "counted", "temporal")  # as kitpipe.pddl generates them
 
 # kitpipe's own planners: name -> "module:attribute" (later stages add theirs here).
 BUILTIN_PLANNERS: dict[str, str] = {
@@ -59,7 +59,7 @@ class PlannerSpec:
     origin: str  # "unified-planning", "kitpipe", or "entry point (<distribution>)"
     target: str  # "module:attribute" for kitpipe and third-party planners, "" for engines
     description: str
-    variant: str  # the PDDL variant it is given: "classical" or "numeric"
+    variant: str  # the PDDL variant it is given: "classical", "numeric", "temporal", ...
     features: frozenset[str] | None  # ProblemKind features it accepts; None: it decides
     optimal: bool
     available: bool
@@ -231,7 +231,7 @@ def _target_version(target: str) -> str:
 
 
 def _engine_specs() -> list[PlannerSpec]:
-    from kitpipe.pipeline.up_engines import NUMERIC_FIRST, discover_engines
+    from kitpipe.pipeline.up_engines import NUMERIC_FIRST, TEMPORAL_FIRST, discover_engines
 
     return [
         PlannerSpec(
@@ -239,7 +239,11 @@ def _engine_specs() -> list[PlannerSpec]:
             origin=ORIGIN_UP,
             target="",
             description=info.description or f"unified-planning engine from {info.package}",
-            variant="numeric" if info.name in NUMERIC_FIRST else "classical",
+            variant="numeric"
+            if info.name in NUMERIC_FIRST
+            else "temporal"
+            if info.name in TEMPORAL_FIRST
+            else "classical",
             features=info.features,
             optimal=info.optimal,
             available=info.available,

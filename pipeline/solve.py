@@ -208,6 +208,7 @@ def run_spec(
         variant=problem.variant,
         capable=capable,
         log_tail=outcome.log_tail if failed else "",
+        makespan=output.makespan if status.has_plan or status is Status.INVALID_PLAN else None,
     )
 
 

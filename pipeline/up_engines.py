@@ -8,11 +8,13 @@ validator. unified-planning's exceptions are turned into kitpipe's here.
 from __future__ import annotations
 
 import importlib
+import re
 import shutil
 import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
+from fractions import Fraction
 from functools import cache
 from typing import IO, Any
 
@@ -50,6 +52,15 @@ KNOWN_ENGINES: dict[str, KnownEngine] = {
 
 # Engines that take the numeric PDDL variant by preference (the others get the classical one).
 NUMERIC_FIRST = frozenset({"enhsp", "enhsp-opt", "enhsp-any"})
+# Engines that take the temporal variant by preference (durative actions, the makespan). LPG
+# takes it too (`--variant temporal`) but keeps the classical variant by default: its timed
+# plans print times rounded to 4 decimals, which can lose the separation of two steps at one
+# time point, and such a plan is refused by the validator.
+TEMPORAL_FIRST = frozenset({"tamer", "aries"})
+
+# A problem's metric that an engine may ignore: it still plans, only without minimising it
+# (Tamer and LPG take no makespan metric; they are given the problem without it).
+OPTIONAL_FEATURES = frozenset({"MAKESPAN"})
 
 # Problem features by the summary tag `kitpipe planners` shows for them.
 _TAGS: tuple[tuple[str, frozenset[str]], ...] = (
@@ -209,6 +220,7 @@ def missing_features(accepted: frozenset[str], needed: frozenset[str]) -> tuple[
     """The features a problem needs that an engine does not accept, as readable names."""
     from unified_planning.model import ProblemKind
 
+    needed = needed - (OPTIONAL_FEATURES - accepted)
     if ProblemKind(needed) <= ProblemKind(accepted):  # unified-planning's own test
         return ()
     return tuple(sorted(FEATURE_NAMES.get(f, f.lower()) for f in needed - accepted))
@@ -235,14 +247,18 @@ def run_engine(name: str, problem: Any, *, timeout_s: float, log: IO[str]) -> Pl
     """Run one unified-planning engine on a problem; the outcome as a PlannerOutput."""
     from unified_planning.engines import OptimalityGuarantee, PlanGenerationResultStatus
     from unified_planning.exceptions import UPException, UPUsageError
-    from unified_planning.plans import SequentialPlan
+    from unified_planning.plans import SequentialPlan, TimeTriggeredPlan
     from unified_planning.shortcuts import OneshotPlanner
 
     _environment()
     engine_class = _engine_class(name)
     optimal = bool(engine_class.satisfies(OptimalityGuarantee.SOLVED_OPTIMALLY))
+    accepted = frozenset(engine_class.supported_kind().features)
+    if problem_features(problem) & OPTIONAL_FEATURES - accepted:
+        problem = problem.clone()
+        problem.clear_quality_metrics()
     try:
-        with _quiet_imports(), OneshotPlanner(name=name) as planner:
+        with _quiet_imports(), _lpg_plan_fix(name), OneshotPlanner(name=name) as planner:
             planner.error_on_failed_checks = True  # refuse a problem it cannot handle
             result = planner.solve(problem, timeout=timeout_s, output_stream=log)
     except UPUsageError as exc:
@@ -258,15 +274,24 @@ def run_engine(name: str, problem: Any, *, timeout_s: float, log: IO[str]) -> Pl
     S = PlanGenerationResultStatus
     if status in (S.SOLVED_SATISFICING, S.SOLVED_OPTIMALLY):
         plan = result.plan
-        if not isinstance(plan, SequentialPlan):
+        timing: tuple[tuple[float, float], ...] = ()
+        if isinstance(plan, TimeTriggeredPlan):
+            timed = sorted(plan.timed_actions, key=lambda t: Fraction(str(t[0])))
+            steps = tuple(_step(a) for _, a, _ in timed)
+            timing = tuple(
+                (float(Fraction(str(start))), float(Fraction(str(d or 0)))) for start, _, d in timed
+            )
+        elif isinstance(plan, SequentialPlan):
+            steps = tuple(_step(a) for a in plan.actions)
+        else:
             return PlannerOutput(
                 Status.PLANNER_ERROR,
-                message=f"returned a {type(plan).__name__}, not a sequential plan",
+                message=f"returned a {type(plan).__name__}, not a sequential or timed plan",
             )
-        steps = tuple(_step(a) for a in plan.actions)
         # An optimal engine's plan is length-optimal on a problem without another metric.
         proven = optimal and (status is S.SOLVED_OPTIMALLY or not has_quality_metric(problem))
-        return PlannerOutput(Status.SOLVED_OPTIMALLY if proven else Status.SOLVED, steps)
+        solved = Status.SOLVED_OPTIMALLY if proven else Status.SOLVED
+        return PlannerOutput(solved, steps, timing=timing)
     if status is S.UNSOLVABLE_PROVEN:
         return PlannerOutput(Status.UNSOLVABLE, message="proven unsolvable")
     if status is S.UNSOLVABLE_INCOMPLETELY:
@@ -280,6 +305,38 @@ def run_engine(name: str, problem: Any, *, timeout_s: float, log: IO[str]) -> Pl
     if status is S.UNSUPPORTED_PROBLEM:
         return PlannerOutput(Status.UNSUPPORTED, message="the planner refused the problem")
     return PlannerOutput(Status.PLANNER_ERROR, message=f"the planner reported {status.name}")
+
+
+@contextmanager
+def _lpg_plan_fix(name: str) -> Iterator[None]:
+    """For the LPG engines: LPG-td writes a timed plan's steps as ``0.0003: (PICK R1 P1)
+    [2.0000])``, with a stray ")" after the duration, which up-lpg 0.1.3's reader refuses; the
+    plan file loses that ")" before up-lpg reads it. Other engines are left alone."""
+    if not name.startswith("lpg"):
+        yield
+        return
+    try:
+        from up_lpg import lpg_planner
+    except ImportError:
+        yield
+        return
+    engine = lpg_planner.LPGEngine
+    original = engine._plan_from_file
+
+    def plan_from_file(self: Any, problem: Any, plan_filename: str, get_item_named: Any) -> Any:
+        with open(plan_filename, encoding="utf-8") as f:
+            text = f.read()
+        fixed = re.sub(r"\]\)\s*$", "]", text, flags=re.M)
+        if fixed != text:
+            with open(plan_filename, "w", encoding="utf-8") as f:
+                f.write(fixed)
+        return original(self, problem, plan_filename, get_item_named)
+
+    engine._plan_from_file = plan_from_file
+    try:
+        yield
+    finally:
+        engine._plan_from_file = original
 
 
 def looks_like_memory_exhaustion(log_text: str) -> bool:
@@ -297,8 +354,11 @@ def _step(action: Any) -> Step:
 # --- validation ----------------------------------------------------------------------------
 
 
-def validate_steps(problem: Any, steps: tuple[Step, ...]) -> tuple[bool, str]:
-    """Check a plan against its problem with unified-planning's sequential plan validator.
+def validate_steps(
+    problem: Any, steps: tuple[Step, ...], timing: tuple[tuple[float, float], ...] = ()
+) -> tuple[bool, str]:
+    """Check a plan against its problem with unified-planning's sequential plan validator, or,
+    with ``timing`` ((start, duration) of each step), its time-triggered plan validator.
 
     Returns (valid, reason); the reason names the first step that fails or the unmet goals.
     """
@@ -327,6 +387,8 @@ def validate_steps(problem: Any, steps: tuple[Step, ...]) -> tuple[bool, str]:
             instances.append(ActionInstance(action, tuple(args)))
         except UPTypeError as exc:  # an argument of the wrong type
             return False, f"step {index}: {exc}"
+    if timing:
+        return _validate_timed(problem, instances, timing)
     plan = SequentialPlan(instances, environment=env)
     with PlanValidator(name="sequential_plan_validator") as validator:
         validator.skip_checks = True  # it refuses problems with undefined numeric fluents
@@ -341,6 +403,35 @@ def validate_steps(problem: Any, steps: tuple[Step, ...]) -> tuple[bool, str]:
     if result.inapplicable_action is not None:
         where = f" at {result.inapplicable_action}"
     return False, f"{reason}{where}"
+
+
+def _validate_timed(
+    problem: Any, instances: list[Any], timing: tuple[tuple[float, float], ...]
+) -> tuple[bool, str]:
+    from unified_planning.engines import ValidationResultStatus
+    from unified_planning.plans import TimeTriggeredPlan
+    from unified_planning.shortcuts import PlanValidator
+
+    if len(timing) != len(instances):
+        return False, f"{len(timing)} step times for {len(instances)} steps"
+    timed = [
+        (Fraction(str(start)), action, Fraction(str(duration)))
+        for (start, duration), action in zip(timing, instances, strict=True)
+    ]
+    plan = TimeTriggeredPlan(timed, environment=problem.environment)
+    _environment()
+    with PlanValidator(problem_kind=problem.kind, plan_kind=plan.kind) as validator:
+        validator.skip_checks = True
+        try:
+            result = validator.validate(problem, plan)
+        except Exception as exc:  # the validator raises on plans that break its typing
+            return False, f"the validator refused the plan: {type(exc).__name__}: {exc}"
+    if result.status is ValidationResultStatus.VALID:
+        return True, ""
+    reason = result.reason.name.lower().replace("_", " ") if result.reason else "invalid"
+    where = f" at {result.inapplicable_action}" if result.inapplicable_action is not None else ""
+    said = "; ".join(m.message for m in result.log_messages or ())
+    return False, f"{reason}{where}" + (f" ({said})" if said else "")
 
 
 def engine_info(name: str) -> EngineInfo:

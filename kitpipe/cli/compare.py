@@ -56,7 +56,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="a scatter plot of two of the planners, problem by problem (default: the two "
         "planners, when there are two)",
     )
-    parser.add_argument("--variant", choices=("classical", "numeric", "counted"),
+    parser.add_argument("--variant", choices=("classical", "numeric", "counted", "temporal"),
                         help="give every planner this variant of generated problems")  # fmt: skip
     parser.add_argument("--repeats", type=integer, default=1, metavar="R", help="runs of each pair")
     parser.add_argument("--timeout", type=real, default=60.0, metavar="S", help="limit per run")

@@ -38,7 +38,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     add_planner_option(parser, uses="plan uses one (default fast-downward)")
     parser.add_argument(
         "--variant",
-        choices=("classical", "numeric", "counted"),
+        choices=("classical", "numeric", "counted", "temporal"),
         help="PDDL variant of a generated problem (default: the one the planner takes)",
     )
     parser.add_argument("--timeout", type=real, default=60.0, metavar="S", help="time limit (s)")

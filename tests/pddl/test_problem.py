@@ -101,8 +101,9 @@ def test_numeric_facts(nist_init: Workstation, nist_goal: Goal) -> None:
 
 
 def test_unknown_variant(nist_init: Workstation, nist_goal: Goal) -> None:
-    with pytest.raises(PddlError, match="unknown variant 'temporal'"):
-        build_task(nist_init, nist_goal, variant="temporal")
+    # (temporal is a variant now: kitpipe.pddl.temporal)
+    with pytest.raises(PddlError, match="unknown variant 'hybrid'.*temporal"):
+        build_task(nist_init, nist_goal, variant="hybrid")
 
 
 def test_goal_naming_a_missing_part(nist_init: Workstation, nist_goal: Goal) -> None:
