@@ -371,3 +371,109 @@ def solve_here(problem: UpProblem, engine: str, *, timeout_s: float = 60.0) -> U
             result = planner.solve(problem, timeout=timeout_s)
     plan = result.plan
     return plan if isinstance(plan, SequentialPlan) else None
+
+
+# ---- the multi-agent problem ----------------------------------------------------------------
+
+ROBOT_TYPE = "Robot"
+
+
+def multi_agent_problem(domain: Domain, facts: ProblemFacts, names: NameMap) -> Any:
+    """The problem as a unified-planning ``MultiAgentProblem``: one agent per robot (named by
+    the robot's symbol). A predicate whose first parameter is the robot becomes a private
+    fluent of each agent, without that parameter (what it holds, its end effector, the part it
+    found); every other predicate is the shared environment's. Each agent has the SOAP actions
+    without their robot parameter; an action without a robot (create-kit) belongs to every
+    agent. ``domain`` is the classical one."""
+    from unified_planning.model.multi_agent import Agent, MultiAgentProblem
+    from unified_planning.shortcuts import Dot
+
+    with up_errors("cannot build the multi-agent problem"):
+        problem = MultiAgentProblem(_check_symbol(facts.name + "-agents", "problem"))
+        types = {t.name: UserType(_check_symbol(t.name, "type")) for t in domain.types}
+        private: dict[str, upm.Fluent] = {}
+        shared: dict[str, upm.Fluent] = {}
+        for pred in domain.predicates:
+            params = [(p.name, types[p.type.name]) for p in pred.parameters]
+            if pred.parameters and pred.parameters[0].type.name == ROBOT_TYPE:
+                private[pred.name] = upm.Fluent(pred.name, BoolType(), **dict(params[1:]))
+            else:
+                shared[pred.name] = upm.Fluent(pred.name, BoolType(), **dict(params))
+                problem.ma_environment.add_fluent(shared[pred.name], default_initial_value=False)
+        actions = [_agent_action(a, types, private, shared) for a in domain.actions]
+        robots = [name for name, t in facts.objects if t == ROBOT_TYPE]
+        agents = {}
+        for robot in robots:
+            agent = Agent(names.symbol(robot), problem)
+            for fluent in private.values():
+                agent.add_private_fluent(fluent, default_initial_value=False)
+            for action in actions:
+                agent.add_action(action)
+            problem.add_agent(agent)
+            agents[robot] = agent
+        objects: dict[str, upm.Object] = {}
+        for name, type_name in facts.objects:
+            if type_name != ROBOT_TYPE:
+                objects[name] = upm.Object(names.symbol(name), types[type_name])
+                problem.add_object(objects[name])
+        for pred_name, args in facts.init:
+            if pred_name in private:
+                atom = private[pred_name](*(objects[a] for a in args[1:]))
+                problem.set_initial_value(Dot(agents[args[0]], atom), True)
+            else:
+                problem.set_initial_value(shared[pred_name](*(objects[a] for a in args)), True)
+        for pred_name, args in facts.goal:
+            problem.add_goal(shared[pred_name](*(objects[a] for a in args)))
+    return problem
+
+
+def _agent_action(
+    action: Action,
+    types: dict[str, upm.Type],
+    private: dict[str, upm.Fluent],
+    shared: dict[str, upm.Fluent],
+) -> Any:
+    robot = next((p.name for p in action.parameters if p.type.name == ROBOT_TYPE), "")
+    params = {p.name: types[p.type.name] for p in action.parameters if p.name != robot}
+    up_action = upm.InstantaneousAction(_check_symbol(action.name, "action"), **params)
+    var = {name: up_action.parameter(name) for name in params}
+
+    def atom(lit: PredicateLiteral) -> Any:
+        if lit.predicate in private:
+            return private[lit.predicate](*(var[a] for a in lit.args[1:]))
+        return shared[lit.predicate](*(var[a] for a in lit.args))
+
+    for pre in action.preconditions:
+        if isinstance(pre, PredicateLiteral):
+            up_action.add_precondition(atom(pre) if pre.positive else Not(atom(pre)))
+    for eff in action.effects:
+        if isinstance(eff, PredicateLiteral):
+            up_action.add_effect(atom(eff), eff.positive)
+    return up_action
+
+
+def agent_plan_steps(
+    domain: Domain, plan: Any, names: NameMap
+) -> list[tuple[str, tuple[str, ...]]]:
+    """(action, argument symbols) of each step of a multi-agent plan (a partial-order plan is
+    taken in one of its orders), the agent's robot put back as the robot argument."""
+    from unified_planning.plans import PartialOrderPlan
+
+    if isinstance(plan, PartialOrderPlan):
+        instances = list(next(iter(plan.all_sequential_plans())).actions)
+    else:
+        instances = list(plan.actions)
+    out = []
+    for ai in instances:
+        action = domain.action(ai.action.name)
+        given = iter(str(p) for p in ai.actual_parameters)
+        args = []
+        for p in action.parameters:
+            if p.type.name == ROBOT_TYPE:
+                if ai.agent is None:
+                    raise PddlError(f"a step of {action.name} without its agent")
+                args.append(ai.agent.name)
+            else:
+                args.append(next(given))
+        out.append((action.name, tuple(args)))
+    return out

@@ -48,6 +48,8 @@ KNOWN_ENGINES: dict[str, KnownEngine] = {
     "aries": KnownEngine("up-aries", "up_aries"),
     "kairos": KnownEngine("up-kairos", "up_kairos"),
     "tamer": KnownEngine("up-tamer", "up_tamer"),
+    # multi-agent problems only (kitpipe.pddl.up_adapter.multi_agent_problem), not the PDDL
+    "fmap": KnownEngine("up-fmap", "up_fmap", needs="java"),
 }
 
 # Engines that take the numeric PDDL variant by preference (the others get the classical one).
@@ -73,6 +75,7 @@ _TAGS: tuple[tuple[str, frozenset[str]], ...] = (
     ("numeric", frozenset({"NUMERIC_FLUENTS", "INT_FLUENTS", "REAL_FLUENTS"})),
     ("action-costs", frozenset({"ACTIONS_COST"})),
     ("temporal", frozenset({"CONTINUOUS_TIME", "DISCRETE_TIME"})),
+    ("multi-agent", frozenset({"ACTION_BASED_MULTI_AGENT"})),
 )
 
 # Readable names of the features a problem may need (the rest are shown as they are).
@@ -94,6 +97,7 @@ FEATURE_NAMES: dict[str, str] = {
     "GENERAL_NUMERIC_PLANNING": "general numeric planning",
     "CONTINUOUS_TIME": "durative actions",
     "ACTIONS_COST": "action costs",
+    "ACTION_BASED": "single-agent actions",
     "PLAN_LENGTH": "a plan-length metric",
 }
 

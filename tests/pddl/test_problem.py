@@ -102,7 +102,7 @@ def test_numeric_facts(nist_init: Workstation, nist_goal: Goal) -> None:
 
 def test_unknown_variant(nist_init: Workstation, nist_goal: Goal) -> None:
     # (temporal is a variant now: kitpipe.pddl.temporal)
-    with pytest.raises(PddlError, match="unknown variant 'hybrid'.*temporal"):
+    with pytest.raises(PddlError, match=r"unknown variant 'hybrid'.*temporal"):
         build_task(nist_init, nist_goal, variant="hybrid")
 
 
