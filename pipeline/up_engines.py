@@ -258,6 +258,8 @@ def run_engine(name: str, problem: Any, *, timeout_s: float, log: IO[str]) -> Pl
     engine_class = _engine_class(name)
     optimal = bool(engine_class.satisfies(OptimalityGuarantee.SOLVED_OPTIMALLY))
     accepted = frozenset(engine_class.supported_kind().features)
+    if "REAL_TYPE_DURATIONS" in problem_features(problem) - accepted:
+        problem = integer_durations(problem)  # (PDDL functions are read back as reals)
     if problem_features(problem) & OPTIONAL_FEATURES - accepted:
         problem = problem.clone()
         problem.clear_quality_metrics()
@@ -309,6 +311,69 @@ def run_engine(name: str, problem: Any, *, timeout_s: float, log: IO[str]) -> Pl
     if status is S.UNSUPPORTED_PROBLEM:
         return PlannerOutput(Status.UNSUPPORTED, message="the planner refused the problem")
     return PlannerOutput(Status.PLANNER_ERROR, message=f"the planner reported {status.name}")
+
+
+def integer_durations(problem: Any) -> Any:
+    """The problem with its duration functions as integer fluents, when they are used only in
+    durations and every value of theirs is a whole number (as in kitpipe's temporal variant,
+    which counts milliseconds): a PDDL file does not say that a function is an integer, so
+    unified-planning's reader makes it real, and Aries takes integer durations only. The
+    same problem otherwise."""
+    from unified_planning.model import DurativeAction, Problem
+    from unified_planning.shortcuts import IntType
+
+    durative = [a for a in problem.actions if isinstance(a, DurativeAction)]
+    in_durations = set()
+    for action in durative:
+        for bound in (action.duration.lower, action.duration.upper):
+            if bound.is_fluent_exp():
+                in_durations.add(bound.fluent())
+    used_elsewhere = set(problem.fluents) - set(problem.get_static_fluents())  # not static
+    candidates = {f for f in in_durations if f.type.is_real_type() and f not in used_elsewhere}
+    values = problem.explicit_initial_values
+    for key, value in values.items():
+        if key.fluent() in candidates and not (
+            value.is_constant() and Fraction(str(value.constant_value())).denominator == 1
+        ):
+            candidates.discard(key.fluent())
+    defaults = problem.fluents_defaults
+    for f in list(candidates):
+        default = defaults.get(f)
+        if default is not None and Fraction(str(default.constant_value())).denominator != 1:
+            candidates.discard(f)
+    if not candidates:
+        return problem
+    env = problem.environment
+    em = env.expression_manager
+    new_fluent = {f: type(f)(f.name, IntType(), f.signature, env) for f in candidates}
+    out = Problem(problem.name, env)
+    for f in problem.fluents:
+        g = new_fluent.get(f, f)
+        default = defaults.get(f)
+        if default is not None and f in new_fluent:
+            default = em.Int(int(Fraction(str(default.constant_value()))))
+        out.add_fluent(g, default_initial_value=default)
+    out.add_objects(problem.all_objects)
+    for action in problem.actions:
+        if isinstance(action, DurativeAction):
+            action = action.clone()
+            bound = action.duration.lower
+            if bound == action.duration.upper and bound.is_fluent_exp():
+                fluent = bound.fluent()
+                if fluent in new_fluent:
+                    action.set_fixed_duration(new_fluent[fluent](*bound.args))
+        out.add_action(action)
+    for key, value in values.items():
+        fluent = key.fluent()
+        if fluent in new_fluent:
+            key = new_fluent[fluent](*key.args)
+            value = em.Int(int(Fraction(str(value.constant_value()))))
+        out.set_initial_value(key, value)
+    for goal in problem.goals:
+        out.add_goal(goal)
+    for metric in problem.quality_metrics:
+        out.add_quality_metric(metric)
+    return out
 
 
 @contextmanager

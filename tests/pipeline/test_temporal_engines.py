@@ -54,3 +54,19 @@ def test_a_timed_output_goes_through_json_with_its_timing():
     back = PlannerOutput.from_dict(out.to_dict())
     assert back == out and back.makespan == 5.0
     assert "timing" not in PlannerOutput(Status.SOLVED, (("a",),)).to_dict()
+
+
+def test_durations_read_back_from_pddl_are_integers_again():
+    from kitpipe.pddl import build_task, parse_pddl, render_pddl
+    from kitpipe.pipeline.up_engines import integer_durations
+
+    ws = load_workstation(example_path("two_robots"))
+    task = build_task(ws, order_goal(ws, {"kit_design_a2b1c1": 1}), variant="temporal")
+    read = parse_pddl(*render_pddl(task)).problem
+    assert "REAL_TYPE_DURATIONS" in read.kind.features  # PDDL functions are read as reals
+    fixed = integer_durations(read)
+    features = set(fixed.kind.features)
+    assert "INT_TYPE_DURATIONS" in features and "REAL_TYPE_DURATIONS" not in features
+    assert len(fixed.explicit_initial_values) == len(read.explicit_initial_values)
+    if _available("aries"):
+        assert not registry.get_planner("aries").missing(frozenset(features))
