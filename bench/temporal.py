@@ -3,14 +3,15 @@
 For the two_robots example and its one-robot version (``first_robots(ws, 1)``) and orders of
 N kits of kit_design_a2b1c1, each engine's status, wall time (the planner's child process, as
 ``kitpipe plan`` runs it, with its time limit enforced) and the plan's makespan (the temporal
-variant's, in seconds); medians over the repeats. Tamer, Aries and LPG get the temporal
-variant through ``solve_pddl`` (their plans validated by unified-planning's time-triggered
-validator, a refused plan is ``invalid_plan`` with its makespan still shown); FMAP gets the
-multi-agent problem (one agent per robot) in a child process, its plan mapped back to the
-classical actions and validated against the classical problem (no durations: no makespan).
+variant's, in seconds); medians over the repeats. Tamer, Aries, LPG and Kairos (anytime: it
+uses its whole time limit) get the temporal variant through ``solve_pddl``, their plans
+validated by unified-planning's time-triggered validator (a refused plan is ``invalid_plan``,
+its makespan still shown); FMAP gets the multi-agent problem (one agent per robot) in a child
+process, its plan mapped back to the classical actions and validated against the classical
+problem (no durations: no makespan).
 
     python bench/temporal.py [--kits 1 2 4] [--repeats 3] [--timeout 60]
-                             [--engines tamer aries lpg fmap]
+                             [--engines tamer aries lpg kairos fmap]
 """
 
 from __future__ import annotations
@@ -101,7 +102,7 @@ def main() -> None:
     parser.add_argument("--kits", type=int, nargs="+", default=[1, 2, 4])
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--timeout", type=float, default=60.0)
-    parser.add_argument("--engines", nargs="+", default=["tamer", "aries", "lpg", "fmap"])
+    parser.add_argument("--engines", nargs="+", default=["tamer", "aries", "lpg", "kairos", "fmap"])
     args = parser.parse_args()
     print("| robots | kits | engine | status | time s | makespan s | steps |")
     print("|---|---|---|---|---|---|---|")

@@ -55,9 +55,9 @@ KNOWN_ENGINES: dict[str, KnownEngine] = {
 # Engines that take the numeric PDDL variant by preference (the others get the classical one).
 NUMERIC_FIRST = frozenset({"enhsp", "enhsp-opt", "enhsp-any"})
 # Engines that take the temporal variant by preference (durative actions, the makespan). LPG
-# takes it too (`--variant temporal`) but keeps the classical variant by default: its timed
-# plans print times rounded to 4 decimals, which can lose the separation of two steps at one
-# time point, and such a plan is refused by the validator.
+# and Kairos take it too (`--variant temporal`) but keep the classical variant by default:
+# LPG starts a step at the time point another ends on the same lock, which the validator
+# refuses; Kairos, anytime, spends its whole time limit on it.
 TEMPORAL_FIRST = frozenset({"tamer", "aries"})
 
 # A problem's metric that an engine may ignore: it still plans, only without minimising it
