@@ -209,6 +209,7 @@ def run_spec(
         capable=capable,
         log_tail=outcome.log_tail if failed else "",
         schedule=output.schedule if status.has_plan and outcome.valid else None,
+        makespan=output.makespan if status.has_plan or status is Status.INVALID_PLAN else None,
     )
 
 

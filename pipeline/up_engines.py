@@ -8,11 +8,13 @@ validator. unified-planning's exceptions are turned into kitpipe's here.
 from __future__ import annotations
 
 import importlib
+import re
 import shutil
 import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
+from fractions import Fraction
 from functools import cache
 from typing import IO, Any
 
@@ -46,10 +48,21 @@ KNOWN_ENGINES: dict[str, KnownEngine] = {
     "aries": KnownEngine("up-aries", "up_aries"),
     "kairos": KnownEngine("up-kairos", "up_kairos"),
     "tamer": KnownEngine("up-tamer", "up_tamer"),
+    # multi-agent problems only (kitpipe.pddl.up_adapter.multi_agent_problem), not the PDDL
+    "fmap": KnownEngine("up-fmap", "up_fmap", needs="java"),
 }
 
 # Engines that take the numeric PDDL variant by preference (the others get the classical one).
 NUMERIC_FIRST = frozenset({"enhsp", "enhsp-opt", "enhsp-any"})
+# Engines that take the temporal variant by preference (durative actions, the makespan). LPG
+# and Kairos take it too (`--variant temporal`) but keep the classical variant by default:
+# LPG starts a step at the time point another ends on the same lock, which the validator
+# refuses; Kairos, anytime, spends its whole time limit on it.
+TEMPORAL_FIRST = frozenset({"tamer", "aries"})
+
+# A problem's metric that an engine may ignore: it still plans, only without minimising it
+# (Tamer and LPG take no makespan metric; they are given the problem without it).
+OPTIONAL_FEATURES = frozenset({"MAKESPAN"})
 
 # Problem features by the summary tag `kitpipe planners` shows for them.
 _TAGS: tuple[tuple[str, frozenset[str]], ...] = (
@@ -62,6 +75,7 @@ _TAGS: tuple[tuple[str, frozenset[str]], ...] = (
     ("numeric", frozenset({"NUMERIC_FLUENTS", "INT_FLUENTS", "REAL_FLUENTS"})),
     ("action-costs", frozenset({"ACTIONS_COST"})),
     ("temporal", frozenset({"CONTINUOUS_TIME", "DISCRETE_TIME"})),
+    ("multi-agent", frozenset({"ACTION_BASED_MULTI_AGENT"})),
 )
 
 # Readable names of the features a problem may need (the rest are shown as they are).
@@ -83,6 +97,7 @@ FEATURE_NAMES: dict[str, str] = {
     "GENERAL_NUMERIC_PLANNING": "general numeric planning",
     "CONTINUOUS_TIME": "durative actions",
     "ACTIONS_COST": "action costs",
+    "ACTION_BASED": "single-agent actions",
     "PLAN_LENGTH": "a plan-length metric",
 }
 
@@ -209,6 +224,7 @@ def missing_features(accepted: frozenset[str], needed: frozenset[str]) -> tuple[
     """The features a problem needs that an engine does not accept, as readable names."""
     from unified_planning.model import ProblemKind
 
+    needed = needed - (OPTIONAL_FEATURES - accepted)
     if ProblemKind(needed) <= ProblemKind(accepted):  # unified-planning's own test
         return ()
     return tuple(sorted(FEATURE_NAMES.get(f, f.lower()) for f in needed - accepted))
@@ -235,14 +251,20 @@ def run_engine(name: str, problem: Any, *, timeout_s: float, log: IO[str]) -> Pl
     """Run one unified-planning engine on a problem; the outcome as a PlannerOutput."""
     from unified_planning.engines import OptimalityGuarantee, PlanGenerationResultStatus
     from unified_planning.exceptions import UPException, UPUsageError
-    from unified_planning.plans import SequentialPlan
+    from unified_planning.plans import SequentialPlan, TimeTriggeredPlan
     from unified_planning.shortcuts import OneshotPlanner
 
     _environment()
     engine_class = _engine_class(name)
     optimal = bool(engine_class.satisfies(OptimalityGuarantee.SOLVED_OPTIMALLY))
+    accepted = frozenset(engine_class.supported_kind().features)
+    if "REAL_TYPE_DURATIONS" in problem_features(problem) - accepted:
+        problem = integer_durations(problem)  # (PDDL functions are read back as reals)
+    if problem_features(problem) & OPTIONAL_FEATURES - accepted:
+        problem = problem.clone()
+        problem.clear_quality_metrics()
     try:
-        with _quiet_imports(), OneshotPlanner(name=name) as planner:
+        with _quiet_imports(), _lpg_plan_fix(name), OneshotPlanner(name=name) as planner:
             planner.error_on_failed_checks = True  # refuse a problem it cannot handle
             result = planner.solve(problem, timeout=timeout_s, output_stream=log)
     except UPUsageError as exc:
@@ -258,15 +280,24 @@ def run_engine(name: str, problem: Any, *, timeout_s: float, log: IO[str]) -> Pl
     S = PlanGenerationResultStatus
     if status in (S.SOLVED_SATISFICING, S.SOLVED_OPTIMALLY):
         plan = result.plan
-        if not isinstance(plan, SequentialPlan):
+        timing: tuple[tuple[float, float], ...] = ()
+        if isinstance(plan, TimeTriggeredPlan):
+            timed = sorted(plan.timed_actions, key=lambda t: Fraction(str(t[0])))
+            steps = tuple(_step(a) for _, a, _ in timed)
+            timing = tuple(
+                (float(Fraction(str(start))), float(Fraction(str(d or 0)))) for start, _, d in timed
+            )
+        elif isinstance(plan, SequentialPlan):
+            steps = tuple(_step(a) for a in plan.actions)
+        else:
             return PlannerOutput(
                 Status.PLANNER_ERROR,
-                message=f"returned a {type(plan).__name__}, not a sequential plan",
+                message=f"returned a {type(plan).__name__}, not a sequential or timed plan",
             )
-        steps = tuple(_step(a) for a in plan.actions)
         # An optimal engine's plan is length-optimal on a problem without another metric.
         proven = optimal and (status is S.SOLVED_OPTIMALLY or not has_quality_metric(problem))
-        return PlannerOutput(Status.SOLVED_OPTIMALLY if proven else Status.SOLVED, steps)
+        solved = Status.SOLVED_OPTIMALLY if proven else Status.SOLVED
+        return PlannerOutput(solved, steps, timing=timing)
     if status is S.UNSOLVABLE_PROVEN:
         return PlannerOutput(Status.UNSOLVABLE, message="proven unsolvable")
     if status is S.UNSOLVABLE_INCOMPLETELY:
@@ -280,6 +311,101 @@ def run_engine(name: str, problem: Any, *, timeout_s: float, log: IO[str]) -> Pl
     if status is S.UNSUPPORTED_PROBLEM:
         return PlannerOutput(Status.UNSUPPORTED, message="the planner refused the problem")
     return PlannerOutput(Status.PLANNER_ERROR, message=f"the planner reported {status.name}")
+
+
+def integer_durations(problem: Any) -> Any:
+    """The problem with its duration functions as integer fluents, when they are used only in
+    durations and every value of theirs is a whole number (as in kitpipe's temporal variant,
+    which counts milliseconds): a PDDL file does not say that a function is an integer, so
+    unified-planning's reader makes it real, and Aries takes integer durations only. The
+    same problem otherwise."""
+    from unified_planning.model import DurativeAction, Problem
+    from unified_planning.shortcuts import IntType
+
+    durative = [a for a in problem.actions if isinstance(a, DurativeAction)]
+    in_durations = set()
+    for action in durative:
+        for bound in (action.duration.lower, action.duration.upper):
+            if bound.is_fluent_exp():
+                in_durations.add(bound.fluent())
+    used_elsewhere = set(problem.fluents) - set(problem.get_static_fluents())  # not static
+    candidates = {f for f in in_durations if f.type.is_real_type() and f not in used_elsewhere}
+    values = problem.explicit_initial_values
+    for key, value in values.items():
+        if key.fluent() in candidates and not (
+            value.is_constant() and Fraction(str(value.constant_value())).denominator == 1
+        ):
+            candidates.discard(key.fluent())
+    defaults = problem.fluents_defaults
+    for f in list(candidates):
+        default = defaults.get(f)
+        if default is not None and Fraction(str(default.constant_value())).denominator != 1:
+            candidates.discard(f)
+    if not candidates:
+        return problem
+    env = problem.environment
+    em = env.expression_manager
+    new_fluent = {f: type(f)(f.name, IntType(), f.signature, env) for f in candidates}
+    out = Problem(problem.name, env)
+    for f in problem.fluents:
+        g = new_fluent.get(f, f)
+        default = defaults.get(f)
+        if default is not None and f in new_fluent:
+            default = em.Int(int(Fraction(str(default.constant_value()))))
+        out.add_fluent(g, default_initial_value=default)
+    out.add_objects(problem.all_objects)
+    for action in problem.actions:
+        if isinstance(action, DurativeAction):
+            action = action.clone()
+            bound = action.duration.lower
+            if bound == action.duration.upper and bound.is_fluent_exp():
+                fluent = bound.fluent()
+                if fluent in new_fluent:
+                    action.set_fixed_duration(new_fluent[fluent](*bound.args))
+        out.add_action(action)
+    for key, value in values.items():
+        fluent = key.fluent()
+        if fluent in new_fluent:
+            key = new_fluent[fluent](*key.args)
+            value = em.Int(int(Fraction(str(value.constant_value()))))
+        out.set_initial_value(key, value)
+    for goal in problem.goals:
+        out.add_goal(goal)
+    for metric in problem.quality_metrics:
+        out.add_quality_metric(metric)
+    return out
+
+
+@contextmanager
+def _lpg_plan_fix(name: str) -> Iterator[None]:
+    """For the LPG engines: LPG-td writes a timed plan's steps as ``0.0003: (PICK R1 P1)
+    [2.0000])``, with a stray ")" after the duration, which up-lpg 0.1.3's reader refuses; the
+    plan file loses that ")" before up-lpg reads it. Other engines are left alone."""
+    if not name.startswith("lpg"):
+        yield
+        return
+    try:
+        from up_lpg import lpg_planner
+    except ImportError:
+        yield
+        return
+    engine = lpg_planner.LPGEngine
+    original = engine._plan_from_file
+
+    def plan_from_file(self: Any, problem: Any, plan_filename: str, get_item_named: Any) -> Any:
+        with open(plan_filename, encoding="utf-8") as f:
+            text = f.read()
+        fixed = re.sub(r"\]\)\s*$", "]", text, flags=re.M)
+        if fixed != text:
+            with open(plan_filename, "w", encoding="utf-8") as f:
+                f.write(fixed)
+        return original(self, problem, plan_filename, get_item_named)
+
+    engine._plan_from_file = plan_from_file
+    try:
+        yield
+    finally:
+        engine._plan_from_file = original
 
 
 def looks_like_memory_exhaustion(log_text: str) -> bool:
@@ -297,8 +423,11 @@ def _step(action: Any) -> Step:
 # --- validation ----------------------------------------------------------------------------
 
 
-def validate_steps(problem: Any, steps: tuple[Step, ...]) -> tuple[bool, str]:
-    """Check a plan against its problem with unified-planning's sequential plan validator.
+def validate_steps(
+    problem: Any, steps: tuple[Step, ...], timing: tuple[tuple[float, float], ...] = ()
+) -> tuple[bool, str]:
+    """Check a plan against its problem with unified-planning's sequential plan validator, or,
+    with ``timing`` ((start, duration) of each step), its time-triggered plan validator.
 
     Returns (valid, reason); the reason names the first step that fails or the unmet goals.
     """
@@ -327,6 +456,8 @@ def validate_steps(problem: Any, steps: tuple[Step, ...]) -> tuple[bool, str]:
             instances.append(ActionInstance(action, tuple(args)))
         except UPTypeError as exc:  # an argument of the wrong type
             return False, f"step {index}: {exc}"
+    if timing:
+        return _validate_timed(problem, instances, timing)
     plan = SequentialPlan(instances, environment=env)
     with PlanValidator(name="sequential_plan_validator") as validator:
         validator.skip_checks = True  # it refuses problems with undefined numeric fluents
@@ -341,6 +472,35 @@ def validate_steps(problem: Any, steps: tuple[Step, ...]) -> tuple[bool, str]:
     if result.inapplicable_action is not None:
         where = f" at {result.inapplicable_action}"
     return False, f"{reason}{where}"
+
+
+def _validate_timed(
+    problem: Any, instances: list[Any], timing: tuple[tuple[float, float], ...]
+) -> tuple[bool, str]:
+    from unified_planning.engines import ValidationResultStatus
+    from unified_planning.plans import TimeTriggeredPlan
+    from unified_planning.shortcuts import PlanValidator
+
+    if len(timing) != len(instances):
+        return False, f"{len(timing)} step times for {len(instances)} steps"
+    timed = [
+        (Fraction(str(start)), action, Fraction(str(duration)))
+        for (start, duration), action in zip(timing, instances, strict=True)
+    ]
+    plan = TimeTriggeredPlan(timed, environment=problem.environment)
+    _environment()
+    with PlanValidator(problem_kind=problem.kind, plan_kind=plan.kind) as validator:
+        validator.skip_checks = True
+        try:
+            result = validator.validate(problem, plan)
+        except Exception as exc:  # the validator raises on plans that break its typing
+            return False, f"the validator refused the plan: {type(exc).__name__}: {exc}"
+    if result.status is ValidationResultStatus.VALID:
+        return True, ""
+    reason = result.reason.name.lower().replace("_", " ") if result.reason else "invalid"
+    where = f" at {result.inapplicable_action}" if result.inapplicable_action is not None else ""
+    said = "; ".join(m.message for m in result.log_messages or ())
+    return False, f"{reason}{where}" + (f" ({said})" if said else "")
 
 
 def engine_info(name: str) -> EngineInfo:

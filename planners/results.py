@@ -75,6 +75,8 @@ class PlannerOutput:
 
     ``steps`` use the PDDL symbols of the files the planner was given. ``message`` says in
     one line what happened where the status alone does not (for example "proven" or "gave up").
+    ``timing``: for a temporal plan, (start, duration) of each step in the plan's time unit,
+    the steps in order of their starts; empty for a sequential plan.
     """
 
     status: Status
@@ -82,6 +84,12 @@ class PlannerOutput:
     message: str = ""
     #: the joint schedule of a plan for several robots (the ``kitting`` planner's); else None
     schedule: Schedule | None = None
+    timing: tuple[tuple[float, float], ...] = ()
+
+    @property
+    def makespan(self) -> float | None:
+        """The end of the last step of a temporal plan (None for a sequential plan)."""
+        return max((s + d for s, d in self.timing), default=None) if self.timing else None
 
     def to_dict(self) -> dict[str, Any]:
         data: dict[str, Any] = {
@@ -91,6 +99,8 @@ class PlannerOutput:
         }
         if self.schedule is not None:
             data["schedule"] = self.schedule.to_dict()
+        if self.timing:
+            data["timing"] = [list(t) for t in self.timing]
         return data
 
     @classmethod
@@ -101,6 +111,7 @@ class PlannerOutput:
             steps=tuple(tuple(str(a) for a in s) for s in data.get("steps", ())),
             message=str(data.get("message", "")),
             schedule=Schedule.from_dict(schedule) if schedule is not None else None,
+            timing=tuple((float(s), float(d)) for s, d in data.get("timing", ())),
         )
 
 
@@ -111,7 +122,9 @@ class PlanResult:
     ``valid`` is True only when unified-planning's validator accepted the plan against the
     problem the planner was given; a plan it refuses has status ``invalid_plan``.
     ``capable`` lists, for an ``unsupported`` problem, the planners that could take it.
-    ``log_tail`` holds the last lines of the planner's output when it failed.
+    ``log_tail`` holds the last lines of the planner's output when it failed. ``makespan``:
+    for a temporal plan, the end of its last step in the plan's time unit (kitpipe's temporal
+    variant counts milliseconds: ``makespan_s``); None for a sequential plan.
     """
 
     status: Status
@@ -125,6 +138,17 @@ class PlanResult:
     log_tail: str = ""
     #: the joint schedule of a plan for several robots, when the planner gave one
     schedule: Schedule | None = None
+    makespan: float | None = None
+
+    @property
+    def makespan_s(self) -> float | None:
+        """The makespan in seconds: of the joint schedule, or of a plan of kitpipe's temporal
+        variant (else None)."""
+        if self.schedule is not None:
+            return self.schedule.makespan_s
+        if self.makespan is None or self.variant != "temporal":
+            return None
+        return self.makespan * 0.001  # the temporal variant's unit: kitpipe.pddl.temporal
 
     @property
     def length(self) -> int:
@@ -132,8 +156,9 @@ class PlanResult:
         return len(self.steps)
 
     def to_json(self) -> dict[str, Any]:
-        """The ``--json`` form: status, planner, length, steps, time_s, valid; with a joint
-        schedule also ``makespan_s`` and ``schedule`` (each step's robot, start and end)."""
+        """The ``--json`` form: status, planner, length, steps, time_s, valid; for a temporal
+        plan its ``makespan`` (and ``makespan_s`` for kitpipe's temporal variant); with a joint
+        schedule ``makespan_s`` and ``schedule`` (each step's robot, start and end)."""
         data: dict[str, Any] = {
             "status": self.status.value,
             "planner": self.planner,
@@ -142,8 +167,11 @@ class PlanResult:
             "time_s": round(self.time_s, 3),
             "valid": self.valid,
         }
+        if self.makespan is not None:
+            data["makespan"] = self.makespan
+        if self.makespan_s is not None:
+            data["makespan_s"] = round(self.makespan_s, 3)
         if self.schedule is not None:
-            data["makespan_s"] = round(self.schedule.makespan_s, 3)
             data["schedule"] = self.schedule.to_json()["steps"]
         return data
 
@@ -155,6 +183,10 @@ class PlanResult:
             if self.schedule is not None:
                 robots = len(self.schedule.robots)
                 head += f", makespan {self.schedule.makespan_s:.1f} s with {robots} robots"
+            elif self.makespan_s is not None:
+                head += f", makespan {self.makespan_s:.3f} s"
+            elif self.makespan is not None:
+                head += f", makespan {self.makespan:g}"
         if self.message:
             head += f" ({one_line(self.message, 500)})"
         if self.capable:
