@@ -75,18 +75,25 @@ def _check_symbol(name: str, what: str) -> str:
     return name
 
 
+def _types_and_predicates(
+    domain: Domain,
+) -> tuple[dict[str, UserType], dict[str, upm.Fluent]]:
+    """The domain's types, and its predicates as Boolean fluents (by name), not yet added."""
+    types = {t.name: UserType(_check_symbol(t.name, "type")) for t in domain.types}
+    fluents: dict[str, upm.Fluent] = {}
+    for pred in domain.predicates:
+        params = {p.name: types[p.type.name] for p in pred.parameters}
+        fluents[pred.name] = upm.Fluent(_check_symbol(pred.name, "predicate"), BoolType(), **params)
+    return types, fluents
+
+
 def domain_to_problem(domain: Domain, facts: ProblemFacts, names: NameMap) -> UpProblem:
     """A unified-planning Problem: the SOAP domain's actions and the problem's facts."""
     with up_errors(f"cannot build the {domain.variant} problem"):
         problem = Problem(_check_symbol(facts.name, "problem"))
-        types = {t.name: UserType(_check_symbol(t.name, "type")) for t in domain.types}
-        fluents: dict[str, upm.Fluent] = {}
-        for pred in domain.predicates:
-            params = {p.name: types[p.type.name] for p in pred.parameters}
-            fluents[pred.name] = upm.Fluent(
-                _check_symbol(pred.name, "predicate"), BoolType(), **params
-            )
-            problem.add_fluent(fluents[pred.name], default_initial_value=False)
+        types, fluents = _types_and_predicates(domain)
+        for fluent in fluents.values():
+            problem.add_fluent(fluent, default_initial_value=False)
         for fn in domain.functions:
             params = {p.name: types[p.type.name] for p in fn.parameters}
             fluents[fn.name] = upm.Fluent(_check_symbol(fn.name, "function"), RealType(), **params)
@@ -151,13 +158,7 @@ def temporal_problem(
 
     with up_errors("cannot build the temporal problem"):
         problem = Problem(_check_symbol(facts.name, "problem"))
-        types = {t.name: UserType(_check_symbol(t.name, "type")) for t in domain.types}
-        fluents: dict[str, upm.Fluent] = {}
-        for pred in domain.predicates:
-            params = {p.name: types[p.type.name] for p in pred.parameters}
-            fluents[pred.name] = upm.Fluent(
-                _check_symbol(pred.name, "predicate"), BoolType(), **params
-            )
+        types, fluents = _types_and_predicates(domain)
         fluents[IDLE] = upm.Fluent(IDLE, BoolType(), robot=types["Robot"])
         for type_name in {a.place_type for a in timing.actions if a.place_type}:
             name = free_predicate(type_name)

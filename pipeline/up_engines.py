@@ -431,7 +431,6 @@ def validate_steps(
 
     Returns (valid, reason); the reason names the first step that fails or the unmet goals.
     """
-    from unified_planning.engines import ValidationResultStatus
     from unified_planning.exceptions import UPTypeError
     from unified_planning.plans import ActionInstance, SequentialPlan
     from unified_planning.shortcuts import PlanValidator
@@ -460,24 +459,12 @@ def validate_steps(
         return _validate_timed(problem, instances, timing)
     plan = SequentialPlan(instances, environment=env)
     with PlanValidator(name="sequential_plan_validator") as validator:
-        validator.skip_checks = True  # it refuses problems with undefined numeric fluents
-        try:
-            result = validator.validate(problem, plan)
-        except Exception as exc:  # the validator raises on plans that break its typing
-            return False, f"the validator refused the plan: {type(exc).__name__}: {exc}"
-    if result.status is ValidationResultStatus.VALID:
-        return True, ""
-    reason = result.reason.name.lower().replace("_", " ") if result.reason else "invalid"
-    where = ""
-    if result.inapplicable_action is not None:
-        where = f" at {result.inapplicable_action}"
-    return False, f"{reason}{where}"
+        return _verdict(validator, problem, plan, with_log=False)
 
 
 def _validate_timed(
     problem: Any, instances: list[Any], timing: tuple[tuple[float, float], ...]
 ) -> tuple[bool, str]:
-    from unified_planning.engines import ValidationResultStatus
     from unified_planning.plans import TimeTriggeredPlan
     from unified_planning.shortcuts import PlanValidator
 
@@ -490,16 +477,24 @@ def _validate_timed(
     plan = TimeTriggeredPlan(timed, environment=problem.environment)
     _environment()
     with PlanValidator(problem_kind=problem.kind, plan_kind=plan.kind) as validator:
-        validator.skip_checks = True
-        try:
-            result = validator.validate(problem, plan)
-        except Exception as exc:  # the validator raises on plans that break its typing
-            return False, f"the validator refused the plan: {type(exc).__name__}: {exc}"
+        return _verdict(validator, problem, plan, with_log=True)
+
+
+def _verdict(validator: Any, problem: Any, plan: Any, *, with_log: bool) -> tuple[bool, str]:
+    """(valid, why not) from a unified-planning validator on ``plan``; ``with_log``: the
+    validator's messages added to the reason."""
+    from unified_planning.engines import ValidationResultStatus
+
+    validator.skip_checks = True  # it refuses problems with undefined numeric fluents
+    try:
+        result = validator.validate(problem, plan)
+    except Exception as exc:  # the validator raises on plans that break its typing
+        return False, f"the validator refused the plan: {type(exc).__name__}: {exc}"
     if result.status is ValidationResultStatus.VALID:
         return True, ""
     reason = result.reason.name.lower().replace("_", " ") if result.reason else "invalid"
     where = f" at {result.inapplicable_action}" if result.inapplicable_action is not None else ""
-    said = "; ".join(m.message for m in result.log_messages or ())
+    said = "; ".join(m.message for m in result.log_messages or ()) if with_log else ""
     return False, f"{reason}{where}" + (f" ({said})" if said else "")
 
 
