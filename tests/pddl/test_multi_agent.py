@@ -5,8 +5,6 @@ from __future__ import annotations
 import importlib.util
 import shutil
 
-import pytest
-
 from kitpipe.examples import example_path
 from kitpipe.ontology import load_workstation
 from kitpipe.ontology.goal import order_goal
@@ -34,11 +32,10 @@ def test_one_agent_per_robot_with_its_own_fluents():
     assert "ACTION_BASED_MULTI_AGENT" in problem.kind.features
 
 
-@pytest.mark.skipif(
-    importlib.util.find_spec("up_fmap") is None or shutil.which("java") is None,
-    reason="FMAP needs up-fmap and java",
-)
 def test_fmap_solves_the_two_robot_one_kit_problem():
+    # ./setup.sh installs both (the planners extra, Java for HermiT): missing, this fails
+    assert importlib.util.find_spec("up_fmap") is not None, "up-fmap is not installed"
+    assert shutil.which("java") is not None, "FMAP needs java"
     from unified_planning.shortcuts import OneshotPlanner
 
     from kitpipe.pipeline.up_engines import _environment

@@ -21,8 +21,7 @@ def _available(name: str) -> bool:
 
 @pytest.mark.parametrize("name", ["tamer", "aries"])
 def test_temporal_engines_take_the_temporal_variant(name):
-    if not _available(name):
-        pytest.skip(f"{name} is not installed")
+    assert _available(name), f"{name} is not installed (./setup.sh installs the planners extra)"
     spec = registry.get_planner(name)
     assert spec.variant == "temporal"
     ws = load_workstation(example_path("two_robots"))
@@ -32,8 +31,7 @@ def test_temporal_engines_take_the_temporal_variant(name):
 
 
 def test_lpg_plans_the_temporal_variant_and_the_result_has_its_makespan():
-    if not _available("lpg"):
-        pytest.skip("lpg is not installed")
+    assert _available("lpg"), "lpg is not installed (./setup.sh installs the planners extra)"
     spec = registry.get_planner("lpg")
     ws = load_workstation(example_path("two_robots"))
     goal = order_goal(ws, {"kit_design_a2b1c1": 1})
