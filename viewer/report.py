@@ -4,8 +4,10 @@ The page holds the metrics table, the score's breakdown by factor (raw value, va
 weight, and what each factor contributes), plots of the cumulative robot distance and execution
 time per command, the goal-object checks, the commands that drew a message, and pictures of the
 workstation before the first command and after the last (``render.Pictures``: labelled, with a
-top view of the box of finished kits). The page is a Jinja2 template (``report.html.j2``, the
-charts ``line_chart.svg.j2``) with autoescaping on. Plots are inline SVG (a line chart needs no
+top view of the box of finished kits). Programs of several robots evaluated together add a
+Robots section: a Gantt chart of their activities (``svg_gantt``) and a table per robot. The
+page is a Jinja2 template (``report.html.j2``, the charts ``line_chart.svg.j2`` and
+``gantt_chart.svg.j2``) with autoescaping on. Plots are inline SVG (a line chart needs no
 plotting library), pictures inline PNG; the page needs no network and no other file.
 """
 
@@ -14,8 +16,8 @@ from __future__ import annotations
 import base64
 import functools
 import math
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, cast
 
@@ -199,6 +201,202 @@ def svg_line_chart(
     )
 
 
+#: the kinds of a robot's activity, in the legend's order, and the colour of each
+GANTT_KINDS = ("move", "grip", "tool", "wait", "other")
+GANTT_COLORS = {
+    "move": "#1f5eea",
+    "grip": "#2f9e44",
+    "tool": "#d9480f",
+    "wait": "#adb5bd",
+    "other": "#7048e8",
+}
+#: above this many bars, touching bars of the same robot and kind are merged into one
+MAX_GANTT_BARS = 3000
+#: the Gantt chart's layout (px): room on the left for the robots' names, each robot's row and
+#: the bar drawn in it, and below the plot for the tick labels, the axis label and the legend
+GANTT_LEFT, GANTT_TOP, GANTT_BOTTOM = 110, 40, 64
+GANTT_ROW, GANTT_BAR = 28, 18
+MIN_BAR_WIDTH = 1.0  # px: an instant (a zero-length bar) still shows
+TOUCHING_S = 1e-9  # bars closer than this (s) touch
+
+
+@dataclass(frozen=True, slots=True)
+class GanttBar:
+    """One activity of one robot, from ``start_s`` to ``end_s`` (s from the program's start)."""
+
+    robot: str
+    start_s: float
+    end_s: float
+    label: str
+    kind: str  # one of GANTT_KINDS
+
+    def __post_init__(self) -> None:
+        if self.kind not in GANTT_KINDS:
+            raise ValueError(f"a bar's kind is one of {', '.join(GANTT_KINDS)}, not {self.kind!r}")
+        if not (math.isfinite(self.start_s) and math.isfinite(self.end_s)):
+            raise ValueError(f"a bar's times are finite, not {self.start_s}–{self.end_s}")
+        if self.start_s < 0:
+            raise ValueError(f"a bar starts at 0 s or later, not {self.start_s}")
+        if self.end_s < self.start_s:
+            raise ValueError(f"a bar ends after it starts, not {self.start_s}–{self.end_s}")
+
+
+def _robots(bars: Iterable[GanttBar]) -> list[str]:
+    """The robots in the order they first appear."""
+    return list(dict.fromkeys(b.robot for b in bars))
+
+
+def merge_touching(bars: Sequence[GanttBar], *, gap_s: float = TOUCHING_S) -> list[GanttBar]:
+    """Each robot's bars in time order, those of one kind less than ``gap_s`` apart merged.
+
+    A merged bar spans its first bar's start to its last bar's end; its label says how many
+    bars it stands for and the first one's label ("12 bars: move to tray, ...").
+    """
+    merged: list[GanttBar] = []
+    for robot in _robots(bars):
+        runs: list[tuple[GanttBar, int]] = []  # (the merged bar so far, how many bars)
+        for bar in sorted(
+            (b for b in bars if b.robot == robot), key=lambda b: (b.start_s, b.end_s)
+        ):
+            if runs:
+                last, count = runs[-1]
+                if last.kind == bar.kind and bar.start_s - last.end_s < gap_s:
+                    end = max(last.end_s, bar.end_s)
+                    runs[-1] = (replace(last, end_s=end), count + 1)
+                    continue
+            runs.append((bar, 1))
+        for bar, count in runs:  # a merged bar still has its first bar's label
+            merged.append(
+                bar if count == 1 else replace(bar, label=f"{count} bars: {bar.label}, ...")
+            )
+    return merged
+
+
+def svg_gantt(
+    bars: Sequence[GanttBar],
+    *,
+    makespan_s: float,
+    title: str = "Robots' activities",
+    max_bars: int = MAX_GANTT_BARS,
+) -> str:
+    """A Gantt chart as inline SVG: a row per robot (in the order they first appear), a bar per
+    activity coloured by its kind (with a legend), a time axis in seconds from 0 with round
+    ticks and a vertical line at the makespan.
+
+    Each bar has a tooltip (``robot: label, start–end s``). Above ``max_bars`` bars, touching
+    bars of the same robot and kind are merged; if that leaves still more than ``max_bars``,
+    those less than a pixel apart are (so the page stays small; the picture is the same).
+    Text is escaped, so the chart is well-formed XML whatever the names and labels hold.
+    """
+    if not bars:
+        raise ValueError("a Gantt chart needs at least one bar")
+    if not math.isfinite(makespan_s) or makespan_s < 0:
+        raise ValueError(f"the makespan is a finite time of at least 0 s, not {makespan_s}")
+    robots = _robots(bars)
+    step, intervals = nice_axis(max(makespan_s, *(b.end_s for b in bars)))
+    t_max = step * intervals
+    left, top = GANTT_LEFT, GANTT_TOP
+    width = PLOT_WIDTH - GANTT_LEFT - PLOT_RIGHT
+    height = GANTT_ROW * len(robots)
+    bottom, right = top + height, left + width
+    shown = list(bars)
+    if len(shown) > max_bars:
+        shown = merge_touching(shown)
+    if len(shown) > max_bars:
+        shown = merge_touching(shown, gap_s=t_max / width)
+
+    def px(t: float) -> float:
+        return left + width * t / t_max
+
+    row_of = {robot: k for k, robot in enumerate(robots)}
+    rows = [
+        {
+            "name": robot,
+            "y": top + k * GANTT_ROW,
+            "middle": f"{top + (k + 0.5) * GANTT_ROW:.1f}",
+            "shade": k % 2 == 1,
+        }
+        for k, robot in enumerate(robots)
+    ]
+    pad = (GANTT_ROW - GANTT_BAR) / 2
+    rects = [
+        {
+            "x": f"{px(b.start_s):.2f}",
+            "y": f"{top + row_of[b.robot] * GANTT_ROW + pad:.1f}",
+            "width": f"{max(px(b.end_s) - px(b.start_s), MIN_BAR_WIDTH):.2f}",
+            "kind": b.kind,
+            "color": GANTT_COLORS[b.kind],
+            "tooltip": f"{b.robot}: {b.label}, {b.start_s:.2f}–{b.end_s:.2f} s",
+        }
+        for b in shown
+    ]
+    ticks = [
+        {"label": _tick_label(k * step, step), "at": f"{px(k * step):.2f}"}
+        for k in range(intervals + 1)
+    ]
+    present = {b.kind for b in bars}
+    legend = [
+        {"kind": kind, "color": GANTT_COLORS[kind], "x": left + 80 * n}
+        for n, kind in enumerate(k for k in GANTT_KINDS if k in present)
+    ]
+    at = px(makespan_s)
+    return (
+        _template("gantt_chart.svg.j2")
+        .render(
+            width=PLOT_WIDTH,
+            height=bottom + GANTT_BOTTOM,
+            left=left,
+            top=top,
+            right=right,
+            bottom=bottom,
+            plot_width=width,
+            plot_height=height,
+            middle=f"{left + width / 2:.1f}",
+            rows=rows,
+            row_height=GANTT_ROW,
+            bar_height=GANTT_BAR,
+            bars=rects,
+            ticks=ticks,
+            legend=legend,
+            legend_y=bottom + 48,
+            makespan={
+                "at": f"{at:.2f}",
+                "label": f"makespan {makespan_s:.2f} s",
+                # the label beside the line, on the side with more room
+                "x": f"{at - 4:.2f}" if at > left + width / 2 else f"{at + 4:.2f}",
+                "anchor": "end" if at > left + width / 2 else "start",
+            },
+            title=title,
+        )
+        .rstrip("\n")
+    )
+
+
+def gantt_rows(bars: Sequence[GanttBar]) -> list[tuple[str, ...]]:
+    """A row per robot (in the order they first appear): its name, its number of bars of each
+    kind (GANTT_KINDS' order), its busy time (the time covered by bars other than waits,
+    overlaps counted once), its wait time (the same for its wait bars) and its last bar's end."""
+    rows = []
+    for robot in _robots(bars):
+        own = [b for b in bars if b.robot == robot]
+        counts = [str(sum(b.kind == kind for b in own)) for kind in GANTT_KINDS]
+        busy = _covered([(b.start_s, b.end_s) for b in own if b.kind != "wait"])
+        wait = _covered([(b.start_s, b.end_s) for b in own if b.kind == "wait"])
+        last = max(b.end_s for b in own)
+        rows.append((robot, *counts, f"{busy:.2f}", f"{wait:.2f}", f"{last:.2f}"))
+    return rows
+
+
+def _covered(spans: list[tuple[float, float]]) -> float:
+    """The length of the union of the intervals."""
+    total, reach = 0.0, -math.inf
+    for start, end in sorted(spans):
+        if end > reach:
+            total += end - max(start, reach)
+            reach = end
+    return total
+
+
 @functools.cache
 def _environment() -> jinja2.Environment:
     """The templates beside this module, autoescaped (every value is text unless Markup)."""
@@ -227,10 +425,14 @@ def render_report(
     images: bool = True,
     verdict: str = "",
     warnings: Sequence[str] = (),
+    gantt: Sequence[GanttBar] = (),
+    makespan_s: float | None = None,
 ) -> str:
     """The report page of an evaluated program (the playback's position is not kept);
     ``verdict``, when given, says at the top why the goal is not met; ``warnings`` are those
-    met in making the program (one line each)."""
+    met in making the program (one line each). ``gantt``, the activities of several robots'
+    programs evaluated together, adds a Robots section after the metrics: their Gantt chart
+    with a line at ``makespan_s`` (by default the last bar's end) and a table per robot."""
     evaluation = playback.evaluation
     inputs = playback.inputs
     data = evaluation.to_json()
@@ -294,8 +496,18 @@ def render_report(
             strict=True,
         )
     ]
+    robots: dict[str, Any] | None = None
+    if gantt:
+        end = max(b.end_s for b in gantt) if makespan_s is None else makespan_s
+        robots = {
+            "chart": Markup(svg_gantt(gantt, makespan_s=end)),
+            "rows": gantt_rows(gantt),
+            "head": ("robot", *GANTT_KINDS, "busy (s)", "wait (s)", "last end (s)"),
+            "makespan": f"{end:.2f}",
+        }
     return _template("report.html.j2").render(
         title=title,
+        robots=robots,
         verdict=verdict,
         score=f"{evaluation.score:.6f}",
         scoring=inputs.scoring.source or "a given",
@@ -354,6 +566,8 @@ def write_report(
     images: bool = True,
     verdict: str = "",
     warnings: Sequence[str] = (),
+    gantt: Sequence[GanttBar] = (),
+    makespan_s: float | None = None,
 ) -> None:
     """Write ``report.html`` (or any given path)."""
     text = render_report(
@@ -362,5 +576,7 @@ def write_report(
         images=images,
         verdict=verdict,
         warnings=warnings,
+        gantt=gantt,
+        makespan_s=makespan_s,
     )
     files.write_text(path, text)
