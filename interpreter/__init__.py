@@ -2,6 +2,7 @@
 
 program = interpret(steps, store, workstation=ws, goal=goal)     # CrclProgram
 result = interpret_plan(steps, store, workstation=ws, goal=goal)  # program + warnings
+blocks = interpret_robots(steps, store, workstation=ws, goal=goal)  # several robots, per step
 
 ``store`` is a ``StateStore``: ``MemoryStore(ws)`` keeps the state in memory,
 ``DatabaseStore`` (``kitpipe.interpreter.db_store``) reads and updates kitpipe's pose database,
@@ -10,7 +11,14 @@ one transaction per plan action.
 
 from __future__ import annotations
 
-from kitpipe.interpreter.interpret import Interpretation, interpret, interpret_plan
+from kitpipe.interpreter.interpret import (
+    Interpretation,
+    RobotBlock,
+    RobotsInterpretation,
+    interpret,
+    interpret_plan,
+    interpret_robots,
+)
 from kitpipe.interpreter.settings import MotionSettings
 from kitpipe.interpreter.state import MemoryStore, StateStore, StateView
 
@@ -18,8 +26,11 @@ __all__ = [
     "Interpretation",
     "MemoryStore",
     "MotionSettings",
+    "RobotBlock",
+    "RobotsInterpretation",
     "StateStore",
     "StateView",
     "interpret",
     "interpret_plan",
+    "interpret_robots",
 ]

@@ -64,7 +64,15 @@ from kitpipe.ontology.pose import IDENTITY, Pose, Vec3
 from kitpipe.ontology.workstation import Shape, Slot, Workstation
 from kitpipe.pddl.steps import PlanStep, StepLike, soap_plan, soap_step
 
-__all__ = ["ActionInterpreter", "Interpretation", "interpret", "interpret_plan"]
+__all__ = [
+    "ActionInterpreter",
+    "Interpretation",
+    "RobotBlock",
+    "RobotsInterpretation",
+    "interpret",
+    "interpret_plan",
+    "interpret_robots",
+]
 
 
 @dataclass(frozen=True, slots=True)
@@ -74,6 +82,33 @@ class Interpretation:
     program: CrclProgram
     warnings: tuple[str, ...] = ()
     actions: int = 0
+
+
+@dataclass(frozen=True, slots=True)
+class RobotBlock:
+    """The commands of one plan step (its Message first), for the robot the step names."""
+
+    robot: str
+    number: int  # the step's place in the plan, from 1
+    commands: tuple[Command, ...]
+    #: the kits, kit trays and parts the step handles (a step handling one of them waits for
+    #: the steps before it that handle it to end)
+    handles: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True, slots=True)
+class RobotsInterpretation:
+    """A plan for several robots, interpreted step by step: each robot's preamble, then every
+    step's commands in the plan's order, not yet synchronised (``kitpipe.viewer.timeline``
+    times them and adds the waits)."""
+
+    preambles: dict[str, tuple[Command, ...]]  # by robot, in the workstation's order
+    blocks: tuple[RobotBlock, ...]
+    warnings: tuple[str, ...] = ()
+
+    @property
+    def robots(self) -> tuple[str, ...]:
+        return tuple(self.preambles)
 
 
 @dataclass(slots=True)
@@ -86,10 +121,18 @@ class _Carry:
 
 @dataclass(slots=True)
 class _Robot:
+    """A robot as the plan goes: what it holds, where its controlled point is, and the
+    commands written for it; what is fixed: the axes of the end of its arm (``arm_x``), the end
+    effector it starts with and its work volume."""
+
     name: str
     effector: str | None
     tip: Vec3
     x_axis: Vec3
+    arm_x: Vec3
+    start_effector: str | None
+    volume: tuple[Vec3, Vec3] | None
+    commands: list[Command] = field(default_factory=list)
     carrying: _Carry | None = None
 
 
@@ -152,30 +195,40 @@ class _Interpreter:
             shape = ws.shape_of(obj.name)
             if shape is not None and shape.cls == "BoxyShape" and shape.height is not None:
                 self.shapes[obj.name] = shape
-        self.volume = motion.work_volume(ws)
         self.goal_index = GoalIndex.of(goal)
         self.kits = _Kits.of(self.goal_index)
         self.obstacles = _Obstacles(ObstacleIndex(self._cell_size()))
-        self.commands: list[Command] = []
         self.warnings: list[str] = []
         self._kinds: dict[str, str] = {}
         self._rule_shapes: dict[str, Shape | None] = {}
         self._resting: dict[str, dict[str, Rest]] = {}  # design -> where its parts rest
         self._reaches: dict[str | None, float] = {}  # end effector -> its cup's reach
-        robot = ws.robot.name
-        effector = ws.robot_end_effector
 
-        def start(view: StateView) -> tuple[_Robot, Vec3]:
-            flange = view.world_pose(robot)
-            if effector is None:
-                return _Robot(robot, None, flange.point, snap(flange.x_axis)), snap(flange.x_axis)
-            frame = view.world_pose(effector)
-            return _Robot(robot, effector, self._tip(frame, effector), frame.x_axis), snap(
-                flange.x_axis
-            )
+        def start(view: StateView) -> dict[str, _Robot]:
+            robots: dict[str, _Robot] = {}
+            for obj in ws.robots:
+                name = obj.name
+                effector = ws.end_effector_of(name)
+                flange = view.world_pose(name)
+                arm_x = snap(flange.x_axis)
+                if effector is None:
+                    tip, x_axis = flange.point, arm_x
+                else:
+                    frame = view.world_pose(effector)
+                    tip, x_axis = self._tip(frame, effector), frame.x_axis
+                volume = motion.work_volume(ws, name)
+                robots[name] = _Robot(name, effector, tip, x_axis, arm_x, effector, volume)
+            return robots
 
-        self.robot, self.arm_x = store.transact(start)
-        self.start_effector = effector
+        #: every robot of the workstation, by name; ``robot`` is the one the current step
+        #: names (the first robot until a step names another)
+        self.robots = store.transact(start)
+        self.robot = self.robots[ws.robot.name]
+
+    @property
+    def commands(self) -> list[Command]:
+        """The commands written so far for the current robot."""
+        return self.robot.commands
 
     # ---- static knowledge --------------------------------------------------------------------
     def _cell_size(self) -> float:
@@ -297,7 +350,7 @@ class _Interpreter:
         robot = self.robot
         carry = robot.carrying
         if robot.effector is None:
-            x_new = self.arm_x  # the end of the arm cannot turn
+            x_new = robot.arm_x  # the end of the arm cannot turn
         else:
             x_new = snap(x_axis) if x_axis is not None else robot.x_axis
         moved = motion.transfer(
@@ -322,9 +375,10 @@ class _Interpreter:
         robot.x_axis = x_new
 
     def _check_volume(self, step: PlanStep, points: Sequence[Vec3]) -> None:
-        if self.volume is None:
+        volume = self.robot.volume
+        if volume is None:
             return
-        p = motion.outside(points, self.volume)
+        p = motion.outside(points, volume)
         if p is not None:
             self.warnings.append(
                 f"{step.action} {' '.join(step.args)}: target "
@@ -351,7 +405,8 @@ class _Interpreter:
         else:
             world = self._world(view, step, robot)
         new_world = Pose(frame.point, world.x_axis, world.z_axis)
-        ref = self.ws.robot.ref_object or self.ws.name  # a robot stays where it is mounted
+        # a robot stays where it is mounted
+        ref = self.ws.object(robot).ref_object or self.ws.name
         ref_world = self._world(view, step, ref) if ref != self.ws.name else None
         local = new_world.relative_to(ref_world) if ref_world is not None else new_world
         view.move(robot, ref, local)
@@ -526,8 +581,9 @@ class _Interpreter:
         )
 
     # ---- the actions ---------------------------------------------------------------------------
-    def step(self, step: StepLike, number: int | None = None) -> None:
-        """Carry out a plan step (``number``: its place in the plan, from 1) in one transaction.
+    def step(self, step: StepLike, number: int | None = None) -> tuple[Command, ...]:
+        """Carry out a plan step (``number``: its place in the plan, from 1) in one transaction;
+        its commands (written for the robot it names).
 
         The step's arguments are read by the names of its action's parameters in soap.owl: an
         action soap.owl does not define, or another number of arguments, is a PddlError.
@@ -541,14 +597,19 @@ class _Interpreter:
                 name=named.action,
             )
         if "robot" in named.params and named.arg("robot") != self.robot.name:
-            where = f"step {number}: " if number is not None else ""
-            raise InterpretationError(
-                f"{where}{named} is for {named.arg('robot')}; the interpreter writes one program, "
-                f"for the workstation's first robot {self.robot.name}",
-                name=named.arg("robot"),
-            )
+            robot = self.robots.get(named.arg("robot"))
+            if robot is None:
+                where = f"step {number}: " if number is not None else ""
+                raise InterpretationError(
+                    f"{where}{named} is for {named.arg('robot')}, which is not a robot of the "
+                    f"workstation ({', '.join(self.robots)})",
+                    name=named.arg("robot"),
+                )
+            self.robot = robot
+        start = len(self.commands)
         self.commands.append(Message(f"{named.action} {' '.join(named.args)}".strip()))
         self.store.transact(lambda view: handler(self, view, named), action=number)
+        return tuple(self.commands[start:])
 
     def take_kit_tray(self, view: StateView, step: PlanStep) -> None:
         tray = step.arg("kit_tray")
@@ -867,7 +928,7 @@ class _Interpreter:
         self._record_robot(view, step)
         self.robot.effector = None
         self.robot.tip = holder_world.point
-        self.robot.x_axis = self.arm_x
+        self.robot.x_axis = self.robot.arm_x
         self._attach(view, step, effector, holder)
 
     def _require_holding(self, step: PlanStep, obj: str) -> None:
@@ -889,12 +950,12 @@ class _Interpreter:
         """The commands of one plan action (its Message first), its changes recorded in the
         store in one transaction (as the plan's step ``number``, for a store keeping a
         history)."""
-        start = len(self.commands)
-        self.step(step, number)
-        return tuple(self.commands[start:])
+        return self.step(step, number)
 
-    def preamble(self) -> list[Command]:
+    def preamble(self, robot: str | None = None) -> list[Command]:
+        """The commands a program starts with (``robot``'s: the current robot's by default)."""
         s = self.settings
+        start_effector = self.robots[robot].start_effector if robot else self.robot.start_effector
         return [
             InitCanon(),
             SetLengthUnits(self.units.unit),
@@ -903,7 +964,7 @@ class _Interpreter:
             SetEndPointTolerance(s.end_point_tolerance_m * self.units.per_m),
             SetIntermediatePointTolerance(s.intermediate_point_tolerance_m * self.units.per_m),
             # the gripper's state at the start is not known (the Kitting Viewer: closed)
-            *([OpenGripper()] if self.start_effector is not None else []),
+            *([OpenGripper()] if start_effector is not None else []),
         ]
 
 
@@ -934,9 +995,18 @@ def interpret_plan(
     goal: Goal | None = None,
     settings: MotionSettings | None = None,
 ) -> Interpretation:
-    """The CRCL program of a plan, with the warnings met on the way."""
+    """The CRCL program of a plan for one robot, with the warnings met on the way (a plan for
+    several robots: ``interpret_robots``)."""
     state = _Interpreter(workstation, goal, poses, settings or MotionSettings())
-    for number, step in state.ordered(steps):
+    plan = soap_plan(steps)
+    robots = sorted({s.arg("robot") for s in plan if "robot" in s.params})
+    if len(robots) > 1:
+        raise InterpretationError(
+            f"the plan's steps name {len(robots)} robots ({', '.join(robots)}): one program "
+            "is written for one robot (interpret_robots writes one per robot)",
+            name=robots[1],
+        )
+    for number, step in state.ordered(plan):
         state.step(step, number)
     commands = [*state.preamble(), *state.commands, EndCanon(0)]
     program = CrclProgram(tuple(commands), source=None, format="text")
@@ -955,3 +1025,30 @@ def interpret(
     return interpret_plan(
         steps, poses, workstation=workstation, goal=goal, settings=settings
     ).program
+
+
+#: the parameters of SOAP actions that name what a step handles (see RobotBlock.handles)
+_HANDLED = frozenset(("kit", "kit_tray", "part"))
+
+
+def interpret_robots(
+    steps: Sequence[StepLike],
+    poses: StateStore,
+    *,
+    workstation: Workstation,
+    goal: Goal | None = None,
+    settings: MotionSettings | None = None,
+) -> RobotsInterpretation:
+    """The commands of a plan whose steps name several robots, step by step in the plan's order
+    (no pick reordering: the order is the joint schedule's), for the robots the steps name
+    (in the workstation's order). A step that names no robot (create-kit) goes with the
+    robot of the step before it."""
+    state = _Interpreter(workstation, goal, poses, settings or MotionSettings())
+    blocks = []
+    for number, step in enumerate(soap_plan(steps), start=1):
+        commands = state.action(step, number)
+        handles = tuple(a for p, a in zip(step.params, step.args, strict=True) if p in _HANDLED)
+        blocks.append(RobotBlock(state.robot.name, number, commands, handles))
+    used = {block.robot for block in blocks} or {workstation.robot.name}
+    preambles = {name: tuple(state.preamble(name)) for name in state.robots if name in used}
+    return RobotsInterpretation(preambles, tuple(blocks), tuple(state.warnings))

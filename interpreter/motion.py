@@ -58,9 +58,10 @@ class Units:
         )
 
 
-def work_volume(ws: Workstation) -> tuple[Vec3, Vec3] | None:
-    """The robot's work volume (lowest and highest corner), if it declares one."""
-    volume = ws.node(ws.robot.name).child("WorkVolume")
+def work_volume(ws: Workstation, robot: str | None = None) -> tuple[Vec3, Vec3] | None:
+    """A robot's work volume (lowest and highest corner), if it declares one (``robot``: the
+    first robot's by default)."""
+    volume = ws.node(robot or ws.robot.name).child("WorkVolume")
     if volume is None:
         return None
     points = []

@@ -28,8 +28,11 @@ from kitpipe.status import JobStatus
 
 if TYPE_CHECKING:
     from kitpipe.db import PoseDatabase
+    from kitpipe.ontology.goal import Goal
     from kitpipe.ontology.workstation import Workstation
+    from kitpipe.pddl import PlanningTask
     from kitpipe.pipeline.faults import FaultModel
+    from kitpipe.planners.results import PlanResult
     from kitpipe.viewer.evaluate import Evaluation
     from kitpipe.viewer.playback import Playback
 
@@ -140,8 +143,13 @@ def run_job(
     plan_path: str | None = None,
     on_wait: Callable[[str, float], None] | None = None,
     closed_loop: FaultModel | None = None,
+    robots: int = 1,
 ) -> RunReport:
     """Run the whole pipeline on a workstation and a goal; write every file into ``out_dir``.
+
+    ``robots``: plan for the workstation's first ``robots`` robots; with more than one, one
+    program per robot (``program-ROBOT.crcl`` and ``.xml``), synchronised with waits
+    (``kitpipe.viewer.timeline.synchronise``) and evaluated together.
 
     With ``plan_path`` no planner runs: the plan file (written by any planner, for the PDDL
     this job writes) is read and validated against the problem instead. ``on_wait(phase,
@@ -180,6 +188,7 @@ def run_job(
             plan_path=plan_path,
             on_wait=on_wait,
             closed_loop=closed_loop,
+            robots=robots,
         )
     except BaseException as exc:
         _abandon_output(out, staging, exc, finished)
@@ -203,6 +212,7 @@ def _run_stages(
     plan_path: str | None,
     on_wait: Callable[[str, float], None] | None = None,
     closed_loop: FaultModel | None = None,
+    robots: int = 1,
 ) -> RunReport:
     """The stages of ``run_job``, writing into ``out`` (files named as in ``shown``)."""
     from kitpipe.examples import resolve_workstation
@@ -216,26 +226,34 @@ def _run_stages(
     files: list[str] = []
     clock = _Clock(on_stage)
 
-    # 1. workstation and goal (the main job plans for one robot: the first)
-    ws = load_workstation(resolve_workstation(workstation))
-    robots = len(ws.robots)
-    if robots > 1:
-        from kitpipe.ontology.edit import first_robots
+    # 1. workstation and goal, for the first ``robots`` robots
+    from kitpipe.ontology.edit import first_robots
 
-        ws = first_robots(ws, 1)
+    ws = load_workstation(resolve_workstation(workstation))
+    available = len(ws.robots)
+    if robots < 1 or robots > available:
+        raise UsageError(
+            f"--robots {robots}: the workstation has {available} robot(s) "
+            f"({', '.join(r.name for r in ws.robots)})"
+        )
+    if robots > 1 and closed_loop is not None:
+        raise UsageError("the closed loop runs one robot: give no --robots")
+    if available > robots:
+        ws = first_robots(ws, robots)
     if goal_path:
         goal = load_goal(goal_path, init=ws)
-        if len(goal.state.robots) > 1:
-            from kitpipe.ontology.edit import first_robots
-
-            goal = Goal(first_robots(goal.state, 1), goal.kits)
+        if len(goal.state.robots) > robots:
+            goal = Goal(first_robots(goal.state, robots), goal.kits)
     else:
         if not order:
             order = default_order(ws, workstation)
         goal = order_goal(ws, order)
-    write_workstation(goal.state, out / "goal.xml")
-    files.append("goal.xml")
-    alone = f", {ws.robot.name} alone of {robots} robots" if robots > 1 else ""
+    goal_file = "goal.xml" if robots == 1 else "goal.owl"  # (NIST's XML has one robot)
+    write_workstation(goal.state, out / goal_file)
+    files.append(goal_file)
+    alone = f", {ws.robot.name} alone of {available} robots" if available > robots == 1 else ""
+    if robots > 1:
+        alone = f", {robots} robots" + (f" of {available}" if available > robots else "")
     clock.done("goal", f"{ws.name}: {len(goal.kits)} kit(s) to build{alone}")
     if closed_loop is not None:
         if plan_path is not None:
@@ -287,6 +305,9 @@ def _run_stages(
     files.append("plan.txt")
     clock.done("plan", summary)
 
+    if robots > 1:
+        return _robots_stages(kitting.task, result, ws, goal, db_url, out, shown, clock, files)
+
     # 4. pose database
     db = _open_database(db_url, out, files)
     try:
@@ -315,6 +336,7 @@ def _run_stages(
     # 6. evaluation, of the program as written in the chosen format
     from kitpipe.crcl import load_program
     from kitpipe.viewer.playback import Playback, ViewInputs
+    from kitpipe.viewer.simulation import PhaseOneMetrics
 
     written_name = "program.crcl" if program_format == "text" else "program.xml"
     written = load_program(out / written_name)
@@ -322,6 +344,11 @@ def _run_stages(
     playback = Playback(ViewInputs(written.commands, ws, goal.state, source=source))
     evaluation = playback.evaluation
     data = evaluation.to_json()
+    # as a run for several robots says them: the makespan and each robot's figures
+    data["makespan_s"] = evaluation.metrics.total_execution_time_s
+    data["robots"] = [
+        {"robot": ws.robot.name} | {key: data[key] for key in PhaseOneMetrics.__dataclass_fields__}
+    ]
     clock.done("evaluate", f"score {evaluation.score:.2f}")
 
     # the verdict: "ok" only when every goal object is where the goal wants it, with no error
@@ -358,6 +385,89 @@ def _run_stages(
         collisions=tuple((c.line, c.command, c.moving, c.obstacle) for c in evaluation.collisions),
     )
     return replace(report, playback=playback)
+
+
+def _robots_stages(
+    task: PlanningTask,
+    result: PlanResult,
+    ws: Workstation,
+    goal: Goal,
+    db_url: str | None,
+    out: Path,
+    shown: Path,
+    clock: _Clock,
+    files: list[str],
+) -> RunReport:
+    """The stages after planning of a run for several robots: the pose database, one program
+    per robot synchronised with waits, their joint evaluation and the report."""
+    from kitpipe.crcl import load_program
+    from kitpipe.interpreter import interpret_robots
+    from kitpipe.interpreter.db_store import DatabaseStore
+    from kitpipe.pipeline import chain
+    from kitpipe.pipeline.solve import ontology_plan
+    from kitpipe.viewer.report import render_joint_report
+    from kitpipe.viewer.scoring import DEFAULT_SCORING
+    from kitpipe.viewer.timeline import evaluate_together, synchronise
+
+    db = _open_database(db_url, out, files)
+    try:
+        rows = db.load(ws)
+        clock.done("database", f"{rows} rows in {db.url}")
+        steps = interpret_robots(
+            ontology_plan(task, result), DatabaseStore(db), workstation=ws, goal=goal
+        )
+    finally:
+        db.close()
+    programs, kept_apart = synchronise(steps, ws, goal.state)
+    warnings = (*steps.warnings, *kept_apart)
+    written = []
+    for robot, commands in programs.items():
+        name = f"program-{robot}"
+        text, xml_text = chain.program_texts(commands, source=str(shown / f"{name}.xml"))
+        _write(out / f"{name}.crcl", text)
+        _write(out / f"{name}.xml", xml_text)
+        files += [f"{name}.crcl", f"{name}.xml"]
+        written.append((robot, load_program(out / f"{name}.crcl").commands))
+    count = sum(len(c) for c in programs.values())
+    clock.done(
+        "interpret",
+        f"{len(programs)} programs, {count} commands ({len(warnings)} warnings), text and XML",
+    )
+    joint = evaluate_together(written, ws, goal.state)
+    evaluation = joint.evaluation
+    data = joint.to_json()
+    clock.done("evaluate", f"score {evaluation.score:.2f}, makespan {joint.makespan_s:.2f} s")
+    status, message = JobStatus.OK, ""
+    if not evaluation.goal_met:
+        status, message = JobStatus.GOAL_NOT_MET, goal_not_met_message(evaluation, ())
+        if joint.robot_collisions:
+            message += f"; {len(joint.robot_collisions)} robot-robot collision(s)"
+    _write(
+        out / "report.html",
+        render_joint_report(
+            joint,
+            scoring=DEFAULT_SCORING,
+            title=f"kitpipe run: {ws.name}",
+            sources=[str(shown / f"program-{r}.crcl") for r in programs],
+            verdict=message,
+            warnings=group_warnings(warnings),
+        ),
+    )
+    files.append("report.html")
+    clock.done("report", "report.html: metrics, factors, the robots' Gantt chart")
+    return _finish(
+        out,
+        clock,
+        files,
+        result.planner,
+        result.length,
+        data,
+        warnings,
+        status,
+        message,
+        not_located=evaluation.not_located,
+        collisions=tuple((c.line, c.command, c.moving, c.obstacle) for c in evaluation.collisions),
+    )
 
 
 def _open_database(db_url: str | None, out: Path, files: list[str]) -> PoseDatabase:

@@ -187,6 +187,10 @@ class CollisionChecker:
         self._hi = np.array(his).reshape(-1, 3)
         self._active = np.ones(len(self._owner), dtype=bool)
         self._left_out: set[str] = set()  # the objects whose boxes are left out (moving)
+        #: what other robots hold (their effectors and everything in them): not obstacles of
+        #: this robot's sweep, which sees the world as it is at a move's start; the meetings
+        #: of robots are checked on their timeline (viewer/timeline.py)
+        self.elsewhere: set[str] = set()
 
     def _add_row(
         self, name: str, piece: _Piece, los: list[FloatArray], his: list[FloatArray]
@@ -310,7 +314,7 @@ class CollisionChecker:
             return []
         world = self.world
         moving_names = self._moving_set(effector)
-        self._refresh(set(moving_names))
+        self._refresh(set(moving_names) | self.elsewhere)
         tip = np.array(start[0])
         r0 = _axes(start[1], start[2])
         # the moving boxes in the frame of the controlled point: (owner, corners 8x3)

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass
+from typing import Protocol
 
 from kitpipe.crcl.model import Command
 from kitpipe.errors import EvaluationError
@@ -118,12 +119,36 @@ def _key(thing: Thing) -> str | None:
     return None
 
 
+class Counts(Protocol):
+    """What the goal check reads of a simulation that has run: its worlds and settings, and
+    its first-phase counters (a ``Simulator``, or several robots' summed:
+    ``kitpipe.viewer.timeline``)."""
+
+    world: World
+    goal: World
+    tolerance: float
+    compat: bool
+    action: int
+    other: int
+    range_errors: int
+    sequence_errors: int
+    gripper_errors: int
+    parse_errors: int
+    motion_errors: int
+    tool_errors: int
+    distance: float  # mm
+    time: float  # s
+    useless: int
+
+    def metrics(self) -> PhaseOneMetrics: ...
+
+
 class _GoalChecker:
     """Phase 2: check the goal objects one at a time and keep the running score."""
 
     def __init__(
         self,
-        sim: Simulator,
+        sim: Counts,
         initial_points: dict[str, tuple[float, float, float]],
         initial_kinds: dict[str, str],
         scoring: Scoring,
@@ -368,9 +393,22 @@ def _checked(
     interchangeable: bool,
     trace: TraceSink | None,
 ) -> Evaluation:
+    found = tuple(sim.collisions.found) if sim.collisions is not None else ()
+    return check_counts(sim, initial_points, initial_kinds, scoring, interchangeable, trace, found)
+
+
+def check_counts(
+    sim: Counts,
+    initial_points: dict[str, tuple[float, float, float]],
+    initial_kinds: dict[str, str],
+    scoring: Scoring,
+    interchangeable: bool,
+    trace: TraceSink | None,
+    found: tuple[Collision, ...],
+) -> Evaluation:
+    """Phase 2 on a simulation that has run (``found``: its collisions), and the score."""
     checker = _GoalChecker(sim, initial_points, initial_kinds, scoring, interchangeable)
     checks, factors, score = checker.run(trace)
-    found = tuple(sim.collisions.found) if sim.collisions is not None else ()
     return Evaluation(checker.metrics(), factors, score, checks, found)
 
 

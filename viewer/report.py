@@ -19,7 +19,7 @@ import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, cast
+from typing import TYPE_CHECKING, Any, cast
 
 import jinja2
 from markupsafe import Markup
@@ -30,6 +30,9 @@ from kitpipe.viewer.playback import METRIC_LABELS, Playback, ViewInputs, format_
 from kitpipe.viewer.render import Pictures, encode_png
 from kitpipe.viewer.scene import stage_of
 from kitpipe.viewer.scoring import Factor, Scoring
+
+if TYPE_CHECKING:
+    from kitpipe.viewer.timeline import JointEvaluation
 
 MAX_PLOT_POINTS = 5000
 MAX_MESSAGES = 1000
@@ -580,3 +583,109 @@ def write_report(
         makespan_s=makespan_s,
     )
     files.write_text(path, text)
+
+
+#: the Gantt kind of each CRCL command (every other command: "other")
+_GANTT_KIND = {
+    "MoveTo": "move",
+    "MoveStraightTo": "move",
+    "MoveThroughTo": "move",
+    "OpenGripper": "grip",
+    "CloseGripper": "grip",
+    "OpenToolChanger": "tool",
+    "CloseToolChanger": "tool",
+    "Dwell": "wait",
+}
+
+
+def activity_bars(joint: JointEvaluation) -> list[GanttBar]:
+    """The Gantt bars of programs evaluated together: one per command that takes time."""
+    return [
+        GanttBar(
+            a.robot,
+            a.start_s,
+            a.end_s,
+            f"{a.step}: {a.command}" if a.step else a.command,
+            _GANTT_KIND.get(a.command, "other"),
+        )
+        for a in joint.activities
+        if a.end_s > a.start_s
+    ]
+
+
+def render_joint_report(
+    joint: JointEvaluation,
+    *,
+    scoring: Scoring,
+    title: str = "Kitting programs evaluation",
+    sources: Sequence[str] = (),
+    verdict: str = "",
+    warnings: Sequence[str] = (),
+) -> str:
+    """The report page of several robots' programs evaluated together: the whole
+    workstation's metrics and score, the robots' Gantt chart and table, the collisions (with
+    the workstation and between robots), the factors, the goal checks and the warnings."""
+    evaluation = joint.evaluation
+    data = evaluation.to_json()
+    bars = activity_bars(joint)
+    robots = {
+        "chart": Markup(svg_gantt(bars, makespan_s=joint.makespan_s)) if bars else "",
+        "rows": gantt_rows(bars),
+        "head": ("robot", *GANTT_KINDS, "busy (s)", "wait (s)", "last end (s)"),
+        "makespan": f"{joint.makespan_s:.2f}",
+        "meetings": [
+            (
+                f"{c.time_s:.3f}",
+                c.robots[0],
+                c.parts[0],
+                c.lines[0],
+                c.robots[1],
+                c.parts[1],
+                c.lines[1],
+            )
+            for c in joint.robot_collisions
+        ],
+    }
+    factors = [
+        (
+            r.label,
+            f"{r.raw:.6f}",
+            "additive" if r.additive else "multiplicative",
+            str(r.weight),
+            _value_function(f),
+            f"{r.value:.6f}",
+            r.contribution,
+        )
+        for r, f in zip(
+            factor_rows(scoring, evaluation.factors.as_tuple()), scoring.factors(), strict=True
+        )
+    ]
+    commands = sum(
+        m.metrics.action_commands_executed + m.metrics.other_commands_executed for m in joint.robots
+    )
+    return _template("report.html.j2").render(
+        title=title,
+        robots=robots,
+        verdict=verdict,
+        score=f"{evaluation.score:.6f}",
+        scoring=scoring.source or "a given",
+        commands=commands,
+        source=", ".join(sources),
+        metrics=[
+            (label, format_metric(key, cast(float, data[key]))) for key, label in METRIC_LABELS
+        ]
+        + [("makespan (s)", f"{joint.makespan_s:.2f}")],
+        collision_count=_collision_count(evaluation.metrics.collisions),
+        collisions=[
+            (c.line if c.line is not None else "", c.command, c.moving, c.obstacle)
+            for c in evaluation.collisions
+        ],
+        factors=factors,
+        distance_chart="",
+        time_chart="",
+        scenes=None,
+        checks=[(c.name, c.kind, c.message, f"{c.distance_m:.4f}") for c in evaluation.checks],
+        warnings=list(warnings),
+        messages=[],
+        message_count=0,
+    )

@@ -172,15 +172,26 @@ def fault_model(args: argparse.Namespace, *, seed_offset: int = 0) -> FaultModel
     )
 
 
-def add_evaluation_arguments(parser: argparse.ArgumentParser) -> None:
+def add_evaluation_arguments(parser: argparse.ArgumentParser, *, several: bool = False) -> None:
     """The inputs and options of ``kitpipe evaluate``, ``view`` and ``render`` (NIST's -c -i -g -s
-    -e -t)."""
-    parser.add_argument(
-        "--commands",
-        required=True,
-        metavar="FILE",
-        help="CRCL program: NIST text CRCL or CRCL XML (detected)",
-    )
+    -e -t); ``several``: ``--commands`` may be given once per robot."""
+    if several:
+        parser.add_argument(
+            "--commands",
+            required=True,
+            action="append",
+            metavar="[ROBOT=]FILE",
+            help="CRCL program: NIST text CRCL or CRCL XML (detected); once per robot to "
+            "evaluate several robots' programs together (the n-th for the workstation's n-th "
+            "robot, or the robot named)",
+        )
+    else:
+        parser.add_argument(
+            "--commands",
+            required=True,
+            metavar="FILE",
+            help="CRCL program: NIST text CRCL or CRCL XML (detected)",
+        )
     parser.add_argument(
         "--init",
         required=True,
@@ -309,6 +320,7 @@ def main_job(args: argparse.Namespace, *, command: str) -> RunReport:
             plan_path=args.plan,
             on_wait=progress,
             closed_loop=_faults(args),
+            robots=getattr(args, "robots", 1),
         )
     if args.json:
         print_json(report.to_json())

@@ -5,14 +5,22 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+from typing import TYPE_CHECKING
 
 from kitpipe import files
 from kitpipe.cli.common import add_evaluation_arguments, print_json
 
+if TYPE_CHECKING:
+    from kitpipe.ontology import Workstation
+    from kitpipe.viewer.scoring import Scoring
+
 
 def configure(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``kitpipe evaluate`` (NIST's kittingViewer -c -i -g -s -e -t)."""
-    add_evaluation_arguments(parser)
+    add_evaluation_arguments(parser, several=True)
+    parser.add_argument(
+        "--report", metavar="FILE", help="several robots' programs: write their report page"
+    )
     parser.add_argument(
         "--trace", metavar="FILE", help="write one JSON line per command and per goal object"
     )
@@ -54,6 +62,12 @@ def run(args: argparse.Namespace) -> int:
     scoring = load_scoring(args.scoring) if args.scoring else DEFAULT_SCORING
     init = load_workstation(resolve_workstation(args.init))
     goal = load_workstation(resolve_workstation(args.goal, "goal"))
+    robots = {r.name for r in init.robots}
+    if len(args.commands) > 1 or args.commands[0].partition("=")[0] in robots:
+        return _together(args, init, goal, scoring)
+    if args.report:
+        raise UsageError("--report is for several robots' programs (kitpipe render --report)")
+    args.commands = args.commands[0]
     with contextlib.ExitStack() as stack:
         sink = None
         if args.trace:
@@ -89,4 +103,86 @@ def run(args: argparse.Namespace) -> int:
     for c in result.collisions:
         print(f"  line {c.line}: {c.command} swept {c.moving} through {c.obstacle}")
     print(scoring.factor_line(result.factors.as_tuple(), digits=6))
+    return 0
+
+
+def robot_programs(specs: list[str], init: Workstation) -> list[tuple[str, str]]:
+    """(robot, file) of each ``--commands [ROBOT=]FILE``: the robot named, else the n-th
+    robot of the workstation for the n-th program."""
+    from kitpipe.errors import UsageError
+
+    robots = [r.name for r in init.robots]
+    out: list[tuple[str, str]] = []
+    for n, spec in enumerate(specs):
+        robot, sep, path = spec.partition("=")
+        if not sep:
+            if n >= len(robots):
+                raise UsageError(
+                    f"{len(specs)} programs for a workstation of {len(robots)} robot(s) "
+                    f"({', '.join(robots)})"
+                )
+            robot, path = robots[n], spec
+        elif robot not in robots:
+            raise UsageError(f"{robot} is not a robot of the workstation ({', '.join(robots)})")
+        if robot in (r for r, _ in out):
+            raise UsageError(f"two programs for {robot}")
+        out.append((robot, path))
+    return out
+
+
+def _together(
+    args: argparse.Namespace, init: Workstation, goal: Workstation, scoring: Scoring
+) -> int:
+    """Several robots' programs evaluated together (documented mode only)."""
+    from kitpipe.crcl import load_program
+    from kitpipe.errors import UsageError
+    from kitpipe.viewer.timeline import evaluate_together
+
+    if args.compat:
+        raise UsageError("--compat evaluates one program: the 2013 program has one robot")
+    if args.trace:
+        raise UsageError("--trace is for one program")
+    pairs = robot_programs(args.commands, init)
+    programs = []
+    for robot, path in pairs:
+        programs.append((robot, load_program(path).commands))
+    joint = evaluate_together(
+        programs,
+        init,
+        goal,
+        scoring=scoring,
+        interchangeable=args.interchangeable,
+        tolerance_mm=args.tolerance_mm,
+        timing=args.timing,
+    )
+    if args.report:
+        from kitpipe import files as kfiles
+        from kitpipe.viewer.report import render_joint_report
+
+        kfiles.write_text(
+            args.report,
+            render_joint_report(joint, scoring=scoring, sources=[p for _, p in pairs]),
+        )
+    data = joint.to_json()
+    if args.json:
+        print_json(data)
+        return 0
+    for key, label, fmt in _LABELS:
+        print(f"{label}: {fmt.format(data[key])}")
+    print(f"makespan: {joint.makespan_s:.2f} s")
+    print(f"collisions: {data['collisions']}")
+    for r in joint.robots:
+        for c in r.collisions:
+            print(f"  {r.robot} line {c.line}: {c.command} swept {c.moving} through {c.obstacle}")
+    print(f"robot-robot collisions: {len(joint.robot_collisions)}")
+    for meeting in joint.robot_collisions:
+        print(f"  {meeting.message}")
+    for r in joint.robots:
+        m = r.metrics
+        print(
+            f"{r.robot}: {m.action_commands_executed + m.other_commands_executed} commands, "
+            f"{m.total_robot_distance_m:.4f} m, {m.total_execution_time_s:.2f} s, "
+            f"{m.errors} errors"
+        )
+    print(scoring.factor_line(joint.evaluation.factors.as_tuple(), digits=6))
     return 0

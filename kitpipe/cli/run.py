@@ -43,6 +43,14 @@ def configure(parser: argparse.ArgumentParser) -> None:
     add_job_options(parser)
     parser.add_argument("--goal", metavar="FILE", help="goal-state file (instead of --order)")
     parser.add_argument(
+        "--robots",
+        type=integer,
+        default=1,
+        metavar="N",
+        help="plan for the workstation's first N robots (default 1): one program per robot, "
+        "synchronised, evaluated together",
+    )
+    parser.add_argument(
         "--plan",
         metavar="FILE",
         help="a plan written by any planner for this job's PDDL (classical variant), read and "
@@ -88,6 +96,8 @@ def run(args: argparse.Namespace) -> int:
     faulty = args.faults is not None or args.fault
     if faulty and not args.closed_loop:
         raise UsageError("faults are injected in a closed-loop run: add --closed-loop")
+    if args.robots > 1 and args.view:
+        raise UsageError("--view shows one program; several robots' are in report.html")
     if args.closed_loop and args.view:
         raise UsageError(
             "--view replays a written program; a closed-loop run's depends on its faults "

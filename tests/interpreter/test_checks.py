@@ -178,16 +178,23 @@ def test_the_interpreter_ends_where_the_evaluator_does(name: str, seed: int) -> 
     assert final_states_differ(ws, goal) == []
 
 
-def test_a_step_for_another_robot_than_the_first_is_refused_naming_it() -> None:
+def test_steps_for_an_unknown_robot_or_for_several_in_one_program_are_refused() -> None:
     ws = load_workstation(example_path("two_robots"))
     first, second = (r.name for r in ws.robots)
     alone = first_robots(ws, 1)
     goal = order_goal(alone, {"kit_design_a2b1c1": 1})
     steps = plan(alone, goal)
     interpret_plan(steps, MemoryStore(ws), workstation=ws, goal=goal)  # the first robot's plan
-    moved_to = [
-        PlanStep(s.action, tuple(second if a == first else a for a in s.args), s.params)
-        for s in steps
-    ]
-    with pytest.raises(InterpretationError, match=rf"step 1: .* is for {second}; .* {first}"):
-        interpret_plan(moved_to, MemoryStore(ws), workstation=ws, goal=goal)
+
+    def moved(to: str, count: int) -> list[PlanStep]:
+        return [
+            PlanStep(
+                s.action, tuple(to if a == first and n < count else a for a in s.args), s.params
+            )
+            for n, s in enumerate(steps)
+        ]
+
+    with pytest.raises(InterpretationError, match=r"step 1: .* is for robot_9, which is not"):
+        interpret_plan(moved("robot_9", len(steps)), MemoryStore(ws), workstation=ws, goal=goal)
+    with pytest.raises(InterpretationError, match=rf"name 2 robots \({first}, {second}\)"):
+        interpret_plan(moved(second, 1), MemoryStore(ws), workstation=ws, goal=goal)

@@ -1,0 +1,714 @@
+"""Several robots' programs on one timeline: simulated together, checked for robot–robot
+collisions, evaluated once against the goal; and the waits that keep them apart.
+
+**The joint simulation.** Each robot has its own ``Simulator`` (its settings, its clock, its
+counters), all over one ``World``: what one robot moves, the others see. The next command run
+is always that of the robot whose clock is earliest, so the world changes in the order of
+time; a command takes effect when it starts.
+
+**What a robot occupies.** The ontology gives a robot no shape, so a gantry robot is taken as
+two boxes around its controlled point (the tip of its end effector): its *quill*, as wide as
+the end effector's cup, from the tip up to the height its tool flange starts at (its
+gantry; the end effector is inside this box), and what it *holds*, a box as wide as the held
+objects reach around the tip, from their lowest point up to the tip. Two robots collide when a
+box of one meets a box of the other at the same time. Positions are followed along every leg
+of every move, each leg taking its share of the move's time in proportion to its length, and
+compared every ``SAMPLE_MM`` of the fastest robot's travel.
+
+**The waits** (:func:`synchronise`). The steps of a joint plan are taken in the plan's order
+(the joint schedule's); each robot's step starts when the robot is free and is delayed (a
+``Dwell`` before it) for as long as its motion would meet another robot's. A robot standing
+in the way after its last step, with nothing more to do before then, first goes back to its
+home (where its tip started, at that height). What one step does to the workstation is
+simulated once, in the plan's order.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field, replace
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from kitpipe.crcl.model import (
+    Command,
+    CrclPose,
+    Dwell,
+    EndCanon,
+    Message,
+    MoveStraightTo,
+    MoveThroughTo,
+    MoveTo,
+)
+from kitpipe.errors import EvaluationError
+from kitpipe.viewer.collisions import NARROW_EFFECTOR_MM, Collision, CollisionChecker
+from kitpipe.viewer.evaluate import Evaluation, check_counts
+from kitpipe.viewer.motion import ROBOT_MAX_SPEED, target
+from kitpipe.viewer.scoring import DEFAULT_SCORING, Scoring
+from kitpipe.viewer.simulation import PhaseOneMetrics, Simulator
+from kitpipe.viewer.world import World
+
+if TYPE_CHECKING:
+    from kitpipe.interpreter import RobotBlock, RobotsInterpretation
+    from kitpipe.ontology.workstation import Workstation
+
+FloatArray = NDArray[np.float64]
+
+#: the travel (mm) of the fastest robot between two comparisons of the robots' boxes
+SAMPLE_MM = 2.0
+#: how much the boxes are shrunk (mm) before they are compared, so that touching is not meeting
+TOUCH_MM = 0.25
+#: how many times one step may be delayed or another robot sent home before giving up
+MAX_TRIES = 400
+
+_MOVES = (MoveTo, MoveStraightTo, MoveThroughTo)
+
+
+@dataclass(frozen=True, slots=True)
+class Activity:
+    """What one robot did from ``start_s`` to ``end_s``: a command (by its name and line) of
+    the plan step named by the last Message (``step``, "" before the first)."""
+
+    robot: str
+    start_s: float
+    end_s: float
+    command: str
+    line: int | None
+    step: str
+
+
+@dataclass(frozen=True, slots=True)
+class RobotCollision:
+    """Two robots meeting: from ``time_s``, ``robots[0]``'s ``parts[0]`` (quill or held
+    objects) met ``robots[1]``'s ``parts[1]``, during the commands at ``lines``."""
+
+    time_s: float
+    robots: tuple[str, str]
+    parts: tuple[str, str]
+    lines: tuple[int | None, int | None]
+
+    @property
+    def message(self) -> str:
+        a, b = self.robots
+        return (
+            f"Error: at {self.time_s:.3f} s {a}'s {self.parts[0]} (line {self.lines[0]}) met "
+            f"{b}'s {self.parts[1]} (line {self.lines[1]})"
+        )
+
+    def to_json(self) -> dict[str, object]:
+        return {
+            "time_s": self.time_s,
+            "robots": list(self.robots),
+            "parts": list(self.parts),
+            "lines": list(self.lines),
+        }
+
+
+@dataclass(frozen=True, slots=True)
+class RobotMetrics:
+    """One robot's first-phase metrics and its collisions with the workstation."""
+
+    robot: str
+    metrics: PhaseOneMetrics
+    collisions: tuple[Collision, ...] = ()
+
+    def to_json(self) -> dict[str, object]:
+        data: dict[str, object] = {"robot": self.robot}
+        data.update(asdict(self.metrics))
+        return data
+
+
+@dataclass(frozen=True, slots=True)
+class JointEvaluation:
+    """Several robots' programs evaluated together.
+
+    ``evaluation`` is the whole workstation's: every count summed over the robots, the
+    robot–robot collisions counted as motion errors, the execution time the makespan, the goal
+    checked once on the shared workstation, and the score of those figures.
+    """
+
+    evaluation: Evaluation
+    robots: tuple[RobotMetrics, ...]
+    makespan_s: float
+    activities: tuple[Activity, ...]
+    robot_collisions: tuple[RobotCollision, ...]
+
+    @property
+    def goal_met(self) -> bool:
+        return self.evaluation.goal_met
+
+    def to_json(self) -> dict[str, object]:
+        data = self.evaluation.to_json()
+        data["makespan_s"] = self.makespan_s
+        data["robots"] = [r.to_json() for r in self.robots]
+        data["robot_collisions"] = len(self.robot_collisions)
+        data["robot_collision_list"] = [c.to_json() for c in self.robot_collisions]
+        return data
+
+
+# ---------------------------------------------------------------------------- the tracks
+@dataclass(slots=True)
+class _Track:
+    """Where a robot's boxes are over time: at each breakpoint time, the tip (mm) and, from
+    then to the next breakpoint, the quill's half width, the held box's half width and how
+    far below the tip it reaches (0: nothing held)."""
+
+    top: float  # the quill's top (mm)
+    times: list[float] = field(default_factory=list)
+    points: list[tuple[float, float, float]] = field(default_factory=list)
+    sizes: list[tuple[float, float, float]] = field(default_factory=list)
+    lines: list[int | None] = field(default_factory=list)
+
+    def add(
+        self,
+        t: float,
+        point: tuple[float, float, float],
+        size: tuple[float, float, float],
+        line: int | None,
+    ) -> None:
+        self.times.append(t)
+        self.points.append(point)
+        self.sizes.append(size)
+        self.lines.append(line)
+
+    def boxes(self, ts: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """(quill low, quill high, held low, held high) at times ``ts``, each (n, 3); before
+        the first breakpoint the first, after the last the last (the robot rests)."""
+        times = np.asarray(self.times)
+        points = np.asarray(self.points)
+        sizes = np.asarray(self.sizes)
+        tip = np.stack([np.interp(ts, times, points[:, k]) for k in range(3)], axis=1)
+        index = np.clip(np.searchsorted(times, ts, side="right") - 1, 0, len(times) - 1)
+        quill, held, below = sizes[index, 0], sizes[index, 1], sizes[index, 2]
+        q = np.stack([quill, quill, np.zeros_like(quill)], axis=1)
+        top = np.maximum(self.top, tip[:, 2])
+        q_lo, q_hi = tip - q, tip + q
+        q_hi[:, 2] = top
+        h = np.stack([held, held, np.zeros_like(held)], axis=1)
+        h_lo, h_hi = tip - h, tip + h
+        h_lo[:, 2] = tip[:, 2] - below
+        return q_lo, q_hi, h_lo, h_hi
+
+    def line_at(self, t: float) -> int | None:
+        i = int(np.searchsorted(np.asarray(self.times), t, side="right")) - 1
+        return self.lines[max(0, min(i, len(self.lines) - 1))] if self.lines else None
+
+
+def _meets(
+    a: tuple[FloatArray, ...], b: tuple[FloatArray, ...]
+) -> tuple[NDArray[np.bool_], list[tuple[str, str]]]:
+    """Where robot a's boxes meet robot b's (a boolean per time), and which parts met at the
+    first such time."""
+    names = ("quill", "held objects")
+    hit = np.zeros(len(a[0]), dtype=bool)
+    first: list[tuple[str, str]] = []
+    pairs = [(0, 0), (0, 1), (1, 0), (1, 1)]
+    found: list[NDArray[np.bool_]] = []
+    for i, j in pairs:
+        alo, ahi = a[2 * i] + TOUCH_MM, a[2 * i + 1] - TOUCH_MM
+        blo, bhi = b[2 * j] + TOUCH_MM, b[2 * j + 1] - TOUCH_MM
+        real = np.all(alo < ahi, axis=1) & np.all(blo < bhi, axis=1)  # (empty: nothing held)
+        m = real & np.all((alo < bhi) & (blo < ahi), axis=1)
+        found.append(m)
+        hit |= m
+    if hit.any():
+        k = int(np.argmax(hit))
+        first = [(names[i], names[j]) for (i, j), m in zip(pairs, found, strict=True) if m[k]]
+    return hit, first
+
+
+# ---------------------------------------------------------------------------- simulating
+class _Robots:
+    """The robots' simulators over one world, and their tracks."""
+
+    def __init__(
+        self,
+        init: Workstation,
+        goal: Workstation,
+        robots: Sequence[str],
+        *,
+        tolerance_mm: float = 0.2,
+        timing: str = "nist",
+        collisions: bool = True,
+    ) -> None:
+        known = [r.name for r in init.robots]
+        for name in robots:
+            if name not in known:
+                raise EvaluationError(
+                    f"{name} is not a robot of the workstation ({', '.join(known)})", name=name
+                )
+        self.world = world = World(init)
+        self.initial = {n: t.world.point for n, t in world.things.items()}
+        self.kinds = {n: t.kind for n, t in world.things.items()}
+        self.goal_world = World(goal)
+        self.names = tuple(robots)
+        self.effector = {name: init.end_effector_of(name) for name in robots}
+        self.sims: dict[str, Simulator] = {}
+        self.tracks: dict[str, _Track] = {}
+        self.home: dict[str, tuple[float, float, float]] = {}  # where each tip starts (mm)
+        shared: dict[str, object] = {}
+        #: the shapes and end effectors' sizes (and the sweeper when collisions are checked)
+        self.checker = CollisionChecker.of(init, world)
+        self._current = ""
+        for name in robots:
+            self._use(name)
+            sim = Simulator(world, self.goal_world, tolerance_mm=tolerance_mm, timing=timing)
+            sim.dissolved = shared  # type: ignore[assignment]
+            if collisions:
+                sim.collisions = CollisionChecker.of(init, world)
+            self.sims[name] = sim
+            flange = world.things[name].world.point[2]
+            self.tracks[name] = _Track(top=flange)
+            self.home[name] = sim.now
+        self.step: dict[str, str] = dict.fromkeys(robots, "")
+        self.activities: list[Activity] = []
+
+    def _use(self, name: str) -> None:
+        """Make ``name`` the world's robot (what its simulator's commands move)."""
+        w = self.world
+        if self._current == name:
+            return
+        if self._current:
+            self.sims[self._current].fresh()
+            self.effector[self._current] = w.robot_effector
+        w.robot = name
+        w.robot_effector = self.effector[name]
+        self._current = name
+
+    def held_by_others(self, name: str) -> set[str]:
+        """The other robots' end effectors and everything in them."""
+        w = self.world
+        out: set[str] = set()
+        for other in self.names:
+            effector = w.robot_effector if other == self._current else self.effector[other]
+            if other == name or effector is None:
+                continue
+            stack = [effector]
+            while stack:
+                n = stack.pop()
+                out.add(n)
+                stack.extend(w.things[n].children)
+        return out
+
+    def size(self, name: str) -> tuple[float, float, float]:
+        """The robot's quill half width, and its held box's half width and depth below the
+        tip, as it is now."""
+        self._use(name)
+        sim = self.sims[name]
+        sim.fresh()
+        w = self.world
+        effector = w.robot_effector
+        quill = NARROW_EFFECTOR_MM / 2
+        checker = self.checker
+        if effector is None:
+            return quill, 0.0, 0.0
+        width, _length = checker.effectors.get(effector, (NARROW_EFFECTOR_MM, 0.0))
+        quill = max(width, NARROW_EFFECTOR_MM) / 2
+        tip = np.array(sim.now)
+        half, below = 0.0, 0.0
+        stack = list(w.things[effector].children)
+        while stack:
+            thing = w.things[stack.pop()]
+            stack.extend(thing.children)
+            shape = checker.shapes.get(thing.name)
+            if shape is None:
+                continue
+            frame = thing.world
+            x = np.array(frame.x_axis)
+            z = np.array(frame.z_axis)
+            y = np.cross(z, x)
+            corners = [
+                np.array(frame.point) + sx * shape.length / 2 * x + sy * shape.width / 2 * y + h * z
+                for sx in (-1, 1)
+                for sy in (-1, 1)
+                for h in (0.0, shape.height)
+            ]
+            for c in corners:
+                half = max(half, abs(c[0] - tip[0]), abs(c[1] - tip[1]))
+                below = max(below, tip[2] - c[2])
+        return quill, half, below
+
+    def run(self, name: str, commands: Sequence[Command], *, last: bool = False) -> float:
+        """Run ``commands`` for robot ``name`` from its clock, recording its track and
+        activities (``last``: the program's last command is among them); the time taken."""
+        self._use(name)
+        sim = self.sims[name]
+        track = self.tracks[name]
+        begin = sim.time
+        for k, cmd in enumerate(commands):
+            self._use(name)
+            line = cmd.line or None
+            t0 = sim.time
+            if not track.times:
+                track.add(t0, sim.now, self.size(name), line)
+            legs: list[tuple[float, float, float]] = []
+            if isinstance(cmd, _MOVES):
+                poses: tuple[CrclPose, ...] = (
+                    cmd.poses if isinstance(cmd, MoveThroughTo) else (cmd.pose,)
+                )
+                try:
+                    legs = [target(cmd, pose, sim.length_factor)[0] for pose in poses]
+                except EvaluationError:
+                    legs = []
+            start = sim.now
+            size = self.size(name)
+            if sim.collisions is not None and isinstance(cmd, _MOVES):
+                sim.collisions.elsewhere = self.held_by_others(name)
+            sim.execute(cmd, last=last and k == len(commands) - 1)
+            t1 = sim.time
+            if isinstance(cmd, Message):
+                self.step[name] = cmd.text
+                continue
+            if isinstance(cmd, _MOVES) and legs:
+                legs[-1] = sim.now
+                lengths = [math.dist(a, b) for a, b in zip([start, *legs[:-1]], legs, strict=True)]
+                total = sum(lengths)
+                t = t0
+                track.add(t0, start, size, line)
+                for point, length in zip(legs, lengths, strict=True):
+                    t += (t1 - t0) * (length / total if total > 0 else 1 / len(legs))
+                    track.add(t, point, size, line)
+            else:  # what it holds changes at the end of a grip or release
+                track.add(t0, sim.now, size, line)
+                track.add(t1, sim.now, self.size(name), line)
+            self.activities.append(Activity(name, t0, t1, cmd.name, line, self.step[name]))
+        return sim.time - begin
+
+
+def _sample_times(start: float, end: float, speed_mm_s: float = ROBOT_MAX_SPEED) -> FloatArray:
+    n = max(2, math.ceil((end - start) * speed_mm_s / SAMPLE_MM) + 1)
+    return np.linspace(start, end, n)
+
+
+def robot_collisions(tracks: dict[str, _Track], end: float) -> list[RobotCollision]:
+    """Every meeting of two robots' boxes from time 0 to ``end`` (one per stretch of time)."""
+    found: list[RobotCollision] = []
+    names = [n for n, t in tracks.items() if t.times]
+    if len(names) < 2:
+        return found
+    ts = _sample_times(0.0, max(end, 0.0))
+    boxes = {n: tracks[n].boxes(ts) for n in names}
+    for i, a in enumerate(names):
+        for b in names[i + 1 :]:
+            hit, _ = _meets(boxes[a], boxes[b])
+            if not hit.any():
+                continue
+            starts = np.flatnonzero(hit & ~np.concatenate(([False], hit[:-1])))
+            for k in starts:
+                t = float(ts[k])
+                one = tuple(x[k : k + 1] for x in boxes[a])
+                two = tuple(x[k : k + 1] for x in boxes[b])
+                _, parts = _meets(one, two)
+                pa, pb = parts[0] if parts else ("quill", "quill")
+                found.append(
+                    RobotCollision(
+                        t, (a, b), (pa, pb), (tracks[a].line_at(t), tracks[b].line_at(t))
+                    )
+                )
+    found.sort(key=lambda c: c.time_s)
+    return found
+
+
+# ---------------------------------------------------------------------------- evaluating
+def evaluate_together(
+    programs: Sequence[tuple[str, Sequence[Command]]],
+    init: Workstation,
+    goal: Workstation,
+    *,
+    scoring: Scoring = DEFAULT_SCORING,
+    interchangeable: bool = False,
+    tolerance_mm: float = 0.2,
+    timing: str = "nist",
+) -> JointEvaluation:
+    """Simulate each robot's program (robot name, commands) together on one timeline from
+    ``init`` (documented mode, collisions checked), check the result against ``goal``, and
+    score the whole."""
+    if len({name for name, _ in programs}) != len(programs):
+        raise EvaluationError("two programs for one robot")
+    robots = _Robots(
+        init, goal, [name for name, _ in programs], tolerance_mm=tolerance_mm, timing=timing
+    )
+    # a program made in memory has no lines: its commands are numbered from 1
+    queues = {
+        name: [c if c.line else replace(c, line=k) for k, c in enumerate(commands, start=1)]
+        for name, commands in programs
+    }
+    done = dict.fromkeys(queues, 0)
+    while True:
+        ready = [n for n in robots.names if done[n] < len(queues[n])]
+        if not ready:
+            break
+        name = min(ready, key=lambda n: (robots.sims[n].time, robots.names.index(n)))
+        k = done[name]
+        robots.run(name, queues[name][k : k + 1], last=k == len(queues[name]) - 1)
+        done[name] = k + 1
+    for name in robots.names:  # an empty program: no EndCanon, as the evaluator says
+        if not queues[name]:
+            robots.sims[name].execute(EndCanon(0), last=True)
+    robots._use(robots.names[0])
+    for name in robots.names:
+        robots._use(name)
+        robots.sims[name].fresh()
+    makespan = max((robots.sims[n].time for n in robots.names), default=0.0)
+    meetings = robot_collisions(robots.tracks, makespan)
+    per_robot = tuple(
+        RobotMetrics(n, sim.metrics(), tuple(sim.collisions.found) if sim.collisions else ())
+        for n, sim in robots.sims.items()
+    )
+    totals = _Totals(robots, makespan, len(meetings))
+    found = tuple(c for r in per_robot for c in r.collisions)
+    evaluation = check_counts(
+        totals, robots.initial, robots.kinds, scoring, interchangeable, None, found
+    )
+    return JointEvaluation(
+        evaluation, per_robot, makespan, tuple(robots.activities), tuple(meetings)
+    )
+
+
+class _Totals:
+    """The robots' counters summed, as the goal check reads them (``evaluate.Counts``): the
+    robot–robot collisions counted as motion errors, the execution time the makespan."""
+
+    def __init__(self, robots: _Robots, makespan: float, meetings: int) -> None:
+        sims = [robots.sims[n] for n in robots.names]
+        first = sims[0]
+        self.world = robots.world
+        self.goal = robots.goal_world
+        self.tolerance = first.tolerance
+        self.compat = False
+        self.action = sum(s.action for s in sims)
+        self.other = sum(s.other for s in sims)
+        self.range_errors = sum(s.range_errors for s in sims)
+        self.sequence_errors = sum(s.sequence_errors for s in sims)
+        self.gripper_errors = sum(s.gripper_errors for s in sims)
+        self.parse_errors = sum(s.parse_errors for s in sims)
+        self.motion_errors = sum(s.motion_errors for s in sims) + meetings
+        self.tool_errors = sum(s.tool_errors for s in sims)
+        self.distance = sum(s.distance for s in sims)
+        self.time = makespan
+        self.useless = sum(s.useless for s in sims)
+        self._collisions = sum(len(s.collisions.found) for s in sims if s.collisions)
+
+    def metrics(self) -> PhaseOneMetrics:
+        return PhaseOneMetrics(
+            action_commands_executed=self.action,
+            other_commands_executed=self.other,
+            total_robot_distance_m=self.distance / 1000.0,
+            total_execution_time_s=self.time,
+            useless_commands=self.useless,
+            range_errors=self.range_errors,
+            parse_errors=self.parse_errors,
+            command_sequence_errors=self.sequence_errors,
+            gripper_use_errors=self.gripper_errors,
+            tool_change_errors=self.tool_errors,
+            motion_errors=self.motion_errors,
+            collisions=self._collisions,
+        )
+
+
+# ---------------------------------------------------------------------------- synchronising
+def synchronise(
+    interpretation: RobotsInterpretation,
+    init: Workstation,
+    goal: Workstation,
+    *,
+    timing: str = "nist",
+) -> tuple[dict[str, tuple[Command, ...]], list[str]]:
+    """Each robot's program of a joint plan, with the waits that keep the robots apart (see
+    the module's notes); and the warnings (a step that could not be kept apart)."""
+    names = list(interpretation.robots)
+    robots = _Robots(init, goal, names, timing=timing, collisions=False)
+    programs: dict[str, list[Command]] = {}
+    free: dict[str, float] = {}
+    warnings: list[str] = []
+    for name in names:
+        preamble = interpretation.preambles[name]
+        robots.run(name, preamble)
+        programs[name] = list(preamble)
+        free[name] = robots.sims[name].time
+    at_home = dict.fromkeys(names, False)
+    left: dict[str, tuple[float, float]] = {}  # robot -> where it left for its home (mm)
+    # what each step waits for: the steps before it, of other robots, handling what it handles
+    after: dict[int, set[int]] = {}
+    last: dict[str, RobotBlock] = {}
+    for block in interpretation.blocks:
+        after[block.number] = {
+            last[obj].number
+            for obj in block.handles
+            if obj in last and last[obj].robot != block.robot
+        }
+        for obj in block.handles:
+            last[obj] = block
+    queues = {name: deque(b for b in interpretation.blocks if b.robot == name) for name in names}
+    ends: dict[int, float] = {}  # step number -> when it ends
+    while any(queues.values()):
+        ready = [
+            (max([free[n], *(ends[d] for d in after[q[0].number])]), q[0].number, n)
+            for n, q in queues.items()
+            if q and after[q[0].number] <= ends.keys()
+        ]
+        earliest, _, name = min(ready)
+        block = queues[name].popleft()
+        sim = robots.sims[name]
+        commands = list(block.commands)
+        if name in left and commands:
+            commands = _from_home(commands, left.pop(name), robots.home[name], sim.length_factor)
+        # the step simulated once, in the order the steps start, on a track of its own
+        part = _Track(top=robots.tracks[name].top)
+        saved, robots.tracks[name] = robots.tracks[name], part
+        before = sim.time
+        robots.run(name, commands)
+        robots.tracks[name] = saved
+        duration = sim.time - before
+        start = earliest
+        for _ in range(MAX_TRIES):
+            clash = _first_clash(robots, name, part, before, start, free)
+            if clash is None:
+                break
+            other, retry, resting = clash
+            if not resting:
+                start = retry
+                continue
+            if at_home[other]:
+                warnings.append(f"step {block.number} of {name} meets {other} at its home")
+                break
+            here = robots.sims[other].now
+            if not _send_home(robots, other, programs[other], free):
+                warnings.append(f"step {block.number} of {name}: {other} cannot go home")
+                break
+            at_home[other] = True
+            left[other] = (here[0], here[1])
+        else:
+            warnings.append(f"step {block.number} of {name} could not be kept apart")
+        if start > free[name] + 1e-9:
+            wait = Dwell(round(start - free[name], 6))
+            programs[name].append(wait)
+            start = free[name] + wait.seconds
+        _commit(robots.tracks[name], part, start - before)
+        programs[name].extend(commands)
+        free[name] = sim.time = ends[block.number] = start + duration
+        if commands:
+            at_home[name] = False
+    for name in names:
+        programs[name].append(EndCanon(0))
+    return {name: tuple(cmds) for name, cmds in programs.items()}, warnings
+
+
+def _commit(track: _Track, part: _Track, shift: float) -> None:
+    """Add ``part``, its times shifted by ``shift``, to the end of ``track``."""
+    for t, p, size, line in zip(part.times, part.points, part.sizes, part.lines, strict=True):
+        track.add(t + shift, p, size, line)
+
+
+def _first_clash(
+    robots: _Robots, name: str, part: _Track, begin: float, start: float, free: dict[str, float]
+) -> tuple[str, float, bool] | None:
+    """The first meeting with another robot of robot ``name`` waiting where it is from
+    ``free[name]``, then doing a step (``part``, recorded from ``begin``) from ``start``, then
+    resting where the step ends, for as long as any other robot's track goes: (that robot,
+    when to start the step instead, whether that robot is resting after its last step); None
+    if none."""
+    if not part.times:
+        return None
+    end = start + (part.times[-1] - begin)
+    horizon = max([end, *(free[o] for o in robots.names if o != name)])
+    ts = _sample_times(free[name], horizon)
+    waiting = ts < start
+    mine = part.boxes(ts - (start - begin))
+    if waiting.any():
+        resting = robots.tracks[name].boxes(ts[waiting])
+        for box, rest in zip(mine, resting, strict=True):
+            box[waiting] = rest
+    for other in robots.names:
+        if other == name or not robots.tracks[other].times:
+            continue
+        track = robots.tracks[other]
+        hit, _ = _meets(mine, track.boxes(ts))
+        if not hit.any():
+            continue
+        t = float(ts[int(np.argmax(hit))])
+        if t >= free[other] - 1e-9:
+            return other, start, True
+        later = [x for x in track.times if x > t + 1e-9]
+        return other, start + ((later[0] if later else free[other]) - t) + 1e-3, False
+    return None
+
+
+def _send_home(robots: _Robots, name: str, program: list[Command], free: dict[str, float]) -> bool:
+    """Send a robot home from where it rests, as soon as its way meets no other robot's
+    (waiting where it is until then): the commands added to its ``program``; False if its
+    way home meets a robot resting there."""
+    sim = robots.sims[name]
+    home = _go_home(robots, name)
+    part = _Track(top=robots.tracks[name].top)
+    saved, robots.tracks[name] = robots.tracks[name], part
+    before = sim.time
+    robots.run(name, home)
+    robots.tracks[name] = saved
+    duration = sim.time - before
+    start = free[name]
+    for _ in range(MAX_TRIES):
+        clash = _first_clash(robots, name, part, before, start, free)
+        if clash is None:
+            break
+        if clash[2]:
+            return False
+        start = clash[1]
+    else:
+        return False
+    if start > free[name] + 1e-9:
+        wait = Dwell(round(start - free[name], 6))
+        program.append(wait)
+        start = free[name] + wait.seconds
+    _commit(robots.tracks[name], part, start - before)
+    program.extend(home)
+    free[name] = sim.time = start + duration
+    return True
+
+
+def _go_home(robots: _Robots, name: str) -> list[Command]:
+    """The commands taking a robot's tip straight up to its home's height, then across to its
+    home, keeping its axes."""
+    sim = robots.sims[name]
+    home = robots.home[name]
+    now = sim.now
+    f = sim.length_factor
+    z = max(now[2], home[2])
+    x_axis, z_axis = sim.now_x, sim.now_z
+    poses = [
+        CrclPose((now[0] / f, now[1] / f, z / f), z_axis, x_axis),
+        CrclPose((home[0] / f, home[1] / f, z / f), z_axis, x_axis),
+    ]
+    return [MoveThroughTo(tuple(poses))]
+
+
+def _from_home(
+    commands: list[Command],
+    was: tuple[float, float],
+    home: tuple[float, float, float],
+    factor: float,
+) -> list[Command]:
+    """A step's commands for a robot that went home since it was at ``was`` (x, y, mm): its
+    first move's way up out of ``was`` becomes a way across, at the home's height, to above
+    the move's next pose."""
+    for i, cmd in enumerate(commands):
+        if not isinstance(cmd, _MOVES):
+            continue
+        if not isinstance(cmd, MoveThroughTo) or len(cmd.poses) < 2:
+            return commands
+        first, second = cmd.poses[0], cmd.poses[1]
+        x, y = first.point[0] * factor, first.point[1] * factor
+        if abs(x - was[0]) > 0.01 or abs(y - was[1]) > 0.01:
+            return commands
+        across = CrclPose(
+            (second.point[0], second.point[1], max(home[2] / factor, second.point[2])),
+            first.z_axis,
+            first.x_axis,
+        )
+        moved = MoveThroughTo((across, *cmd.poses[1:]), line=cmd.line)
+        return [*commands[:i], moved, *commands[i + 1 :]]
+    return commands
