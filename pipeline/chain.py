@@ -4,7 +4,9 @@ closed loop.
 - :func:`interpret`: the plan's CRCL program, with the state in a pose store;
 - :func:`program_texts`: a program as NIST's text CRCL and as CRCL XML, validated against
   CRCLProgramInstance.xsd;
-- :func:`score_program`: a program evaluated and scored as NIST's Kitting Viewer does.
+- :func:`score_program`: a program evaluated and scored as NIST's Kitting Viewer does;
+- :func:`robot_programs` and :func:`score_robots`: a plan for several robots, one program per
+  robot synchronised with waits, and those programs evaluated together.
 
 Each stage is imported where its step runs (the main job reports each step's time, imports
 included).
@@ -24,6 +26,7 @@ if TYPE_CHECKING:
     from kitpipe.pddl import PlanningTask
     from kitpipe.planners.results import PlanResult
     from kitpipe.viewer.evaluate import Evaluation
+    from kitpipe.viewer.timeline import JointEvaluation
 
 
 def interpret(
@@ -60,3 +63,31 @@ def score_program(commands: Sequence[Command], workstation: Workstation, goal: G
     from kitpipe.viewer.evaluate import evaluate
 
     return evaluate(commands, workstation, goal.state)
+
+
+def robot_programs(
+    task: PlanningTask,
+    result: PlanResult,
+    store: StateStore,
+    *,
+    workstation: Workstation,
+    goal: Goal,
+) -> tuple[dict[str, tuple[Command, ...]], tuple[str, ...]]:
+    """One program per robot of ``result``'s plan, synchronised with waits
+    (``kitpipe.viewer.timeline.synchronise``); and the warnings met on the way."""
+    from kitpipe.interpreter import interpret_robots
+    from kitpipe.pipeline.solve import ontology_plan
+    from kitpipe.viewer.timeline import synchronise
+
+    steps = interpret_robots(ontology_plan(task, result), store, workstation=workstation, goal=goal)
+    programs, kept_apart = synchronise(steps, workstation, goal.state)
+    return programs, (*steps.warnings, *kept_apart)
+
+
+def score_robots(
+    programs: dict[str, Sequence[Command]], workstation: Workstation, goal: Goal
+) -> JointEvaluation:
+    """Several robots' programs evaluated together, with NIST's default scoring."""
+    from kitpipe.viewer.timeline import evaluate_together
+
+    return evaluate_together(list(programs.items()), workstation, goal.state)

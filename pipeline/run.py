@@ -27,6 +27,7 @@ from kitpipe.errors import UsageError
 from kitpipe.status import JobStatus
 
 if TYPE_CHECKING:
+    from kitpipe.crcl.model import Command
     from kitpipe.db import PoseDatabase
     from kitpipe.ontology.goal import Goal
     from kitpipe.ontology.workstation import Workstation
@@ -401,39 +402,34 @@ def _robots_stages(
     """The stages after planning of a run for several robots: the pose database, one program
     per robot synchronised with waits, their joint evaluation and the report."""
     from kitpipe.crcl import load_program
-    from kitpipe.interpreter import interpret_robots
     from kitpipe.interpreter.db_store import DatabaseStore
     from kitpipe.pipeline import chain
-    from kitpipe.pipeline.solve import ontology_plan
     from kitpipe.viewer.report import render_joint_report
     from kitpipe.viewer.scoring import DEFAULT_SCORING
-    from kitpipe.viewer.timeline import evaluate_together, synchronise
 
     db = _open_database(db_url, out, files)
     try:
         rows = db.load(ws)
         clock.done("database", f"{rows} rows in {db.url}")
-        steps = interpret_robots(
-            ontology_plan(task, result), DatabaseStore(db), workstation=ws, goal=goal
+        programs, warnings = chain.robot_programs(
+            task, result, DatabaseStore(db), workstation=ws, goal=goal
         )
     finally:
         db.close()
-    programs, kept_apart = synchronise(steps, ws, goal.state)
-    warnings = (*steps.warnings, *kept_apart)
-    written = []
+    written: dict[str, Sequence[Command]] = {}
     for robot, commands in programs.items():
         name = f"program-{robot}"
         text, xml_text = chain.program_texts(commands, source=str(shown / f"{name}.xml"))
         _write(out / f"{name}.crcl", text)
         _write(out / f"{name}.xml", xml_text)
         files += [f"{name}.crcl", f"{name}.xml"]
-        written.append((robot, load_program(out / f"{name}.crcl").commands))
+        written[robot] = load_program(out / f"{name}.crcl").commands
     count = sum(len(c) for c in programs.values())
     clock.done(
         "interpret",
         f"{len(programs)} programs, {count} commands ({len(warnings)} warnings), text and XML",
     )
-    joint = evaluate_together(written, ws, goal.state)
+    joint = chain.score_robots(written, ws, goal)
     evaluation = joint.evaluation
     data = joint.to_json()
     clock.done("evaluate", f"score {evaluation.score:.2f}, makespan {joint.makespan_s:.2f} s")

@@ -58,6 +58,14 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--variant", choices=("classical", "numeric", "counted", "temporal"),
                         help="give every planner this variant of generated problems")  # fmt: skip
+    parser.add_argument(
+        "--robots",
+        type=integer,
+        default=1,
+        metavar="N",
+        help="plan for the workstation's first N robots (default 1); their programs are "
+        "synchronised and evaluated together, and the report gains their makespan",
+    )
     parser.add_argument("--repeats", type=integer, default=1, metavar="R", help="runs of each pair")
     parser.add_argument("--timeout", type=real, default=60.0, metavar="S", help="limit per run")
     parser.add_argument("--memory", type=integer, default=4096, metavar="MB", help="memory per run")
@@ -203,11 +211,18 @@ def run(args: argparse.Namespace) -> int:
 
         size_label = "kits"
         ws = load_workstation(resolve_workstation(args.workstation))
-        if len(ws.robots) > 1:  # the plan -> program -> score chain is for one robot
+        if not 1 <= args.robots <= len(ws.robots):
+            raise UsageError(
+                f"--robots {args.robots}: the workstation has {len(ws.robots)} robot(s)"
+            )
+        if len(ws.robots) > args.robots:
             from kitpipe.ontology.edit import first_robots
 
-            print(f"{ws.name}: {ws.robot.name} alone of {len(ws.robots)} robots", file=sys.stderr)
-            ws = first_robots(ws, 1)
+            if args.robots == 1:
+                print(
+                    f"{ws.name}: {ws.robot.name} alone of {len(ws.robots)} robots", file=sys.stderr
+                )
+            ws = first_robots(ws, args.robots)
         wanted_variants = [args.variant] if args.variant else sorted({s.variant for s in specs})
         if not args.variant and "numeric" in wanted_variants and "classical" not in wanted_variants:
             wanted_variants.append("classical")  # the fallback of numeric planners

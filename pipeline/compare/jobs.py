@@ -38,6 +38,7 @@ if TYPE_CHECKING:
     from kitpipe.ontology.schema import KittingSchema
     from kitpipe.ontology.workstation import Workstation
     from kitpipe.pddl import PlanningTask
+    from kitpipe.viewer.evaluate import Evaluation
 
     #: what a Workstation is rebuilt from: its node tree, schema and source
     WorkstationParts = tuple[Node, KittingSchema, str | None]
@@ -108,6 +109,8 @@ class CrclScore:
     execution_time_s: float | None = None
     goal_objects_ok: str = ""  # "located correctly / movable goal objects"
     message: str = ""
+    #: several robots' programs evaluated together: when the last robot ends (else None)
+    makespan_s: float | None = None
 
 
 @dataclass(frozen=True)
@@ -176,6 +179,8 @@ def score_plan(scoring: KittingScoring, result: PlanResult) -> CrclScore:
     from kitpipe.pipeline import chain
 
     ws, goal = scoring.workstation, scoring.goal
+    if len(ws.robots) > 1:
+        return _score_robots(scoring, result)
     try:
         interpretation = chain.interpret(
             scoring.task, result, MemoryStore(ws), workstation=ws, goal=goal
@@ -191,6 +196,10 @@ def score_plan(scoring: KittingScoring, result: PlanResult) -> CrclScore:
         return CrclScore(JobStatus.ERROR, message=f"evaluation: {exc}")
     except Exception as exc:  # as above: RecursionError, ValueError, ... of the evaluator
         return CrclScore(JobStatus.ERROR, message=f"evaluation: {type(exc).__name__}: {exc}")
+    return _crcl_score(evaluation)
+
+
+def _crcl_score(evaluation: Evaluation, makespan_s: float | None = None) -> CrclScore:
     metrics = evaluation.metrics
     return CrclScore(
         JobStatus.OK if evaluation.goal_met else JobStatus.GOAL_NOT_MET,
@@ -198,7 +207,32 @@ def score_plan(scoring: KittingScoring, result: PlanResult) -> CrclScore:
         robot_distance_m=round(metrics.total_robot_distance_m, 4),
         execution_time_s=round(metrics.total_execution_time_s, 3),
         goal_objects_ok=f"{metrics.objects_located_correctly}/{len(evaluation.checks)}",
+        makespan_s=None if makespan_s is None else round(makespan_s, 3),
     )
+
+
+def _score_robots(scoring: KittingScoring, result: PlanResult) -> CrclScore:
+    """A plan for several robots: one program per robot, synchronised, evaluated together."""
+    from kitpipe.errors import KitpipeError
+    from kitpipe.interpreter import MemoryStore
+    from kitpipe.pipeline import chain
+
+    ws, goal = scoring.workstation, scoring.goal
+    try:
+        programs, _ = chain.robot_programs(
+            scoring.task, result, MemoryStore(ws), workstation=ws, goal=goal
+        )
+    except KitpipeError as exc:
+        return CrclScore(JobStatus.ERROR, message=f"interpretation: {exc}")
+    except Exception as exc:  # a defect of another stage: reported in the row, the run goes on
+        return CrclScore(JobStatus.ERROR, message=f"interpretation: {type(exc).__name__}: {exc}")
+    try:
+        joint = chain.score_robots(dict(programs), ws, goal)
+    except KitpipeError as exc:
+        return CrclScore(JobStatus.ERROR, message=f"evaluation: {exc}")
+    except Exception as exc:  # as above
+        return CrclScore(JobStatus.ERROR, message=f"evaluation: {type(exc).__name__}: {exc}")
+    return _crcl_score(joint.evaluation, joint.makespan_s)
 
 
 # --- job runners ----------------------------------------------------------------------------

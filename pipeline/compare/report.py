@@ -71,6 +71,7 @@ class Row:
     planner_version: str = ""  # the distribution that provides it: "up-lpg 0.1.3"
     timeout_s: float | None = None  # the run's limits
     memory_mb: int | None = None
+    makespan_s: float | None = None  # several robots: when the last ends
 
     @classmethod
     def from_result(cls, job: Job, result: PlanResult, crcl: CrclScore | None = None) -> Row:
@@ -100,6 +101,7 @@ class Row:
             planner_version=job.spec.version,
             timeout_s=job.timeout_s,
             memory_mb=job.memory_mb,
+            makespan_s=crcl.makespan_s if crcl else None,
         )
 
 
@@ -119,6 +121,7 @@ CSV_FIELDS = (
     "robot_distance_m",
     "execution_time_s",
     "goal_objects_ok",
+    "makespan_s",
     "timeout_s",
     "memory_mb",
     "message",
@@ -161,8 +164,9 @@ def parse_csv(text: str) -> list[Row]:
             planner_version=r.get("planner_version", ""),
             timeout_s=number(r.get("timeout_s", "")),
             memory_mb=int(r["memory_mb"]) if r.get("memory_mb") else None,
+            makespan_s=number(r.get("makespan_s", "")),
         )
-        for r in csv.DictReader(io.StringIO(text))  # older files: without the last three
+        for r in csv.DictReader(io.StringIO(text))  # older files: without the last ones
     ]
 
 
@@ -183,6 +187,7 @@ class Cell:
     robot_distance_m: float | None = None
     execution_time_s: float | None = None
     score_status: str = ""  # the most common score status of the solved runs
+    makespan_s: float | None = None
 
 
 def _median(values: Iterable[float | None]) -> float | None:
@@ -214,6 +219,7 @@ def summarise(rows: Sequence[Row]) -> dict[tuple[str, str], Cell]:
             robot_distance_m=_median(r.robot_distance_m for r in scored),
             execution_time_s=_median(r.execution_time_s for r in scored),
             score_status=_most_common([r.score_status for r in good]),
+            makespan_s=_median(r.makespan_s for r in scored),
         )
     return cells
 
@@ -254,6 +260,7 @@ MEASURES = (
     Measure("score", "Score", False, 2, of_program=True),
     Measure("robot_distance_m", "Robot distance (m)", True, 3, of_program=True),
     Measure("execution_time_s", "Execution time (s)", True, 2, of_program=True),
+    Measure("makespan_s", "Makespan (s)", True, 2, of_program=True),
 )
 
 
@@ -298,8 +305,9 @@ def render_markdown(
     lines += ["", "## Planners", "", *_planners_table(rows, planners)]
     lines += ["", "## Coverage", "", *_coverage_table(problems, planners, cells)]
     scored = is_scored(rows)
+    several = any(r.makespan_s is not None for r in rows)  # robots, evaluated together
     for measure in MEASURES:
-        if measure.of_program and not scored:
+        if (measure.of_program and not scored) or (measure.key == "makespan_s" and not several):
             continue
         lines += [
             "",
