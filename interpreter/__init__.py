@@ -2,7 +2,6 @@
 
 program = interpret(steps, store, workstation=ws, goal=goal)     # CrclProgram
 result = interpret_plan(steps, store, workstation=ws, goal=goal)  # program + warnings
-blocks = interpret_robots(steps, store, workstation=ws, goal=goal)  # several robots, per step
 
 ``store`` is a ``StateStore``: ``MemoryStore(ws)`` keeps the state in memory,
 ``DatabaseStore`` (``kitpipe.interpreter.db_store``) reads and updates kitpipe's pose database,
@@ -12,25 +11,21 @@ one transaction per plan action.
 from __future__ import annotations
 
 from kitpipe.interpreter.interpret import (
+    ActionInterpreter,
     Interpretation,
-    RobotBlock,
-    RobotsInterpretation,
     interpret,
     interpret_plan,
-    interpret_robots,
 )
 from kitpipe.interpreter.settings import MotionSettings
 from kitpipe.interpreter.state import MemoryStore, StateStore, StateView
 
 __all__ = [
+    "ActionInterpreter",
     "Interpretation",
     "MemoryStore",
     "MotionSettings",
-    "RobotBlock",
-    "RobotsInterpretation",
     "StateStore",
     "StateView",
     "interpret",
     "interpret_plan",
-    "interpret_robots",
 ]

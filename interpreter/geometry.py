@@ -369,6 +369,8 @@ def _upper_hull(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
     """The upper convex hull of points sorted by their first coordinate."""
     hull: list[tuple[float, float]] = []
     for p in points:
+        if hull and p[0] == hull[-1][0] and p[1] >= hull[-1][1]:
+            hull.pop()  # of two points above one place, the higher
         while len(hull) >= 2:
             (ax, az), (bx, bz) = hull[-2], hull[-1]
             if (bx - ax) * (p[1] - az) - (bz - az) * (p[0] - ax) >= 0.0:
@@ -438,7 +440,8 @@ def safe_path(
     for s, z in hull:
         t = s / length
         point = (start[0] + t * (end[0] - start[0]), start[1] + t * (end[1] - start[1]), z)
-        if not points or (t > eps and math.dist(points[-1], point) > eps):
+        last = points[-1] if points else start
+        if (t > eps or not points) and math.dist(last, point) > eps:
             points.append(point)
     if math.dist(points[-1], above) > eps:
         points.append(above)

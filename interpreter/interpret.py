@@ -64,15 +64,7 @@ from kitpipe.ontology.pose import IDENTITY, Pose, Vec3
 from kitpipe.ontology.workstation import Shape, Slot, Workstation
 from kitpipe.pddl.steps import PlanStep, StepLike, soap_plan, soap_step
 
-__all__ = [
-    "ActionInterpreter",
-    "Interpretation",
-    "RobotBlock",
-    "RobotsInterpretation",
-    "interpret",
-    "interpret_plan",
-    "interpret_robots",
-]
+__all__ = ["ActionInterpreter", "Interpretation", "interpret", "interpret_plan"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -82,33 +74,6 @@ class Interpretation:
     program: CrclProgram
     warnings: tuple[str, ...] = ()
     actions: int = 0
-
-
-@dataclass(frozen=True, slots=True)
-class RobotBlock:
-    """The commands of one plan step (its Message first), for the robot the step names."""
-
-    robot: str
-    number: int  # the step's place in the plan, from 1
-    commands: tuple[Command, ...]
-    #: the kits, kit trays and parts the step handles (a step handling one of them waits for
-    #: the steps before it that handle it to end)
-    handles: tuple[str, ...] = ()
-
-
-@dataclass(frozen=True, slots=True)
-class RobotsInterpretation:
-    """A plan for several robots, interpreted step by step: each robot's preamble, then every
-    step's commands in the plan's order, not yet synchronised (``kitpipe.viewer.timeline``
-    times them and adds the waits)."""
-
-    preambles: dict[str, tuple[Command, ...]]  # by robot, in the workstation's order
-    blocks: tuple[RobotBlock, ...]
-    warnings: tuple[str, ...] = ()
-
-    @property
-    def robots(self) -> tuple[str, ...]:
-        return tuple(self.preambles)
 
 
 @dataclass(slots=True)
@@ -931,6 +896,18 @@ class _Interpreter:
         self.robot.x_axis = self.robot.arm_x
         self._attach(view, step, effector, holder)
 
+    def move_robot(self, name: str, tip: Vec3) -> None:
+        """Record that robot ``name``'s controlled point went to ``tip``, its axes kept, between
+        plan steps (the synchroniser's moves out of another robot's way,
+        ``kitpipe.viewer.timeline``): its next step starts from there."""
+        current, self.robot = self.robot, self.robots[name]
+        try:
+            self.robot.tip = tip
+            step = PlanStep("move out of the way", (name,), ("robot",))
+            self.store.transact(lambda view: self._record_robot(view, step))
+        finally:
+            self.robot = current
+
     def _require_holding(self, step: PlanStep, obj: str) -> None:
         held = self.robot.carrying.name if self.robot.carrying else None
         if held != obj:
@@ -996,14 +973,14 @@ def interpret_plan(
     settings: MotionSettings | None = None,
 ) -> Interpretation:
     """The CRCL program of a plan for one robot, with the warnings met on the way (a plan for
-    several robots: ``interpret_robots``)."""
+    several robots: ``kitpipe.viewer.timeline.synchronise``)."""
     state = _Interpreter(workstation, goal, poses, settings or MotionSettings())
     plan = soap_plan(steps)
     robots = sorted({s.arg("robot") for s in plan if "robot" in s.params})
     if len(robots) > 1:
         raise InterpretationError(
             f"the plan's steps name {len(robots)} robots ({', '.join(robots)}): one program "
-            "is written for one robot (interpret_robots writes one per robot)",
+            "is written for one robot (synchronise writes one per robot)",
             name=robots[1],
         )
     for number, step in state.ordered(plan):
@@ -1025,30 +1002,3 @@ def interpret(
     return interpret_plan(
         steps, poses, workstation=workstation, goal=goal, settings=settings
     ).program
-
-
-#: the parameters of SOAP actions that name what a step handles (see RobotBlock.handles)
-_HANDLED = frozenset(("kit", "kit_tray", "part"))
-
-
-def interpret_robots(
-    steps: Sequence[StepLike],
-    poses: StateStore,
-    *,
-    workstation: Workstation,
-    goal: Goal | None = None,
-    settings: MotionSettings | None = None,
-) -> RobotsInterpretation:
-    """The commands of a plan whose steps name several robots, step by step in the plan's order
-    (no pick reordering: the order is the joint schedule's), for the robots the steps name
-    (in the workstation's order). A step that names no robot (create-kit) goes with the
-    robot of the step before it."""
-    state = _Interpreter(workstation, goal, poses, settings or MotionSettings())
-    blocks = []
-    for number, step in enumerate(soap_plan(steps), start=1):
-        commands = state.action(step, number)
-        handles = tuple(a for p, a in zip(step.params, step.args, strict=True) if p in _HANDLED)
-        blocks.append(RobotBlock(state.robot.name, number, commands, handles))
-    used = {block.robot for block in blocks} or {workstation.robot.name}
-    preambles = {name: tuple(state.preamble(name)) for name in state.robots if name in used}
-    return RobotsInterpretation(preambles, tuple(blocks), tuple(state.warnings))

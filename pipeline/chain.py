@@ -75,13 +75,11 @@ def robot_programs(
 ) -> tuple[dict[str, tuple[Command, ...]], tuple[str, ...]]:
     """One program per robot of ``result``'s plan, synchronised with waits
     (``kitpipe.viewer.timeline.synchronise``); and the warnings met on the way."""
-    from kitpipe.interpreter import interpret_robots
     from kitpipe.pipeline.solve import ontology_plan
     from kitpipe.viewer.timeline import synchronise
 
-    steps = interpret_robots(ontology_plan(task, result), store, workstation=workstation, goal=goal)
-    programs, kept_apart = synchronise(steps, workstation, goal.state)
-    return programs, (*steps.warnings, *kept_apart)
+    programs, warnings = synchronise(ontology_plan(task, result), store, workstation, goal)
+    return programs, tuple(warnings)
 
 
 def score_robots(

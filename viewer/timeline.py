@@ -53,8 +53,11 @@ from kitpipe.viewer.simulation import PhaseOneMetrics, Simulator
 from kitpipe.viewer.world import World
 
 if TYPE_CHECKING:
-    from kitpipe.interpreter import RobotBlock, RobotsInterpretation
+    from kitpipe.interpreter.settings import MotionSettings
+    from kitpipe.interpreter.state import StateStore
+    from kitpipe.ontology.goal import Goal
     from kitpipe.ontology.workstation import Workstation
+    from kitpipe.pddl.steps import StepLike
 
 FloatArray = NDArray[np.float64]
 
@@ -511,52 +514,79 @@ class _Totals:
 
 
 # ---------------------------------------------------------------------------- synchronising
+#: the parameters of SOAP actions that name what a step handles: a step handling one of them
+#: waits for the steps before it, of other robots, that handle it
+_HANDLED = frozenset(("kit", "kit_tray", "part"))
+
+
 def synchronise(
-    interpretation: RobotsInterpretation,
-    init: Workstation,
-    goal: Workstation,
+    steps: Sequence[StepLike],
+    store: StateStore,
+    workstation: Workstation,
+    goal: Goal,
     *,
+    settings: MotionSettings | None = None,
     timing: str = "nist",
 ) -> tuple[dict[str, tuple[Command, ...]], list[str]]:
-    """Each robot's program of a joint plan, with the waits that keep the robots apart (see
-    the module's notes); and the warnings (a step that could not be kept apart)."""
-    names = list(interpretation.robots)
-    robots = _Robots(init, goal, names, timing=timing, collisions=False)
+    """Each robot's program of a plan whose steps name several robots, with the waits that
+    keep the robots apart (see the module's notes), and the warnings (the interpreter's, and
+    a step that could not be kept apart).
+
+    A robot's steps keep the plan's order; a step that handles a kit, kit tray or part waits
+    for the steps before it, of other robots, that handle it. Of the robots' next steps, the
+    one that can start first is interpreted next (``kitpipe.interpreter``, poses read from
+    and recorded in ``store``), so the steps are interpreted in the order they start. A step
+    naming no robot (create-kit) goes with the robot of the step before it."""
+    from kitpipe.interpreter import ActionInterpreter
+    from kitpipe.interpreter.settings import MotionSettings
+    from kitpipe.pddl.steps import soap_plan
+
+    plan = soap_plan(steps)
+    interpreter = ActionInterpreter(workstation, goal, store, settings or MotionSettings())
+    owner: list[str] = []
+    robot = workstation.robot.name
+    for step in plan:
+        robot = step.arg("robot") if "robot" in step.params else robot
+        owner.append(robot)
+    known = [r.name for r in workstation.robots]
+    names = [name for name in known if name in owner] or [workstation.robot.name]
+    for number, name in enumerate(owner, start=1):
+        if name not in known:
+            raise EvaluationError(
+                f"step {number}: {plan[number - 1]} is for {name}, which is not a robot of the "
+                f"workstation ({', '.join(known)})",
+                name=name,
+            )
+    robots = _Robots(workstation, goal.state, names, timing=timing, collisions=False)
     programs: dict[str, list[Command]] = {}
     free: dict[str, float] = {}
     warnings: list[str] = []
     for name in names:
-        preamble = interpretation.preambles[name]
+        preamble = interpreter.preamble(name)
         robots.run(name, preamble)
         programs[name] = list(preamble)
         free[name] = robots.sims[name].time
     at_home = dict.fromkeys(names, False)
-    left: dict[str, tuple[float, float]] = {}  # robot -> where it left for its home (mm)
     # what each step waits for: the steps before it, of other robots, handling what it handles
-    after: dict[int, set[int]] = {}
-    last: dict[str, RobotBlock] = {}
-    for block in interpretation.blocks:
-        after[block.number] = {
-            last[obj].number
-            for obj in block.handles
-            if obj in last and last[obj].robot != block.robot
-        }
-        for obj in block.handles:
-            last[obj] = block
-    queues = {name: deque(b for b in interpretation.blocks if b.robot == name) for name in names}
-    ends: dict[int, float] = {}  # step number -> when it ends
+    after: list[set[int]] = []
+    last: dict[str, int] = {}
+    for i, step in enumerate(plan):
+        handles = [a for p, a in zip(step.params, step.args, strict=True) if p in _HANDLED]
+        after.append({last[o] for o in handles if o in last and owner[last[o]] != owner[i]})
+        for obj in handles:
+            last[obj] = i
+    queues = {name: deque(i for i in range(len(plan)) if owner[i] == name) for name in names}
+    ends: dict[int, float] = {}  # step index -> when it ends
     while any(queues.values()):
         ready = [
-            (max([free[n], *(ends[d] for d in after[q[0].number])]), q[0].number, n)
+            (max([free[n], *(ends[d] for d in after[q[0]])]), q[0], n)
             for n, q in queues.items()
-            if q and after[q[0].number] <= ends.keys()
+            if q and after[q[0]] <= ends.keys()
         ]
-        earliest, _, name = min(ready)
-        block = queues[name].popleft()
+        earliest, i, name = min(ready)
+        queues[name].popleft()
         sim = robots.sims[name]
-        commands = list(block.commands)
-        if name in left and commands:
-            commands = _from_home(commands, left.pop(name), robots.home[name], sim.length_factor)
+        commands = list(interpreter.action(plan[i], i + 1))
         # the step simulated once, in the order the steps start, on a track of its own
         part = _Track(top=robots.tracks[name].top)
         saved, robots.tracks[name] = robots.tracks[name], part
@@ -574,28 +604,32 @@ def synchronise(
                 start = retry
                 continue
             if at_home[other]:
-                warnings.append(f"step {block.number} of {name} meets {other} at its home")
+                warnings.append(f"step {i + 1} of {name} meets {other} at its home")
                 break
-            here = robots.sims[other].now
             if not _send_home(robots, other, programs[other], free):
-                warnings.append(f"step {block.number} of {name}: {other} cannot go home")
+                warnings.append(f"step {i + 1} of {name}: {other} cannot go home")
                 break
             at_home[other] = True
-            left[other] = (here[0], here[1])
+            moved = robots.sims[other]
+            f = moved.length_factor
+            interpreter.move_robot(other, (moved.now[0] / f, moved.now[1] / f, moved.now[2] / f))
         else:
-            warnings.append(f"step {block.number} of {name} could not be kept apart")
+            warnings.append(f"step {i + 1} of {name} could not be kept apart")
         if start > free[name] + 1e-9:
             wait = Dwell(round(start - free[name], 6))
             programs[name].append(wait)
             start = free[name] + wait.seconds
         _commit(robots.tracks[name], part, start - before)
         programs[name].extend(commands)
-        free[name] = sim.time = ends[block.number] = start + duration
+        free[name] = sim.time = ends[i] = start + duration
         if commands:
             at_home[name] = False
     for name in names:
         programs[name].append(EndCanon(0))
-    return {name: tuple(cmds) for name, cmds in programs.items()}, warnings
+    return {name: tuple(cmds) for name, cmds in programs.items()}, [
+        *interpreter.warnings,
+        *warnings,
+    ]
 
 
 def _commit(track: _Track, part: _Track, shift: float) -> None:
@@ -684,31 +718,3 @@ def _go_home(robots: _Robots, name: str) -> list[Command]:
         CrclPose((home[0] / f, home[1] / f, z / f), z_axis, x_axis),
     ]
     return [MoveThroughTo(tuple(poses))]
-
-
-def _from_home(
-    commands: list[Command],
-    was: tuple[float, float],
-    home: tuple[float, float, float],
-    factor: float,
-) -> list[Command]:
-    """A step's commands for a robot that went home since it was at ``was`` (x, y, mm): its
-    first move's way up out of ``was`` becomes a way across, at the home's height, to above
-    the move's next pose."""
-    for i, cmd in enumerate(commands):
-        if not isinstance(cmd, _MOVES):
-            continue
-        if not isinstance(cmd, MoveThroughTo) or len(cmd.poses) < 2:
-            return commands
-        first, second = cmd.poses[0], cmd.poses[1]
-        x, y = first.point[0] * factor, first.point[1] * factor
-        if abs(x - was[0]) > 0.01 or abs(y - was[1]) > 0.01:
-            return commands
-        across = CrclPose(
-            (second.point[0], second.point[1], max(home[2] / factor, second.point[2])),
-            first.z_axis,
-            first.x_axis,
-        )
-        moved = MoveThroughTo((across, *cmd.poses[1:]), line=cmd.line)
-        return [*commands[:i], moved, *commands[i + 1 :]]
-    return commands

@@ -21,7 +21,7 @@ from kitpipe.crcl.model import (
 )
 from kitpipe.examples import resolve_workstation
 from kitpipe.examples.robots import add_robots
-from kitpipe.interpreter import MemoryStore, interpret_robots
+from kitpipe.interpreter import MemoryStore
 from kitpipe.ontology import load_workstation
 from kitpipe.ontology.goal import Goal, order_goal, parse_order
 from kitpipe.ontology.workstation import Workstation
@@ -44,11 +44,9 @@ def joint(ws: Workstation, order: str) -> tuple[Goal, dict, list[str], object]:
     from kitpipe.planners.results import PlanResult
 
     result = PlanResult(output.status, "kitting", output.steps, valid=True)
-    steps = interpret_robots(
-        ontology_plan(task, result), MemoryStore(ws), workstation=ws, goal=goal
-    )
-    programs, warnings = synchronise(steps, ws, goal.state)
-    return goal, programs, warnings, steps
+    plan = ontology_plan(task, result)
+    programs, warnings = synchronise(plan, MemoryStore(ws), ws, goal)
+    return goal, programs, warnings, plan
 
 
 def check_joint(ws: Workstation, order: str, *, crossed: bool = False) -> None:
@@ -57,8 +55,9 @@ def check_joint(ws: Workstation, order: str, *, crossed: bool = False) -> None:
     which waits may not undo: the synchroniser says which step, and whatever meeting follows
     makes the goal not met (the truth told, not hidden)."""
     goal, programs, warnings, steps = joint(ws, order)
+    warnings = [w for w in warnings if w.startswith("step ")]  # the synchroniser's
     if crossed:
-        assert warnings and all(w.startswith("step ") for w in warnings)
+        assert warnings
         result = evaluate_together(list(programs.items()), ws, goal.state)
         assert not (result.goal_met and result.robot_collisions)
         assert result.evaluation.metrics.motion_errors >= len(result.robot_collisions)
@@ -79,9 +78,13 @@ def check_joint(ws: Workstation, order: str, *, crossed: bool = False) -> None:
         program_texts(commands, source=robot)
         alone = evaluate(commands, ws, goal.state, collisions=False)
         assert alone.metrics.errors == 0, robot
-    # the steps all ran: each robot did the steps the plan gave it
-    for robot in programs:
-        assert any(b.robot == robot for b in steps.blocks)
+    # each robot's program has a Message for each step the plan gave it
+    for robot, commands in programs.items():
+        mine = [s for s in steps if "robot" in s.params and s.arg("robot") == robot]
+        said = [c.text for c in commands if c.name == "Message"]
+        assert [f"{s.action} {' '.join(s.args)}" for s in mine] == [
+            t for t in said if not t.startswith("create-kit")
+        ]
 
 
 @pytest.mark.parametrize("kits", [1, 2, 10])
