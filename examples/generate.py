@@ -1,9 +1,9 @@
 """Build kitting workstations from a compact description (for examples, tests and benchmarks).
 
 ``build_workstation(spec)`` lays out a NIST-style workstation: a changing station with one holder
-per end effector (the holder of the effector on the robot empty), a work table, a box of empty
-kit trays (or several), one box receiving the kits of each design, and parts trays holding the
-parts, all on a gantry's floor.
+per end effector (the holder of the effector on the robot empty), a work table (or a row of
+them), a box of empty kit trays (or several), one box receiving the kits of each design, and
+parts trays holding the parts, all on a gantry's floor.
 
 Along X: the boxes of empty kit trays, the boxes receiving kits, the work table, the changing
 station just beyond the table's edge, then the parts trays (more rows of them in front, -Y).
@@ -75,11 +75,17 @@ class WorkstationSpec:
     #: the robots' MaximumSpeed (m/s, kitpipe's own property); None: not written (the
     #: Kitting Viewer's 1 m/s)
     robot_speed: float | None = None
+    #: how many work tables: ``work_table_1`` (the workstation's WorkTable), each further one
+    #: (``work_table_2``, ...; an Object of class WorkTable) in a row in front of it (-Y),
+    #: ``TABLE_ROW_GAP`` apart
+    work_tables: int = 1
 
 
 #: the work table: its place and size (length along X, width along Y, height)
 TABLE_AT = (4.0, 1.0)
 TABLE_SIZE = (1.6, 0.8, 0.5)
+#: the gap along Y between two work tables of a row (m)
+TABLE_ROW_GAP = 0.1
 #: the kit tray's size (length, width, height)
 KIT_TRAY_SIZE = (0.5, 0.3, 0.15)
 #: the changing station stands this far beyond the table's +X edge, between the table and the
@@ -396,6 +402,28 @@ def build_workstation(spec: WorkstationSpec) -> Workstation:
     objects: list[tuple[str, Value]] = []
     spots: list[tuple[float, float]] = [TABLE_AT, (station_x, station_y)]
     finished: list[str] = []
+
+    # more work tables, in a row in front of the first (-Y)
+    for t in range(2, spec.work_tables + 1):
+        tname = f"work_table_{t}"
+        table_at = (TABLE_AT[0], TABLE_AT[1] - (t - 1) * (TABLE_SIZE[1] + TABLE_ROW_GAP))
+        spots.append(table_at)
+        objects.append(
+            (
+                "Object",
+                Node(
+                    "WorkTable",
+                    (
+                        ("Name", tname),
+                        _loc(tname, ws, _at(*table_at)),
+                        (
+                            "InternalShape",
+                            _box_shape(f"shape_{tname}", f"Shape of {tname}", *TABLE_SIZE, True),
+                        ),
+                    ),
+                ),
+            )
+        )
 
     def spot(x: float, y: float) -> float:
         """Note where a station goes (for the robot's work volume); return its y."""
@@ -748,4 +776,5 @@ def two_robots_spec(kits: int = 10) -> WorkstationSpec:
         trays_per_box=12,
         robots=2,
         robot_speed=1.0,
+        work_tables=2,
     )

@@ -8,10 +8,16 @@ With several robots in the task (:mod:`kitpipe.planners.kitting` hands such a ta
    for one a robot holds, an empty holder given to it): a robot changes effectors at its own
    holders only, so no two robots ever want one holder.
 2. **Roles.** The *tray robot* (the first holding an effector for kit trays, else the first
-   owning one) does all the tray work: kit trays onto the work tables, finished kits to their
-   boxes. The other robots that can pick parts place the parts, and the tray robot some of
-   them: at most *s* parts of a kit, for each *s* from 0 to a kit's size, or as many as
-   balance the robots' estimated work kit by kit; the joint plan that ends first is kept.
+   owning one) does all the tray work: kit trays onto the work tables (the one that frees
+   first), finished kits to their boxes. The other robots that can pick parts place the
+   parts, and the tray robot some of them: at most *s* parts of a kit, for each *s* from 0
+   to a kit's size, of every kit or of every other kit (one change of effector there and back
+   serving more parts), and an even share of the last kit's (no tray work is left beside
+   it); or as many as balance the robots' estimated work kit by kit. It places its parts of
+   the kits on the tables after their trays are on, before it takes a kit away. With several
+   work tables, the robots may also build kits *side by side* instead: each kit whole (tray,
+   parts, kit into its box) by one robot whose effectors handle everything, as many such
+   robots as empty tables. The joint plan that ends first is kept.
 3. **Windows.** The parts of one kit are placed in the windows of
    :func:`kitpipe.assembly.windows.optimal_windows` for the part robots (its k-robot
    schedules, with the precedences of parts resting on parts); the parts of a window go to
@@ -218,9 +224,13 @@ def plan_robots(p: _Problem, hints: KittingHints, started: float) -> KittingPlan
     # same for every kit; the timeline decides which ends first
     first = _plan(p, hints, None)
     plans = [first]
+    most = max((len(k.items) for k in p.kits), default=0)
     if first.adjustable:
-        most = max((len(k.items) for k in p.kits), default=0)
         plans += [_plan(p, hints, n) for n in range(most + 1)]
+        # its parts of every other kit only: one change of effector serves more of them
+        plans += [_plan(p, hints, n, every=2) for n in range(1, most + 1)]
+    if first.builders > 1:
+        plans.append(_plan(p, hints, None, side_by_side=True))
     best = min(plans, key=lambda plan: plan.makespan)
     return KittingPlan(
         steps=tuple(best.steps),
@@ -239,11 +249,22 @@ class _Joint:
     arrivals: list[float]
     makespan: float
     adjustable: bool  # whether the tray robot's share of the parts may be set
+    #: how many robots could build kits side by side (0 or 1: not possible)
+    builders: int = 0
 
 
-def _plan(p: _Problem, hints: KittingHints, tray_share: int | None) -> _Joint:
+def _plan(
+    p: _Problem,
+    hints: KittingHints,
+    tray_share: int | None,
+    *,
+    every: int = 1,
+    side_by_side: bool = False,
+) -> _Joint:
     """The joint plan: roles, parts shared out (the tray robot placing at most ``tray_share``
-    parts of a kit; None: as the estimates balance best), the timeline."""
+    parts of a kit, of every ``every``-th kit only, and its share of the last kit's parts;
+    None: as the estimates balance best), the timeline. ``side_by_side``: each kit built
+    whole by one of the builders instead (:func:`_builders`)."""
     from kitpipe.planners.kitting import _Effectors
 
     steps: list[Step] = []
@@ -280,12 +301,31 @@ def _plan(p: _Problem, hints: KittingHints, tray_share: int | None) -> _Joint:
         changes = not in_hand & item_skus
     else:
         changes = adjustable = False
-    plan = _Blocks(p, hints, robots, tray_robot, pickers, tray_share=share, tray_changes=changes)
-    plan.build()
+    plan = _Blocks(
+        p, hints, robots, tray_robot, pickers, tray_share=share, tray_changes=changes,
+        every=every if adjustable else 1,
+    )  # fmt: skip
+    builders = _builders(p, robots)
+    if side_by_side:
+        plan.build_side_by_side(builders)
+    else:
+        plan.build()
     timeline = _Timeline(p, hints, steps)
     timeline.run(robots)
     makespan = max((end for _, _, end in timeline.timings), default=0.0)
-    return _Joint(steps, timeline.timings, timeline.arrivals, makespan, adjustable)
+    return _Joint(steps, timeline.timings, timeline.arrivals, makespan, adjustable, len(builders))
+
+
+def _builders(p: _Problem, robots: list[_Robot]) -> list[_Robot]:
+    """The robots that may build kits side by side, each kit whole (its tray, its parts, the
+    kit into its box): those whose own effectors handle the kit trays and every part, no more
+    of them than there are empty work tables (each builder has one kit on a table at most);
+    none when a kit of the goal already stands on a table or stays on one."""
+    if any(k.table or not k.box for k in p.kits):
+        return []
+    skus = set(p.tray_sku.values()) | {i.sku for k in p.kits for i in k.items}
+    able = [r for r in robots if all(_can(p, r.own, s) for s in skus)]
+    return able[: len(p.empty_tables)]
 
 
 class _Blocks:
@@ -301,11 +341,15 @@ class _Blocks:
         *,
         tray_share: int | None,
         tray_changes: bool,
+        every: int = 1,
     ) -> None:
         self.p, self.hints, self.robots = p, hints, robots
         #: parts of a kit the tray robot places at most (None: the share that balances the
         #: robots' estimated work best, kit by kit)
         self.tray_share = tray_share
+        #: with a share: the tray robot places parts in the first kit and every ``every``-th
+        #: after it only (one change of effector there and back serving more parts)
+        self.every = every
         #: whether the tray robot changes effectors to place parts
         self.tray_changes = tray_changes
         self.load = {r.name: 0.0 for r in robots}  # estimated seconds of work given
@@ -314,6 +358,8 @@ class _Blocks:
         self.placed: dict[tuple[str, str], float] = {}  # (kit, target) -> when placed
         self.table_of: dict[str, str] = {k.name: k.table for k in p.kits if k.table}
         self.kit_named = {k.name: k for k in p.kits}
+        #: each kit to make from a tray: its place among them (the tables take them in turn)
+        self.new_index = {k.name: n for n, k in enumerate(k for k in p.kits if not k.table)}
         # table -> when it is free (None: a kit stands on it, not yet taken away)
         self.table_free: dict[str, float | None] = {t: 0.0 for t in p.empty_tables}
         for kit in p.kits:
@@ -340,6 +386,17 @@ class _Blocks:
         width = len(self.p.empty_tables) + sum(1 for k in self.p.kits if k.table)
         on_tables: list[_Kit] = [k for k in self.p.kits if k.table]
         free = len(self.p.empty_tables)
+        # the tray robot places its parts of the kits on the tables together, after their
+        # trays are on (one change of effector there and back for all of them)
+        pending: list[_Kit] = []
+
+        def flush() -> None:
+            if tray is not None:
+                for kit in pending:
+                    for item in items.get((tray.name, kit.name), []):
+                        self._part(tray, item)
+            pending.clear()
+
         for kit in self.p.kits:
             if not kit.table:
                 if free == 0:
@@ -348,6 +405,7 @@ class _Blocks:
                         raise _unsupported(
                             "no work table is empty or will be freed to build the kits on"
                         )
+                    flush()
                     self._finish(boxed[0])
                     on_tables.remove(boxed[0])
                     free += 1
@@ -359,14 +417,77 @@ class _Blocks:
                 assert tray is not None
                 self._create(tray, kit)
             for robot in self.robots:
-                for item in items.get((robot.name, kit.name), []):
-                    self._part(robot, item)
+                if robot is not tray:
+                    for item in items.get((robot.name, kit.name), []):
+                        self._part(robot, item)
+            pending.append(kit)
+        flush()
         stay = [k for k in on_tables if not k.box]
         if len(stay) > width:
             raise _unsupported(f"{len(stay)} kits stay on {width} work tables")
         for kit in on_tables:
             if kit.box:
                 self._finish(kit)
+
+    def build_side_by_side(self, builders: list[_Robot]) -> None:
+        """Each kit whole by one builder (the one given the least estimated work so far): its
+        kit tray onto the work table that frees first, its parts (after those they rest on,
+        the parts its effector in hand handles first, the nearest next), the kit into its
+        box, before the builder's next kit."""
+        load = {r.name: 0.0 for r in builders}
+        for kit in self.p.kits:
+            robot = min(builders, key=lambda r: load[r.name])
+            table = self._table_point(kit)
+            load[robot.name] += self._tray_seconds(kit, table, robot) + sum(
+                self._item_seconds(robot, item, table) for item in kit.items
+            )
+            self._start(robot, kit)
+            for item in self._one_by_one(robot, kit, table):
+                self._part(robot, item)
+            self._finish(kit, robot)
+
+    def _one_by_one(self, robot: _Robot, kit: _Kit, table: Point | None) -> list[_Item]:
+        """A kit's items in the order one robot places them: each after the items it rests
+        on, those the effector it will hold handles first, then the nearest to the table."""
+        preds = self._preds(kit)
+        pos = self.hints.positions
+        left = list(range(len(kit.items)))
+        placed: set[int] = set()
+        order: list[_Item] = []
+        held = self.effector_of[robot.name]
+        while left:
+            ready = [i for i in left if all(j in placed for j in preds[i])]
+            if not ready:
+                raise _Refusal(Status.PLANNER_ERROR, f"internal: the parts of {kit.name} wait")
+            handled = self.p.handles.get(held or "", set())
+
+            def key(i: int, handled: set[str] = handled) -> tuple[bool, float]:
+                item = kit.items[i]
+                at = pos.get(item.target) or pos.get(item.vessel)
+                far = math.dist(table, at) if table and at else 0.0
+                return (item.sku not in handled, far)
+
+            nxt = min(ready, key=key)
+            item = kit.items[nxt]
+            if item.sku not in handled:
+                held = next(
+                    (e for e in robot.own if item.sku in self.p.handles.get(e, set())), held
+                )
+            order.append(item)
+            placed.add(nxt)
+            left.remove(nxt)
+        return order
+
+    def _preds(self, kit: _Kit) -> list[list[int]]:
+        """For each item of the kit, the indices of the items it rests on (set on the items)."""
+        index = {it.target: i for i, it in enumerate(kit.items)}
+        preds: list[list[int]] = [[] for _ in kit.items]
+        for kit_name, before, after in self.hints.precedences:
+            if kit_name == kit.name and before in index and after in index:
+                preds[index[after]].append(index[before])
+        for i, item in enumerate(kit.items):
+            item.preds = preds[i]
+        return preds
 
     def _assign(self) -> dict[tuple[str, str], list[_Item]]:
         """(robot, kit) -> the kit's items that robot places, in window order."""
@@ -377,7 +498,7 @@ class _Blocks:
         for kit_name, before, after in self.hints.precedences:
             pairs.setdefault(kit_name, []).append((before, after))
         out: dict[tuple[str, str], list[_Item]] = {}
-        for kit in self.p.kits:
+        for n, kit in enumerate(self.p.kits):
             index = {it.target: i for i, it in enumerate(kit.items)}
             preds: list[list[int]] = [[] for _ in kit.items]
             for before, after in pairs.get(kit.name, ()):
@@ -399,8 +520,15 @@ class _Blocks:
             table = self._table_point(kit)
             tray = self.tray_robot.name if self.tray_robot is not None else ""
             self.load[tray] = self.load.get(tray, 0.0) + self._tray_seconds(kit, table)
-            shares = range(len(kit.items) + 1) if self.tray_share is None else (self.tray_share,)
-            options = [self._split(kit, windows, n, table) for n in shares]
+            if self.tray_share is None:
+                shares: Sequence[int] = range(len(kit.items) + 1)
+            elif n == len(self.p.kits) - 1:
+                # the last kit: no tray work is left to do beside it, its parts are shared
+                # out evenly
+                shares = (math.ceil(len(kit.items) / max(1, len(self.pickers))),)
+            else:
+                shares = (0 if n % self.every else self.tray_share,)
+            options = [self._split(kit, windows, share, table) for share in shares]
             split, added = min(options, key=lambda o: max(self.load[r] + o[1][r] for r in o[1]))
             for name, seconds in added.items():
                 self.load[name] += seconds
@@ -451,17 +579,24 @@ class _Blocks:
         return 2 * (travel + at)
 
     def _table_point(self, kit: _Kit) -> Point | None:
-        tables = [kit.table] if kit.table else self.p.empty_tables
-        return self.hints.positions.get(tables[0]) if tables else None
+        """Where the kit is built, as estimated: its table, or the empty tables in turn."""
+        if kit.table:
+            return self.hints.positions.get(kit.table)
+        tables = self.p.empty_tables
+        if not tables:
+            return None
+        new = self.new_index.get(kit.name, 0)
+        return self.hints.positions.get(tables[new % len(tables)])
 
     def _item_seconds(self, robot: _Robot, item: _Item, table: Point | None) -> float:
         return self._seconds(robot, self.hints.positions.get(item.vessel), table)
 
-    def _tray_seconds(self, kit: _Kit, table: Point | None) -> float:
+    def _tray_seconds(self, kit: _Kit, table: Point | None, robot: _Robot | None = None) -> float:
         pos = self.hints.positions
         tray_box = self.p.tray_box.get(kit.tray, "")
-        return self._seconds(self.tray_robot, pos.get(tray_box), table) + self._seconds(
-            self.tray_robot, table, pos.get(kit.box)
+        robot = robot or self.tray_robot
+        return self._seconds(robot, pos.get(tray_box), table) + self._seconds(
+            robot, table, pos.get(kit.box)
         )
 
     def _change_seconds(self, robot: _Robot, table: Point | None) -> float:
@@ -569,8 +704,8 @@ class _Blocks:
     def _target(self, kit: str, index: int) -> str:
         return self.kit_named[kit].items[index].target
 
-    def _finish(self, kit: _Kit) -> None:
-        robot = self.tray_robot
+    def _finish(self, kit: _Kit, robot: _Robot | None = None) -> None:
+        robot = robot or self.tray_robot
         assert robot is not None
         tray = kit.tray or self.p.kit_tray[kit.name]
         self._use(robot, {self.p.tray_sku[tray]})

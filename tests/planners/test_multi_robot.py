@@ -68,8 +68,9 @@ def test_two_robots_end_sooner_than_one() -> None:
     assert alone.schedule is None  # one robot: the plan as ever, no schedule
     serial = serial_schedule(alone.steps, params, hints)
     assert output.schedule is not None
-    # one work table: the tray work and one kit's placements cannot overlap (docs/benchmarks.md)
-    assert output.schedule.makespan_s < 0.7 * serial.makespan_s
+    # two work tables: a kit is built on one while the tray robot changes the kit on the
+    # other; the aim of docs/benchmarks.md (0.522 measured)
+    assert output.schedule.makespan_s <= 0.55 * serial.makespan_s
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2, 3])
