@@ -616,7 +616,56 @@ class _Writer:
         return (base[0] + off[0], base[1] + off[1], base[2] + off[2])
 
 
-def _batches(problem: _Problem) -> tuple[list[str], list[list[_Kit]]]:
+def _top_down(kits: list[_Kit], problem: _Problem, hints: KittingHints) -> list[_Kit]:
+    """The kits in their order, except that a kit tray is taken only when no tray higher in
+    its box is still there (kit trays stacked in a box come out from the top down, as the goal
+    hands them out: :func:`kitpipe.ontology.goal.free_supplies`) and the kits going into one
+    box go in the goal's order (where the goal stacks them, each on the one before): each
+    next kit is the first in order that both allow (a goal from ``order_goal`` always allows
+    one; else the first the box order allows). Trays without positions (the PDDL alone) keep
+    the order."""
+    pos = hints.positions
+    if not all(k.tray in pos for k in kits):
+        return kits
+    rank = {k.name: n for n, k in enumerate(problem.kits)}  # the goal's order
+    eps = 1e-6
+    heights: dict[str, list[float]] = {}  # box of kit trays -> its trays left, highest first
+    ranks: dict[str, list[int]] = {}
+    for k in kits:
+        heights.setdefault(problem.tray_box.get(k.tray, ""), []).append(pos[k.tray][2])
+        ranks.setdefault(k.box, []).append(rank[k.name])
+    for h in heights.values():
+        h.sort(reverse=True)
+    # box of kits -> its kits left, in the goal's order
+    queue = {box: deque(sorted(r)) for box, r in ranks.items()}
+    done = [False] * len(kits)
+    out: list[_Kit] = []
+    first = 0  # kits before it are all taken
+    while len(out) < len(kits):
+        while done[first]:
+            first += 1
+        pick = in_order = -1
+        for i in range(first, len(kits)):
+            k = kits[i]
+            if done[i] or queue[k.box][0] != rank[k.name]:
+                continue
+            in_order = i if in_order < 0 else in_order
+            if pos[k.tray][2] >= heights[problem.tray_box.get(k.tray, "")][0] - eps:
+                pick = i
+                break
+        # (a goal that gives lower trays to earlier kits of a box: its kits' order first)
+        i = pick if pick >= 0 else in_order if in_order >= 0 else first
+        k = kits[i]
+        done[i] = True
+        out.append(k)
+        heights[problem.tray_box.get(k.tray, "")].remove(pos[k.tray][2])
+        queue[k.box].remove(rank[k.name])
+    return out
+
+
+def _batches(
+    problem: _Problem, hints: KittingHints | None = None
+) -> tuple[list[str], list[list[_Kit]]]:
     """The work tables used and the kits in batches (one kit per table a batch)."""
     existing = [k for k in problem.kits if k.table]
     new = [k for k in problem.kits if not k.table]
@@ -629,6 +678,10 @@ def _batches(problem: _Problem) -> tuple[list[str], list[list[_Kit]]]:
         raise _unsupported(f"{len(stay)} kits stay on {width} work tables")
     # kits that stay on their tables go last; kits of one design together (same effectors)
     new.sort(key=lambda k: (not k.box, tuple(sorted(i.sku for i in k.items))))
+    # but kit trays stacked in a box come out from the top down (kits that stay still last)
+    hints = hints or KittingHints()
+    boxed = _top_down([k for k in new if k.box], problem, hints)
+    new = boxed + _top_down([k for k in new if not k.box], problem, hints)
     first = existing + new[: len(tables)]
     rest = new[len(tables) :]
     batches = [first] if first else []
@@ -674,7 +727,7 @@ def plan_problem(problem: Any, *, hints: KittingHints | None = None) -> KittingP
         from kitpipe.planners.multi_robot import plan_robots
 
         return plan_robots(p, hints, start)
-    tables, batches = _batches(p)
+    tables, batches = _batches(p, hints)
     precedence: dict[str, list[tuple[str, str]]] = {}
     for kit_name, before, after in hints.precedences:
         precedence.setdefault(kit_name, []).append((before, after))

@@ -3,9 +3,10 @@ for varied copies (NIST's test method 1: stations turned and moved, parts turned
 trays) sweep no end effector and no held object through anything (the evaluator's documented
 mode, viewer/collisions.py).
 
-The full order of ``three_designs`` and two of the test workstations do collide, for reasons
-that are not the transfers': they are pinned here so that a change shows (see
-docs/interpreter.md, "Limits").
+One of the test workstations (``nist2``) does collide, for reasons that are not the transfers':
+it is pinned here so that a change shows (see docs/interpreter.md, "Limits"). The full order
+of ``three_designs`` and ``two_designs`` collided while the kitting planner took a kit tray
+from under another; it takes them from the top down now.
 """
 
 from __future__ import annotations
@@ -63,17 +64,15 @@ def test_a_hundred_kits_of_large_are_collision_free() -> None:
     assert result.goal_met
 
 
-def test_three_designs_full_order_takes_kit_trays_from_under_others() -> None:
+def test_three_designs_full_order_takes_kit_trays_top_down() -> None:
     # its empty kit trays are stacked three high (kit_tray_1 under 3 under 5, 2 under 4 under
-    # 6): for its full order of six kits the cup goes down to kit_tray_1 and kit_tray_2 through
-    # kit_tray_3 and kit_tray_4, still on them, and comes back up through them
+    # 6); the designs' kits built together took kit_tray_1 and kit_tray_2 (a1peg1gear1)
+    # before kit_tray_3 and kit_tray_4 (peg2gear2), the cup going down through them: the
+    # planner keeps the design order only as far as the trays come out from the top down
     order = {"kit_design_a2b1": 2, "kit_design_peg2gear2": 2, "kit_design_a1peg1gear1": 2}
     result = _evaluated(load_workstation(example_path("three_designs")), order)
-    assert {(c.moving, c.obstacle) for c in result.collisions} == {
-        ("tray_gripper", "kit_tray_3"),
-        ("tray_gripper", "kit_tray_4"),
-    }
-    assert result.metrics.collisions == 4 and result.goal_met
+    assert result.metrics.collisions == 0, result.collisions
+    assert result.goal_met
 
 
 @pytest.mark.parametrize("seed", range(12))
@@ -104,15 +103,20 @@ def test_varied_test_workstations_are_collision_free(family: str, seed: int) -> 
     assert result.goal_met
 
 
-def test_the_workstations_that_collide_collide_where_they_are_built_to() -> None:
-    found = {}
-    for family in ("nist2", "two_designs"):
-        build, order = FAMILIES[family]
-        found[family] = {(c.moving, c.obstacle) for c in _evaluated(build(), order).collisions}
+def test_the_workstation_that_collides_collides_where_it_is_built_to() -> None:
+    build, order = FAMILIES["nist2"]
+    found = {(c.moving, c.obstacle) for c in _evaluated(build(), order).collisions}
     # nist2: slots of its design overhang the kit tray's wall (part_b_1 at x -0.372 m, 0.12 m
     # long, in a 0.8 m tray), and the 0.7 m wide tray goes into a 0.7 m wide box
-    assert ("kit_tray_1", "finished_kit_box") in found["nist2"]
-    assert {obstacle for _, obstacle in found["nist2"]} == {"kit_tray_1", "finished_kit_box"}
-    # two_designs: its two empty kit trays are stacked in their box, and the goal takes the
-    # bottom one first: the cup goes down through the tray on top of it
-    assert found["two_designs"] == {("tray_gripper", "kit_tray_2")}
+    assert ("kit_tray_1", "finished_kit_box") in found
+    assert {obstacle for _, obstacle in found} == {"kit_tray_1", "finished_kit_box"}
+
+
+def test_two_designs_takes_its_stacked_kit_trays_top_down() -> None:
+    # its two empty kit trays are stacked in their box; the goal gives the top one to the
+    # first kit of its order, which the design order built second: the cup went down through
+    # kit_tray_2, still on top
+    build, order = FAMILIES["two_designs"]
+    result = _evaluated(build(), order)
+    assert result.metrics.collisions == 0, result.collisions
+    assert result.goal_met
