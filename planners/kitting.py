@@ -30,6 +30,7 @@ handles, no empty holder to change the end effector, too few parts in stock, ...
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from collections import deque
@@ -99,6 +100,14 @@ class KittingHints:
     speeds: Mapping[str, float] = field(default_factory=dict)
     #: meters per length unit of the positions
     meters_per_unit: float = 1.0
+    #: PDDL symbol -> the top of the object and of what holds it (the box around a kit
+    #: tray, the parts tray around a part), in the positions' unit: what a way passes over
+    tops: Mapping[str, float] = field(default_factory=dict)
+
+    @functools.cached_property
+    def tops_at(self) -> dict[Point, float]:
+        """``tops`` by the objects' positions."""
+        return {self.positions[s]: t for s, t in self.tops.items() if s in self.positions}
 
     def to_json(self) -> dict[str, Any]:
         """The hints as JSON data (they travel to the planner's process with its request)."""
@@ -108,6 +117,7 @@ class KittingHints:
             "precedences": [list(p) for p in self.precedences],
             "speeds": dict(self.speeds),
             "meters_per_unit": self.meters_per_unit,
+            "tops": dict(self.tops),
         }
 
     @classmethod
@@ -121,6 +131,7 @@ class KittingHints:
             precedences=tuple((str(k), str(b), str(a)) for k, b, a in data.get("precedences", [])),
             speeds={str(k): float(v) for k, v in data.get("speeds", {}).items()},
             meters_per_unit=float(data.get("meters_per_unit", 1.0)),
+            tops={str(k): float(v) for k, v in data.get("tops", {}).items()},
         )
 
 
@@ -821,7 +832,7 @@ def workstation_hints(task: PlanningTask, workstation: Workstation, goal: Goal) 
     positions: dict[str, Point] = {}
     for name, symbol in names.pairs:
         if workstation.has_object(name):
-            positions[symbol] = _triple(workstation.world_pose(name).point)
+            positions[symbol] = _where(workstation, name)
     counted = task.variant == "counted"
     offsets: dict[tuple[str, str], Point] = {}
     precedences: list[tuple[str, str, str]] = []
@@ -843,7 +854,7 @@ def workstation_hints(task: PlanningTask, workstation: Workstation, goal: Goal) 
             if slot in target:
                 offsets[(ksym, target[slot])] = _triple(slot_pose.get(slot, (0.0, 0.0, 0.0)))
                 if counted and names.has_name(part) and workstation.has_object(part):
-                    positions[target[slot]] = _triple(workstation.world_pose(part).point)
+                    positions[target[slot]] = _where(workstation, part)
         for before, after in structures[kit.design]:
             if before in target and after in target:
                 precedences.append((ksym, target[before], target[after]))
@@ -852,7 +863,54 @@ def workstation_hints(task: PlanningTask, workstation: Workstation, goal: Goal) 
         for r in workstation.robots
         if names.has_name(r.name)
     }
-    return KittingHints(positions, offsets, tuple(precedences), speeds, workstation.meters_per_unit)
+    tops = {
+        symbol: _top(workstation, name)
+        for name, symbol in names.pairs
+        if symbol in positions and workstation.has_object(name)
+    }
+    return KittingHints(
+        positions, offsets, tuple(precedences), speeds, workstation.meters_per_unit, tops
+    )
+
+
+def _where(workstation: Workstation, name: str) -> Point:
+    """Where a robot works at an object: a part's top (where it is gripped), a work table's
+    top (where kits are made), another object's origin."""
+    x, y, z = workstation.world_pose(name).point
+    if workstation.kind(name) in ("Part", "WorkTable"):
+        shape = workstation.shape_of(name)
+        z += shape.height or 0.0 if shape is not None else 0.0
+    return (x, y, z)
+
+
+#: what holds an object that a way out of it or into it passes over
+_HOLDERS = frozenset(
+    (
+        "PartsTray",
+        "PartsTrayWithParts",
+        "KitTray",
+        "Kit",
+        "LargeBoxWithEmptyKitTrays",
+        "LargeBoxWithKits",
+        "LargeContainer",
+    )
+)
+
+
+def _top(workstation: Workstation, name: str) -> float:
+    """The highest top of an object and of the trays and boxes holding it."""
+    top = -math.inf
+    seen: set[str] = set()
+    current: str | None = name
+    while current and current not in seen and workstation.has_object(current):
+        seen.add(current)
+        if current != name and workstation.kind(current) not in _HOLDERS:
+            break
+        shape = workstation.shape_of(current)
+        z = workstation.world_pose(current).point[2]
+        top = max(top, z + (shape.height or 0.0) if shape is not None else z)
+        current = workstation.object(current).ref_object
+    return top
 
 
 def _resting_order(workstation: Workstation, design: str) -> list[tuple[str, str]]:

@@ -63,6 +63,7 @@ from kitpipe.planners.schedule import (
     MOVES,
     step_target,
     step_times,
+    way_m,
 )
 
 # --- the timeline --------------------------------------------------------------------------
@@ -152,9 +153,7 @@ class _Timeline:
         out = []
         for step in self.steps[first:]:
             target = self._target(step)
-            distance = None
-            if step[0] in MOVES and target is not None and robot.at is not None:
-                distance = math.dist(robot.at, target) * unit
+            distance = way_m(robot.at, target, self.hints) if step[0] in MOVES else None
             out.append(step_times(distance, robot.speed * unit, step[0]))
             if step[0] in MOVES and target is not None:
                 robot.at = target
@@ -574,8 +573,7 @@ class _Blocks:
     def _seconds(self, robot: _Robot | None, a: Point | None, b: Point | None) -> float:
         """A move there and back between two points, with its two visits to objects."""
         speed = (robot.speed if robot else DEFAULT_SPEED_M_S) * self.hints.meters_per_unit
-        unit = self.hints.meters_per_unit
-        travel, at = step_times(math.dist(a, b) * unit if a and b else None, speed, "place-part")
+        travel, at = step_times(way_m(a, b, self.hints), speed, "place-part")
         return 2 * (travel + at)
 
     def _table_point(self, kit: _Kit) -> Point | None:

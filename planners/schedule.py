@@ -25,8 +25,9 @@ Point = tuple[float, float, float]
 #: time taken by opening or closing the gripper or the tool changer (s): the evaluator's
 #: ``kitpipe.viewer.simulation.GRIPPER_ACTION_TIME`` (a test keeps them equal)
 GRIPPER_ACTION_S = 0.2
-#: how far a robot goes down to an object and up again at each end of a move (m)
-APPROACH_M = 0.1
+#: how far above an object's top (and what holds it) a way passes (m): the interpreter's
+#: ``MotionSettings.clearance_m`` (a test keeps them equal)
+CLEARANCE_M = 0.02
 #: a robot's speed when the task does not say (m/s: the Kitting Viewer's robot)
 DEFAULT_SPEED_M_S = 1.0
 #: the travel of a move whose ends are unknown (m: plans from the PDDL alone)
@@ -55,14 +56,30 @@ GRIPS = frozenset(WORKS_AT) - {"look-for-part", "create-kit"}
 
 
 def step_times(distance_m: float | None, speed_m_s: float, action: str) -> tuple[float, float]:
-    """(travel, at the object) in seconds of a step: its travel to the object (None: unknown)
-    at the speed, then down and up at the object and the gripper or tool changer action it
+    """(travel, at the object) in seconds of a step: its way to the object (``distance_m``,
+    :func:`way_m`; None: unknown) at the speed, then the gripper or tool changer action it
     ends with."""
+    grip = GRIPPER_ACTION_S if action in GRIPS else 0.0
     if action not in MOVES:
-        return 0.0, GRIPPER_ACTION_S if action in GRIPS else 0.0
-    travel = (UNKNOWN_MOVE_M if distance_m is None else distance_m) / speed_m_s
-    at = 2 * APPROACH_M / speed_m_s + (GRIPPER_ACTION_S if action in GRIPS else 0.0)
-    return travel, at
+        return 0.0, grip
+    return (UNKNOWN_MOVE_M if distance_m is None else distance_m) / speed_m_s, grip
+
+
+def way_m(a: Point | None, b: Point | None, hints: KittingHints) -> float | None:
+    """The length (m) of the way from the object at ``a`` to the one at ``b`` (``hints``'
+    positions) as the interpreter goes when nothing taller lies between: straight up out of
+    the object and what holds it (``hints.tops``, with ``CLEARANCE_M`` to spare), straight
+    across to above the other's, straight down (None: an end unknown)."""
+    if a is None or b is None:
+        return None
+    tops = hints.tops_at
+    clear = CLEARANCE_M / hints.meters_per_unit
+    up_a = max(tops.get(a, a[2]) + clear, a[2])
+    up_b = max(tops.get(b, b[2]) + clear, b[2])
+    across = math.hypot(a[0] - b[0], a[1] - b[1])
+    return ((up_a - a[2]) + math.hypot(across, up_b - up_a) + (up_b - b[2])) * (
+        hints.meters_per_unit
+    )
 
 
 def step_duration(distance_m: float | None, speed_m_s: float, action: str) -> float:
@@ -171,9 +188,7 @@ def serial_schedule(
         robot = step_robot(step, params) or robot
         here = at.get(robot, hints.positions.get(robot))
         target = step_target(step, params, hints.positions)
-        distance = None
-        if step[0] in MOVES and target is not None and here is not None:
-            distance = math.dist(here, target) * unit
+        distance = way_m(here, target, hints) if step[0] in MOVES else None
         speed = hints.speeds.get(robot, DEFAULT_SPEED_M_S / unit) * unit
         seconds = step_duration(distance, speed, step[0])
         timings.append((robot, t, t + seconds))
