@@ -931,7 +931,8 @@ class Pictures:
         """The kit view: the state from above (without the robot), its kits and parts named."""
         caption_h = text_size(inset.caption, self.size)[1]
         h = inset.height - caption_h
-        hidden = {step.robot.effector}  # the robot and the end effector it holds
+        # the robots and the end effectors they hold
+        hidden = {step.robot.effector, *(robot.effector for _, robot in step.robots)}
         seen = Scene(
             scene.stage,
             tuple(b for b in scene.bodies if b.kind != "Robot" and b.name not in hidden),

@@ -283,7 +283,7 @@ def stage_of(step: Step) -> Stage:
     """The floor and gantry span for a workstation state (its objects, with a margin)."""
     xs: list[float] = []
     ys: list[float] = []
-    top = step.robot.quill[2] / 1000
+    top = max(r.quill[2] for r in (step.robot, *(state for _, state in step.robots))) / 1000
     for body in step.bodies:
         x, y, z = _mm(body.point)
         reach = 0.0
@@ -302,44 +302,78 @@ def stage_of(step: Step) -> Stage:
     return Stage(float(x_min), float(x_max), float(y_min), float(y_max), top + GANTRY_CLEARANCE)
 
 
-def robot_bodies(stage: Stage, quill_mm: Vec3) -> tuple[SceneBody, ...]:
-    """The gantry robot with its quill end at ``quill_mm``."""
-    qx, qy, qz = _mm(quill_mm)
+def robot_prefix(name: str | None) -> str:
+    """The start of the names of a robot's drawn parts: ``robot/`` for the one robot of a
+    program, ``robot/<name>/`` for each robot of several programs together."""
+    return "robot/" if name is None else f"robot/{name}/"
+
+
+def _solid(name: str, center: Vec3, size: Vec3, rgb: Rgb = COLORS["Robot"]) -> SceneBody:
+    return SceneBody(name, "Robot", center, IDENTITY_ROTATION, (Piece((0.0, 0.0, 0.0), size),), rgb)
+
+
+def _rails(stage: Stage) -> tuple[float, float, float, float]:
+    return (
+        stage.x_min + RAIL_OFFSET,
+        stage.x_max - RAIL_OFFSET,
+        stage.y_min + RAIL_OFFSET,
+        stage.y_max - RAIL_OFFSET,
+    )
+
+
+def gantry_frame(stage: Stage) -> tuple[SceneBody, ...]:
+    """What of the gantry stands still: two rails on four legs (``robot/rail_low``, ...),
+    which the robots of one workstation share."""
     h = stage.height
-    y0, y1 = stage.y_min + RAIL_OFFSET, stage.y_max - RAIL_OFFSET
-    x0, x1 = stage.x_min + RAIL_OFFSET, stage.x_max - RAIL_OFFSET
+    x0, x1, y0, y1 = _rails(stage)
     rail = 0.08
-    color = COLORS["Robot"]
-    identity = IDENTITY_ROTATION
-
-    def solid(name: str, center: Vec3, size: Vec3, rgb: Rgb = color) -> SceneBody:
-        return SceneBody(name, "Robot", center, identity, (Piece((0.0, 0.0, 0.0), size),), rgb)
-
     parts = [
-        solid("robot/rail_low", ((x0 + x1) / 2, y0, h), (x1 - x0, rail, rail)),
-        solid("robot/rail_high", ((x0 + x1) / 2, y1, h), (x1 - x0, rail, rail)),
+        _solid("robot/rail_low", ((x0 + x1) / 2, y0, h), (x1 - x0, rail, rail)),
+        _solid("robot/rail_high", ((x0 + x1) / 2, y1, h), (x1 - x0, rail, rail)),
     ]
     for i, (lx, ly) in enumerate(((x0, y0), (x1, y0), (x0, y1), (x1, y1))):
-        parts.append(solid(f"robot/leg_{i}", (lx, ly, h / 2), (rail, rail, h)))
-    parts.append(solid("robot/bridge", (qx, (y0 + y1) / 2, h + rail), (0.1, y1 - y0, rail)))
-    parts.append(solid("robot/carriage", (qx, qy, h + rail), (0.2, 0.2, 0.14)))
-    length = max(h + rail - qz, 0.01)
-    parts.append(
-        solid(
-            "robot/quill",
-            (qx, qy, qz + length / 2),
-            (QUILL_WIDTH, QUILL_WIDTH, length),
-            COLORS["Quill"],
-        )
-    )
+        parts.append(_solid(f"robot/leg_{i}", (lx, ly, h / 2), (rail, rail, h)))
     return tuple(parts)
 
 
+def gantry_moving(stage: Stage, quill_mm: Vec3, name: str | None = None) -> tuple[SceneBody, ...]:
+    """What of robot ``name``'s gantry moves with its quill end at ``quill_mm``: the bridge
+    along X, the carriage along the bridge and the vertical quill (named ``robot_prefix``
+    and ``bridge``, ``carriage``, ``quill``)."""
+    qx, qy, qz = _mm(quill_mm)
+    h = stage.height
+    _, _, y0, y1 = _rails(stage)
+    rail = 0.08
+    prefix = robot_prefix(name)
+    length = max(h + rail - qz, 0.01)
+    return (
+        _solid(f"{prefix}bridge", (qx, (y0 + y1) / 2, h + rail), (0.1, y1 - y0, rail)),
+        _solid(f"{prefix}carriage", (qx, qy, h + rail), (0.2, 0.2, 0.14)),
+        _solid(
+            f"{prefix}quill",
+            (qx, qy, qz + length / 2),
+            (QUILL_WIDTH, QUILL_WIDTH, length),
+            COLORS["Quill"],
+        ),
+    )
+
+
+def robot_bodies(stage: Stage, quill_mm: Vec3) -> tuple[SceneBody, ...]:
+    """The gantry robot with its quill end at ``quill_mm``."""
+    return (*gantry_frame(stage), *gantry_moving(stage, quill_mm))
+
+
 def build_scene(step: Step, stage: Stage | None = None) -> Scene:
-    """The scene of a workstation state (``stage`` defaults to the state's own)."""
+    """The scene of a workstation state (``stage`` defaults to the state's own); with several
+    robots (``step.robots``), one bridge, carriage and quill per robot on the shared rails."""
     stage = stage or stage_of(step)
     palette = part_colors(step)
     bodies = [b for b in (object_body(body, palette) for body in step.bodies) if b is not None]
+    if step.robots:
+        robots: list[SceneBody] = list(gantry_frame(stage))
+        for name, robot in step.robots:
+            robots += gantry_moving(stage, robot.quill, name)
+        return Scene(stage, (*robots, *bodies))
     return Scene(stage, (*robot_bodies(stage, step.robot.quill), *bodies))
 
 

@@ -46,7 +46,7 @@ from kitpipe.crcl.model import (
 )
 from kitpipe.errors import EvaluationError
 from kitpipe.viewer.collisions import NARROW_EFFECTOR_MM, Collision, CollisionChecker
-from kitpipe.viewer.evaluate import Evaluation, check_counts
+from kitpipe.viewer.evaluate import Evaluation, TraceSink, check_counts
 from kitpipe.viewer.motion import ROBOT_MAX_SPEED, target
 from kitpipe.viewer.scoring import DEFAULT_SCORING, Scoring
 from kitpipe.viewer.simulation import PhaseOneMetrics, Simulator
@@ -136,6 +136,8 @@ class JointEvaluation:
     makespan_s: float
     activities: tuple[Activity, ...]
     robot_collisions: tuple[RobotCollision, ...]
+    #: the shared workstation as the programs left it (what the goal was checked on)
+    world: World | None = field(default=None, compare=False, repr=False)
 
     @property
     def goal_met(self) -> bool:
@@ -414,6 +416,46 @@ def robot_collisions(tracks: dict[str, _Track], end: float) -> list[RobotCollisi
 
 
 # ---------------------------------------------------------------------------- evaluating
+def program_queues(
+    programs: Sequence[tuple[str, Sequence[Command]]],
+) -> dict[str, list[Command]]:
+    """Each robot's commands, by robot (a program made in memory has no lines: its commands
+    are numbered from 1); two programs for one robot are refused."""
+    if len({name for name, _ in programs}) != len(programs):
+        raise EvaluationError("two programs for one robot")
+    return {
+        name: [c if c.line else replace(c, line=k) for k, c in enumerate(commands, start=1)]
+        for name, commands in programs
+    }
+
+
+def next_robot(
+    robots: _Robots, queues: dict[str, list[Command]], done: dict[str, int]
+) -> str | None:
+    """The robot whose command runs next: of those with commands left, the one whose clock is
+    earliest (the first named, on a tie); None when every program has run."""
+    ready = [n for n in robots.names if done[n] < len(queues[n])]
+    if not ready:
+        return None
+    return min(ready, key=lambda n: (robots.sims[n].time, robots.names.index(n)))
+
+
+def run_next(robots: _Robots, queues: dict[str, list[Command]], done: dict[str, int]) -> str | None:
+    """Run the next command of the timeline (see ``next_robot``): the robot that ran it; after
+    the last command, the empty programs' ends. None when every program had run."""
+    name = next_robot(robots, queues, done)
+    if name is None:
+        return None
+    k = done[name]
+    robots.run(name, queues[name][k : k + 1], last=k == len(queues[name]) - 1)
+    done[name] = k + 1
+    if next_robot(robots, queues, done) is None:
+        for other in robots.names:  # an empty program: no EndCanon, as the evaluator says
+            if not queues[other]:
+                robots.sims[other].execute(EndCanon(0), last=True)
+    return name
+
+
 def evaluate_together(
     programs: Sequence[tuple[str, Sequence[Command]]],
     init: Workstation,
@@ -423,33 +465,19 @@ def evaluate_together(
     interchangeable: bool = False,
     tolerance_mm: float = 0.2,
     timing: str = "nist",
+    trace: TraceSink | None = None,
 ) -> JointEvaluation:
     """Simulate each robot's program (robot name, commands) together on one timeline from
     ``init`` (documented mode, collisions checked), check the result against ``goal``, and
-    score the whole."""
-    if len({name for name, _ in programs}) != len(programs):
-        raise EvaluationError("two programs for one robot")
-    robots = _Robots(
-        init, goal, [name for name, _ in programs], tolerance_mm=tolerance_mm, timing=timing
-    )
-    # a program made in memory has no lines: its commands are numbered from 1
-    queues = {
-        name: [c if c.line else replace(c, line=k) for k, c in enumerate(commands, start=1)]
-        for name, commands in programs
-    }
+    score the whole (``trace``: one record per goal object checked, as ``evaluate`` writes)."""
+    queues = program_queues(programs)
+    robots = _Robots(init, goal, list(queues), tolerance_mm=tolerance_mm, timing=timing)
     done = dict.fromkeys(queues, 0)
-    while True:
-        ready = [n for n in robots.names if done[n] < len(queues[n])]
-        if not ready:
-            break
-        name = min(ready, key=lambda n: (robots.sims[n].time, robots.names.index(n)))
-        k = done[name]
-        robots.run(name, queues[name][k : k + 1], last=k == len(queues[name]) - 1)
-        done[name] = k + 1
-    for name in robots.names:  # an empty program: no EndCanon, as the evaluator says
-        if not queues[name]:
+    if not any(queues.values()):  # nothing runs but the empty programs' ends
+        for name in robots.names:
             robots.sims[name].execute(EndCanon(0), last=True)
-    robots._use(robots.names[0])
+    while run_next(robots, queues, done) is not None:
+        pass
     for name in robots.names:
         robots._use(name)
         robots.sims[name].fresh()
@@ -462,10 +490,10 @@ def evaluate_together(
     totals = _Totals(robots, makespan, len(meetings))
     found = tuple(c for r in per_robot for c in r.collisions)
     evaluation = check_counts(
-        totals, robots.initial, robots.kinds, scoring, interchangeable, None, found
+        totals, robots.initial, robots.kinds, scoring, interchangeable, trace, found
     )
     return JointEvaluation(
-        evaluation, per_robot, makespan, tuple(robots.activities), tuple(meetings)
+        evaluation, per_robot, makespan, tuple(robots.activities), tuple(meetings), robots.world
     )
 
 

@@ -46,8 +46,8 @@ from kitpipe.viewer.playback import (
     METRIC_LABELS,
     PHASE_ONE_KEYS,
     Check,
-    Playback,
     Step,
+    Steps,
     format_metric,
     windows_text,
 )
@@ -58,14 +58,17 @@ from kitpipe.viewer.scene import (
     Stage,
     apply,
     build_scene,
+    gantry_moving,
     matmul,
     quaternion_wxyz,
     robot_bodies,
+    robot_prefix,
     rotation_of,
     slerp,
     stage_of,
     transpose,
 )
+from kitpipe.viewer.simulation import PhaseOneMetrics
 
 FRAME_S = 1 / 30
 #: the shape (width / height) of the 3D view the server's own first camera is framed for; each
@@ -124,6 +127,8 @@ class Motion:
         """
         end = build_scene(self.after, stage)
         robot = self.after.robot
+        mover = self.after.mover if self.after.robots else None  # one of several robots
+        prefix = robot_prefix(mover)
         point = self.controlled_at(t)
         rotation = self.rotation_at(t)
         end_rotation = rotation_of(robot.x_axis, robot.z_axis)
@@ -138,9 +143,12 @@ class Motion:
         c = robot.controlled
         quill = apply(delta, (robot.quill[0] - c[0], robot.quill[1] - c[1], robot.quill[2] - c[2]))
         quill_mm = (point[0] + quill[0], point[1] + quill[1], point[2] + quill[2])
-        bodies: list[SceneBody] = list(robot_bodies(stage, quill_mm))
+        if mover is None:
+            bodies: list[SceneBody] = list(robot_bodies(stage, quill_mm))
+        else:  # the other robots stand where the command left them
+            bodies = list(gantry_moving(stage, quill_mm, mover))
         for body in end.bodies:
-            if body.kind == "Robot":
+            if body.kind == "Robot" and body.name.startswith(prefix):
                 continue
             bodies.append(body.turned(pivot, delta, to) if body.name in carried else body)
         return Scene(stage, tuple(bodies))
@@ -175,22 +183,68 @@ def metrics_html(step: Step, check: Check | None, phase: int, count: int, goals:
     metric_rows = [(k, labels[k], format_metric(k, values[k])) for k in keys]
     setting_rows = [(label, label, value) for label, value in step.settings]
     done = check.index if check is not None else 0
+    robot = ""
+    if step.robots and step.mover is not None:
+        robot = f' data-robot="{html.escape(step.mover)}"'
     status = (
         f'<div id="kv-status" data-phase="{phase}" data-command="{step.index}" '
-        f'data-commands="{count}" data-checked="{done}" data-goals="{goals}">'
+        f'data-commands="{count}" data-checked="{done}" data-goals="{goals}"{robot}>'
         f"<b>phase {phase}</b>: command {step.index} of {count}"
         + (f", goal object {done} of {goals}" if phase == 2 else "")
         + "</div>"
     )
+    if not step.robots:
+        return (
+            status
+            + "<b>Metrics</b>"
+            + _rows(metric_rows, "kv-metrics")
+            + "<b>Settings</b>"
+            + _rows(setting_rows[:13], "kv-robot-settings")
+            + "<b>Kitting Viewer settings</b>"
+            + _rows(setting_rows[13:], "kv-viewer-settings")
+        )
     return (
         status
-        + "<b>Metrics</b>"
+        + "<b>Metrics</b> (the robots together)"
         + _rows(metric_rows, "kv-metrics")
-        + "<b>Settings</b>"
+        + "<b>Metrics of each robot</b>"
+        + _robot_rows(step)
+        + f"<b>Settings</b> ({html.escape(step.mover or '')})"
         + _rows(setting_rows[:13], "kv-robot-settings")
         + "<b>Kitting Viewer settings</b>"
         + _rows(setting_rows[13:], "kv-viewer-settings")
     )
+
+
+def _robot_rows(step: Step) -> str:
+    """The first-phase metrics of each robot: a row per metric, a column per robot."""
+    labels = dict(METRIC_LABELS)
+    values = [(name, _robot_values(m)) for name, m in step.robot_metrics]
+    head = "".join(
+        f'<th style="text-align:right;padding:1px 0 1px 8px">{html.escape(name)}</th>'
+        for name, _ in values
+    )
+    rows = "".join(
+        f'<tr data-key="{html.escape(key)}"><td style="padding:1px 8px 1px 0">'
+        f"{html.escape(labels[key])}</td>"
+        + "".join(
+            f'<td data-robot="{html.escape(name)}" style="text-align:right;'
+            f'font-family:monospace">{html.escape(format_metric(key, v[key]))}</td>'
+            for name, v in values
+        )
+        + "</tr>"
+        for key in PHASE_ONE_KEYS
+    )
+    return (
+        '<table id="kv-robot-metrics" style="font-size:0.85em;border-collapse:collapse">'
+        f"<tr><th></th>{head}</tr>{rows}</table>"
+    )
+
+
+def _robot_values(metrics: PhaseOneMetrics) -> dict[str, float]:
+    values: dict[str, float] = {key: getattr(metrics, key) for key in PHASE_ONE_KEYS[:-1]}
+    values["total_errors"] = metrics.errors
+    return values
 
 
 def command_html(step: Step, checks: tuple[Check, ...], executing: bool) -> str:
@@ -200,10 +254,22 @@ def command_html(step: Step, checks: tuple[Check, ...], executing: bool) -> str:
     else:
         text = render_command(step.command)
     state = "executing" if executing else "last executed"
-    head = f"command {step.index}" + (f" (line {step.command.line})" if step.command else "")
+    head = f"command {step.index}"
+    robot = ""
+    if step.command is not None and step.robots and step.mover is not None:
+        # several robots: the command's robot, and when it runs on their shared timeline
+        head += f" ({step.mover}, line {step.command.line})"
+        robot = f' data-robot="{html.escape(step.mover)}"'
+        end = step.start_s + step.duration_s
+        when = f"{step.mover}, from {step.start_s:.2f} s to {end:.2f} s of the timeline"
+        text_after = f'<div id="kv-robot">{html.escape(when)}</div>'
+    else:
+        head += f" (line {step.command.line})" if step.command else ""
+        text_after = ""
     parts = [
-        f'<div id="kv-command" data-index="{step.index}"><b>{html.escape(head)}, {state}</b>'
-        f'<pre style="white-space:pre-wrap;margin:2px 0">{html.escape(text)}</pre></div>'
+        f'<div id="kv-command" data-index="{step.index}"{robot}><b>{html.escape(head)}, '
+        f'{state}</b><pre style="white-space:pre-wrap;margin:2px 0">{html.escape(text)}</pre>'
+        f"{text_after}</div>"
     ]
     if step.message:
         parts.append(f'<div id="kv-message">{html.escape(step.message)}</div>')
@@ -255,7 +321,7 @@ def check_port_free(host: str, port: int) -> None:
 
 
 def serve(
-    playback: Playback,
+    playback: Steps,
     *,
     host: str = "127.0.0.1",
     port: int = 8080,
@@ -280,20 +346,38 @@ def _same_pose(a: tuple[tuple[float, ...], ...], b: tuple[tuple[float, ...], ...
     )
 
 
-def _node(name: str) -> str:
-    """The scene node of an object: its name, made safe (and kept distinct) for viser's tree."""
+def _node(name: str, *, robot: bool = False) -> str:
+    """The scene node of an object: its name, made safe (and kept distinct) for viser's tree.
+
+    ``robot``: a part of the gantry; a part of one of several robots (``robot/<name>/<part>``)
+    is ``/kv/robot/<name>/<part>``, under a node of its robot.
+    """
+    if robot and name.count("/") >= 2:
+        owner, _, part = name.removeprefix("robot/").rpartition("/")
+        return f"/kv/robot/{_safe(owner)}/{part}"
     safe = re.sub(r"[^A-Za-z0-9_-]", "_", name)
     if safe != name and not name.startswith("robot/"):
         safe += f"_{zlib.crc32(name.encode('utf-8')):08x}"
     return "/kv/" + safe
 
 
+def _safe(name: str) -> str:
+    """A name made safe for one segment of viser's tree (kept distinct)."""
+    safe = re.sub(r"[^A-Za-z0-9_-]", "_", name)
+    if safe != name:
+        safe += f"_{zlib.crc32(name.encode('utf-8')):08x}"
+    return safe
+
+
 class KittingViewer:
-    """A running viewer for one playback (stop it with ``close``)."""
+    """A running viewer for one playback (stop it with ``close``): a ``Playback`` of one
+    program, or a ``JointPlayback`` of several robots' programs on one timeline (a bridge,
+    carriage and quill per robot on the shared rails; the robot that runs the command moves,
+    the others stand where the timeline has them)."""
 
     def __init__(
         self,
-        playback: Playback,
+        playback: Steps,
         *,
         host: str = "127.0.0.1",
         port: int = 8080,
@@ -621,10 +705,10 @@ class KittingViewer:
         seen: set[str] = set()
         with self.server.atomic():
             for body in scene.bodies:
-                node = _node(body.name)
+                node = _node(body.name, robot=body.kind == "Robot")
                 seen.add(node)
                 frame = self._handles.get(node)
-                if body.name == "robot/quill":
+                if body.kind == "Robot" and body.name.endswith("/quill"):
                     # the quill is a unit box scaled to its length
                     size = body.pieces[0].size
                     if frame is None:
