@@ -29,7 +29,8 @@ COMMANDS: dict[str, str] = {
     "goal": "write the goal state of an order",
     "vary": "workstations for NIST's test methods 1-3: varied poses, new kit varieties",
     "evaluate": "simulate a CRCL program, score it like NIST, count its collisions",
-    "view": "the Kitting Viewer in the browser (g: next command)",
+    "view": "the Kitting Viewer in the browser (g: next command; --commands once per robot: "
+    "the robots together)",
     "render": "image of the workstation after command N",
     "sequence": "sequence the assembly of a structure for k robots",
     "db": "the pose database: load a workstation, dump it, query a pose, its history",

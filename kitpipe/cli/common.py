@@ -25,9 +25,14 @@ from kitpipe.errors import UsageError, one_line
 from kitpipe.status import JobStatus
 
 if TYPE_CHECKING:
+    from kitpipe.crcl.model import Command
+    from kitpipe.ontology import Workstation
     from kitpipe.pipeline.faults import FaultModel
     from kitpipe.pipeline.run import RunReport
-    from kitpipe.viewer.playback import Playback
+    from kitpipe.viewer.playback import JointPlayback, Playback
+
+#: why --compat refuses several robots' programs
+COMPAT_ONE_ROBOT = "--compat evaluates one program: the 2013 program has one robot"
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -181,9 +186,9 @@ def add_evaluation_arguments(parser: argparse.ArgumentParser, *, several: bool =
             required=True,
             action="append",
             metavar="[ROBOT=]FILE",
-            help="CRCL program: NIST text CRCL or CRCL XML (detected); once per robot to "
-            "evaluate several robots' programs together (the n-th for the workstation's n-th "
-            "robot, or the robot named)",
+            help="CRCL program: NIST text CRCL or CRCL XML (detected); once per robot for "
+            "several robots' programs together on one timeline (the n-th for the "
+            "workstation's n-th robot, or the robot named)",
         )
     else:
         parser.add_argument(
@@ -249,6 +254,77 @@ def load_playback(args: argparse.Namespace) -> Playback:
         timing=args.timing,
     )
     return Playback(inputs)
+
+
+def robot_programs(specs: list[str], init: Workstation) -> list[tuple[str, str]]:
+    """(robot, file) of each ``--commands [ROBOT=]FILE``: the robot named, else the n-th
+    robot of the workstation for the n-th program."""
+    robots = [r.name for r in init.robots]
+    out: list[tuple[str, str]] = []
+    for n, spec in enumerate(specs):
+        robot, sep, path = spec.partition("=")
+        if not sep:
+            if n >= len(robots):
+                raise UsageError(
+                    f"{len(specs)} programs for a workstation of {len(robots)} robot(s) "
+                    f"({', '.join(robots)})"
+                )
+            robot, path = robots[n], spec
+        elif robot not in robots:
+            raise UsageError(f"{robot} is not a robot of the workstation ({', '.join(robots)})")
+        if robot in (r for r, _ in out):
+            raise UsageError(f"two programs for {robot}")
+        out.append((robot, path))
+    return out
+
+
+def several_programs(specs: list[str], init: Workstation) -> bool:
+    """Whether ``--commands`` gives several robots' programs: more than one, or one for a
+    robot it names (``ROBOT=FILE``)."""
+    robots = {r.name for r in init.robots}
+    return len(specs) > 1 or specs[0].partition("=")[0] in robots
+
+
+def load_robot_programs(
+    pairs: list[tuple[str, str]],
+) -> list[tuple[str, tuple[Command, ...]]]:
+    """Each robot's program read (robot, file), as ``robot_programs`` gives them."""
+    from kitpipe.crcl import load_program
+
+    return [(robot, load_program(path).commands) for robot, path in pairs]
+
+
+def load_view_playback(args: argparse.Namespace) -> Playback | JointPlayback:
+    """The playback of ``kitpipe view``'s inputs: one program's (``load_playback``), or
+    several robots' on one timeline (a ``JointPlayback``, as ``kitpipe evaluate`` evaluates
+    them together), refused as ``kitpipe evaluate`` refuses them."""
+    from kitpipe.examples import resolve_workstation
+    from kitpipe.ontology import load_workstation
+    from kitpipe.viewer.playback import JointPlayback
+    from kitpipe.viewer.scoring import DEFAULT_SCORING, load_scoring
+
+    specs: list[str] = args.commands
+    if len(specs) == 1 and "=" not in specs[0]:  # one program: as ever
+        return load_playback(argparse.Namespace(**{**vars(args), "commands": specs[0]}))
+    if args.tolerance_mm < 0:
+        raise UsageError(f"--tolerance-mm must not be negative (got {args.tolerance_mm})")
+    scoring = load_scoring(args.scoring) if args.scoring else DEFAULT_SCORING
+    init = load_workstation(resolve_workstation(args.init))
+    goal = load_workstation(resolve_workstation(args.goal, "goal"))
+    if not several_programs(specs, init):
+        return load_playback(argparse.Namespace(**{**vars(args), "commands": specs[0]}))
+    if args.compat:
+        raise UsageError(COMPAT_ONE_ROBOT)
+    programs = load_robot_programs(robot_programs(specs, init))
+    return JointPlayback(
+        programs,
+        init,
+        goal,
+        scoring=scoring,
+        interchangeable=args.interchangeable,
+        tolerance_mm=args.tolerance_mm,
+        timing=args.timing,
+    )
 
 
 def add_job_options(parser: argparse.ArgumentParser) -> None:

@@ -8,7 +8,14 @@ import json
 from typing import TYPE_CHECKING
 
 from kitpipe import files
-from kitpipe.cli.common import add_evaluation_arguments, print_json
+from kitpipe.cli.common import (
+    COMPAT_ONE_ROBOT,
+    add_evaluation_arguments,
+    load_robot_programs,
+    print_json,
+    robot_programs,
+    several_programs,
+)
 
 if TYPE_CHECKING:
     from kitpipe.ontology import Workstation
@@ -62,8 +69,7 @@ def run(args: argparse.Namespace) -> int:
     scoring = load_scoring(args.scoring) if args.scoring else DEFAULT_SCORING
     init = load_workstation(resolve_workstation(args.init))
     goal = load_workstation(resolve_workstation(args.goal, "goal"))
-    robots = {r.name for r in init.robots}
-    if len(args.commands) > 1 or args.commands[0].partition("=")[0] in robots:
+    if several_programs(args.commands, init):
         return _together(args, init, goal, scoring)
     if args.report:
         raise UsageError("--report is for several robots' programs (kitpipe render --report)")
@@ -106,46 +112,19 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def robot_programs(specs: list[str], init: Workstation) -> list[tuple[str, str]]:
-    """(robot, file) of each ``--commands [ROBOT=]FILE``: the robot named, else the n-th
-    robot of the workstation for the n-th program."""
-    from kitpipe.errors import UsageError
-
-    robots = [r.name for r in init.robots]
-    out: list[tuple[str, str]] = []
-    for n, spec in enumerate(specs):
-        robot, sep, path = spec.partition("=")
-        if not sep:
-            if n >= len(robots):
-                raise UsageError(
-                    f"{len(specs)} programs for a workstation of {len(robots)} robot(s) "
-                    f"({', '.join(robots)})"
-                )
-            robot, path = robots[n], spec
-        elif robot not in robots:
-            raise UsageError(f"{robot} is not a robot of the workstation ({', '.join(robots)})")
-        if robot in (r for r, _ in out):
-            raise UsageError(f"two programs for {robot}")
-        out.append((robot, path))
-    return out
-
-
 def _together(
     args: argparse.Namespace, init: Workstation, goal: Workstation, scoring: Scoring
 ) -> int:
     """Several robots' programs evaluated together (documented mode only)."""
-    from kitpipe.crcl import load_program
     from kitpipe.errors import UsageError
     from kitpipe.viewer.timeline import evaluate_together
 
     if args.compat:
-        raise UsageError("--compat evaluates one program: the 2013 program has one robot")
+        raise UsageError(COMPAT_ONE_ROBOT)
     if args.trace:
         raise UsageError("--trace is for one program")
     pairs = robot_programs(args.commands, init)
-    programs = []
-    for robot, path in pairs:
-        programs.append((robot, load_program(path).commands))
+    programs = load_robot_programs(pairs)
     joint = evaluate_together(
         programs,
         init,
