@@ -312,3 +312,36 @@ def test_view_refuses_what_evaluate_refuses(files: dict[str, Path], capsys: Any)
         assert code != 0 and expected
         assert main(["view", *base, *args, "--port", "0"]) == code
         assert capsys.readouterr().err.split("error: ", 1)[1] == expected
+
+
+# ------------------------------------------------------------------ the joint playback
+def test_the_joint_playback_follows_the_timeline(
+    programs: tuple[Workstation, Workstation, dict[str, Any]],
+) -> None:
+    ws, goal, cmds = programs
+    pb = JointPlayback(list(cmds.items()), ws, goal)
+    steps = []
+    while (step := pb.advance()) is not None:
+        steps.append(step)
+    assert len(steps) == pb.count == sum(len(c) for c in cmds.values())
+    assert {s.mover for s in steps} == set(ROBOTS)
+    # in the order evaluate_together runs them: its activities (every command but Message)
+    ran = [(s.mover, s.start_s, s.start_s + s.duration_s) for s in steps]
+    ran = [r for r, s in zip(ran, steps, strict=True) if s.command and s.command.name != "Message"]
+    expected = [(a.robot, a.start_s, a.end_s) for a in pb.joint.activities]
+    assert ran == expected
+    # each robot's commands in its program's order, and its state is the mover's
+    for robot in ROBOTS:
+        mine = [s.command for s in steps if s.mover == robot]
+        assert [c.name for c in mine if c] == [c.name for c in cmds[robot]]
+    for s in steps:
+        assert dict(s.robots)[s.mover] == s.robot
+    # a jump lands on the state stepping reaches
+    for index in (len(steps), 17, 1):
+        jumped = pb.jump(index)
+        assert (jumped.mover, jumped.robots, jumped.bodies) == (
+            steps[index - 1].mover,
+            steps[index - 1].robots,
+            steps[index - 1].bodies,
+        )
+    assert pb.restart().index == 0 and pb.step.robots[0][0] == "robot_1"
