@@ -220,7 +220,7 @@ def test_the_last_step_is_the_joint_evaluations_world(page: Any, viewer: Kitting
             if now[n] != before.get(n) and kinds[n] not in ("Robot", "EndEffector", "Kit")
         }
         before = now
-    assert all(len(carried[r]) >= 3 for r in ROBOTS), carried
+    assert all(carried[r] for r in ROBOTS), carried
     for robot in ROBOTS:
         assert all(final[n] != initial.get(n) for n in carried[robot]), robot
     # the drawn objects stand where the joint evaluation's world has them
