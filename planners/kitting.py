@@ -863,8 +863,12 @@ def workstation_hints(task: PlanningTask, workstation: Workstation, goal: Goal) 
         for r in workstation.robots
         if names.has_name(r.name)
     }
+    boxes: dict[str, list[str]] = {}  # an object -> the box bodies (LargeContainers) in it
+    for obj in workstation.objects:
+        if obj.ref_object and workstation.kind(obj.name) == "LargeContainer":
+            boxes.setdefault(obj.ref_object, []).append(obj.name)
     tops = {
-        symbol: _top(workstation, name)
+        symbol: _top(workstation, name, boxes)
         for name, symbol in names.pairs
         if symbol in positions and workstation.has_object(name)
     }
@@ -897,8 +901,9 @@ _HOLDERS = frozenset(
 )
 
 
-def _top(workstation: Workstation, name: str) -> float:
-    """The highest top of an object and of the trays and boxes holding it."""
+def _top(workstation: Workstation, name: str, boxes: Mapping[str, list[str]]) -> float:
+    """The highest top of an object, of the trays and boxes holding it and of the box bodies
+    in them (``boxes``: an object -> its LargeContainers, the walls of a box of kits)."""
     top = -math.inf
     seen: set[str] = set()
     current: str | None = name
@@ -906,9 +911,10 @@ def _top(workstation: Workstation, name: str) -> float:
         seen.add(current)
         if current != name and workstation.kind(current) not in _HOLDERS:
             break
-        shape = workstation.shape_of(current)
-        z = workstation.world_pose(current).point[2]
-        top = max(top, z + (shape.height or 0.0) if shape is not None else z)
+        for part in (current, *boxes.get(current, ())):
+            shape = workstation.shape_of(part)
+            z = workstation.world_pose(part).point[2]
+            top = max(top, z + (shape.height or 0.0) if shape is not None else z)
         current = workstation.object(current).ref_object
     return top
 

@@ -65,6 +65,9 @@ FloatArray = NDArray[np.float64]
 SAMPLE_MM = 2.0
 #: how much the boxes are shrunk (mm) before they are compared, so that touching is not meeting
 TOUCH_MM = 0.25
+#: how far apart (mm) the synchroniser keeps the robots' boxes, at least (what a wait rounded
+#: to the microsecond moves them is far less)
+MARGIN_MM = 1.0
 #: how many times one step may be delayed or another robot sent home before giving up
 MAX_TRIES = 400
 
@@ -204,20 +207,20 @@ class _Track:
 
 
 def _meets(
-    a: tuple[FloatArray, ...], b: tuple[FloatArray, ...]
+    a: tuple[FloatArray, ...], b: tuple[FloatArray, ...], *, pad: float = -TOUCH_MM
 ) -> tuple[NDArray[np.bool_], list[tuple[str, str]]]:
-    """Where robot a's boxes meet robot b's (a boolean per time), and which parts met at the
-    first such time."""
+    """Where robot a's boxes meet robot b's (a boolean per time), each grown by ``pad`` mm
+    (shrunk by ``TOUCH_MM`` by default, so that touching is not meeting), and which parts met
+    at the first such time."""
     names = ("quill", "held objects")
     hit = np.zeros(len(a[0]), dtype=bool)
     first: list[tuple[str, str]] = []
     pairs = [(0, 0), (0, 1), (1, 0), (1, 1)]
     found: list[NDArray[np.bool_]] = []
     for i, j in pairs:
-        alo, ahi = a[2 * i] + TOUCH_MM, a[2 * i + 1] - TOUCH_MM
-        blo, bhi = b[2 * j] + TOUCH_MM, b[2 * j + 1] - TOUCH_MM
+        alo, ahi, blo, bhi = a[2 * i], a[2 * i + 1], b[2 * j], b[2 * j + 1]
         real = np.all(alo < ahi, axis=1) & np.all(blo < bhi, axis=1)  # (empty: nothing held)
-        m = real & np.all((alo < bhi) & (blo < ahi), axis=1)
+        m = real & np.all((alo - pad < bhi + pad) & (blo - pad < ahi + pad), axis=1)
         found.append(m)
         hit |= m
     if hit.any():
@@ -384,9 +387,16 @@ class _Robots:
         return sim.time - begin
 
 
-def _sample_times(start: float, end: float, speed_mm_s: float = ROBOT_MAX_SPEED) -> FloatArray:
-    n = max(2, math.ceil((end - start) * speed_mm_s / SAMPLE_MM) + 1)
-    return np.linspace(start, end, n)
+#: the time between two comparisons of the robots' boxes (s): one grid for the evaluation and
+#: the synchroniser, so that both compare at the same times
+SAMPLE_S = SAMPLE_MM / ROBOT_MAX_SPEED
+
+
+def _sample_times(start: float, end: float) -> FloatArray:
+    """The comparison times from ``start`` to ``end`` (the grid's, and both ends)."""
+    first, last = math.ceil(start / SAMPLE_S), math.floor(end / SAMPLE_S)
+    grid = np.arange(first, last + 1, dtype=np.float64) * SAMPLE_S
+    return np.concatenate(([start], grid, [end]))
 
 
 def robot_collisions(tracks: dict[str, _Track], end: float) -> list[RobotCollision]:
@@ -545,6 +555,14 @@ class _Totals:
 #: the parameters of SOAP actions that name what a step handles: a step handling one of them
 #: waits for the steps before it, of other robots, that handle it
 _HANDLED = frozenset(("kit", "kit_tray", "part"))
+#: and the stations whose contents some actions change: what stands on a work table, what is
+#: in a box of kit trays or of kits
+_CHANGED = {
+    "take-kit-tray": "tray_box",
+    "place-kit-tray": "work_table",
+    "take-kit": "work_table",
+    "place-kit": "box",
+}
 
 
 def synchronise(
@@ -560,8 +578,9 @@ def synchronise(
     keep the robots apart (see the module's notes), and the warnings (the interpreter's, and
     a step that could not be kept apart).
 
-    A robot's steps keep the plan's order; a step that handles a kit, kit tray or part waits
-    for the steps before it, of other robots, that handle it. Of the robots' next steps, the
+    A robot's steps keep the plan's order; a step that handles a kit, kit tray or part, or
+    changes what is on a work table or in a box, waits for the steps before it, of other
+    robots, that handle it. Of the robots' next steps, the
     one that can start first is interpreted next (``kitpipe.interpreter``, poses read from
     and recorded in ``store``), so the steps are interpreted in the order they start. A step
     naming no robot (create-kit) goes with the robot of the step before it."""
@@ -599,7 +618,10 @@ def synchronise(
     after: list[set[int]] = []
     last: dict[str, int] = {}
     for i, step in enumerate(plan):
-        handles = [a for p, a in zip(step.params, step.args, strict=True) if p in _HANDLED]
+        changed = _CHANGED.get(step.action)
+        handles = [
+            a for p, a in zip(step.params, step.args, strict=True) if p in _HANDLED or p == changed
+        ]
         after.append({last[o] for o in handles if o in last and owner[last[o]] != owner[i]})
         for obj in handles:
             last[obj] = i
@@ -634,10 +656,14 @@ def synchronise(
             if at_home[other]:
                 warnings.append(f"step {i + 1} of {name} meets {other} at its home")
                 break
-            if not _send_home(robots, other, programs[other], free):
+            ts = _sample_times(start, start + duration)
+            way = _send_home(
+                robots, other, programs[other], free, part.boxes(ts - (start - before))
+            )
+            if way is None:
                 warnings.append(f"step {i + 1} of {name}: {other} cannot go home")
                 break
-            at_home[other] = True
+            at_home[other] = way == 1.0
             moved = robots.sims[other]
             f = moved.length_factor
             interpreter.move_robot(other, (moved.now[0] / f, moved.now[1] / f, moved.now[2] / f))
@@ -689,7 +715,7 @@ def _first_clash(
         if other == name or not robots.tracks[other].times:
             continue
         track = robots.tracks[other]
-        hit, _ = _meets(mine, track.boxes(ts))
+        hit, _ = _meets(mine, track.boxes(ts), pad=MARGIN_MM)
         if not hit.any():
             continue
         t = float(ts[int(np.argmax(hit))])
@@ -700,12 +726,25 @@ def _first_clash(
     return None
 
 
-def _send_home(robots: _Robots, name: str, program: list[Command], free: dict[str, float]) -> bool:
-    """Send a robot home from where it rests, as soon as its way meets no other robot's
-    (waiting where it is until then): the commands added to its ``program``; False if its
-    way home meets a robot resting there."""
+#: how far along its way home a robot in another's way tries to stop, in turn
+ASIDE = (0.25, 0.5, 0.75, 1.0)
+
+
+def _send_home(
+    robots: _Robots,
+    name: str,
+    program: list[Command],
+    free: dict[str, float],
+    clear_of: tuple[FloatArray, ...] | None = None,
+) -> float | None:
+    """Send a robot from where it rests toward its home, as soon as its way meets no other
+    robot's (waiting where it is until then): as far as it must go for its boxes there to meet
+    none of ``clear_of`` (another robot's boxes over its next step; None: all the way). The
+    commands are added to its ``program``; how far it went (a fraction of the way), None if
+    its way meets a robot resting there."""
     sim = robots.sims[name]
-    home = _go_home(robots, name)
+    fraction = _aside(robots, name, clear_of)
+    home = _go_home(robots, name, fraction)
     part = _Track(top=robots.tracks[name].top)
     saved, robots.tracks[name] = robots.tracks[name], part
     before = sim.time
@@ -718,10 +757,10 @@ def _send_home(robots: _Robots, name: str, program: list[Command], free: dict[st
         if clash is None:
             break
         if clash[2]:
-            return False
+            return None
         start = clash[1]
     else:
-        return False
+        return None
     if start > free[name] + 1e-9:
         wait = Dwell(round(start - free[name], 6))
         program.append(wait)
@@ -729,17 +768,38 @@ def _send_home(robots: _Robots, name: str, program: list[Command], free: dict[st
     _commit(robots.tracks[name], part, start - before)
     program.extend(home)
     free[name] = sim.time = start + duration
-    return True
+    return fraction
 
 
-def _go_home(robots: _Robots, name: str) -> list[Command]:
-    """The commands taking a robot's tip straight up to its home's height, then across to its
-    home, keeping its axes."""
+def _aside(robots: _Robots, name: str, clear_of: tuple[FloatArray, ...] | None) -> float:
+    """How far along its way home (a fraction of it, from ``ASIDE``) a robot goes to meet
+    none of the boxes ``clear_of``."""
+    if clear_of is None:
+        return 1.0
     sim = robots.sims[name]
-    home = robots.home[name]
+    now, home = np.array(sim.now), np.array(robots.home[name])
+    z = max(now[2], home[2])
+    size = robots.size(name)
+    for fraction in ASIDE[:-1]:
+        x, y, _ = now + fraction * (home - now)
+        rest = _Track(top=robots.tracks[name].top)
+        rest.add(0.0, (float(x), float(y), float(z)), size, None)
+        boxes = rest.boxes(np.zeros(len(clear_of[0])))
+        hit, _ = _meets(boxes, clear_of, pad=MARGIN_MM)
+        if not hit.any():
+            return fraction
+    return 1.0
+
+
+def _go_home(robots: _Robots, name: str, fraction: float = 1.0) -> list[Command]:
+    """The commands taking a robot's tip straight up to its home's height, then across to its
+    home (or ``fraction`` of the way there), keeping its axes."""
+    sim = robots.sims[name]
+    start, end = np.array(sim.now), np.array(robots.home[name])
+    home = tuple(float(v) for v in start + fraction * (end - start))
     now = sim.now
     f = sim.length_factor
-    z = max(now[2], home[2])
+    z = max(now[2], robots.home[name][2])
     x_axis, z_axis = sim.now_x, sim.now_z
     poses = [
         CrclPose((now[0] / f, now[1] / f, z / f), z_axis, x_axis),
