@@ -35,7 +35,7 @@ if TYPE_CHECKING:
     from kitpipe.pipeline.faults import FaultModel
     from kitpipe.planners.results import PlanResult
     from kitpipe.viewer.evaluate import Evaluation
-    from kitpipe.viewer.playback import Playback
+    from kitpipe.viewer.playback import Steps
 
 DEFAULT_OUT = "kitpipe-out"
 DEFAULT_RUN_PLANNER = "kitting"  # kitpipe's kitting planner: no unified-planning on the way
@@ -83,7 +83,7 @@ class RunReport:
     #: every collision of a move (viewer/collisions.py): line, command, moving, obstacle
     collisions: tuple[tuple[int | None, str, str, str], ...] = ()
     #: the evaluated program, to be stepped through in the viewer (not part of the report)
-    playback: Playback | None = field(default=None, repr=False, compare=False)
+    playback: Steps | None = field(default=None, repr=False, compare=False)
 
     def to_json(self) -> dict[str, Any]:
         """The evaluator's JSON plus each stage's time, the planner and the plan length."""
@@ -404,6 +404,7 @@ def _robots_stages(
     from kitpipe.crcl import load_program
     from kitpipe.interpreter.db_store import DatabaseStore
     from kitpipe.pipeline import chain
+    from kitpipe.viewer.playback import JointPlayback
     from kitpipe.viewer.report import render_joint_report
     from kitpipe.viewer.scoring import DEFAULT_SCORING
 
@@ -429,7 +430,8 @@ def _robots_stages(
         "interpret",
         f"{len(programs)} programs, {count} commands ({len(warnings)} warnings), text and XML",
     )
-    joint = chain.score_robots(written, ws, goal)
+    playback = JointPlayback(list(written.items()), ws, goal.state)  # (for run --view too)
+    joint = playback.joint
     evaluation = joint.evaluation
     data = joint.to_json()
     clock.done("evaluate", f"score {evaluation.score:.2f}, makespan {joint.makespan_s:.2f} s")
@@ -451,7 +453,7 @@ def _robots_stages(
     )
     files.append("report.html")
     clock.done("report", "report.html: metrics, factors, the robots' Gantt chart")
-    return _finish(
+    report = _finish(
         out,
         clock,
         files,
@@ -464,6 +466,7 @@ def _robots_stages(
         not_located=evaluation.not_located,
         collisions=tuple((c.line, c.command, c.moving, c.obstacle) for c in evaluation.collisions),
     )
+    return replace(report, playback=playback)
 
 
 def _open_database(db_url: str | None, out: Path, files: list[str]) -> PoseDatabase:

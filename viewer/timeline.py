@@ -15,12 +15,14 @@ box of one meets a box of the other at the same time. Positions are followed alo
 of every move, each leg taking its share of the move's time in proportion to its length, and
 compared every ``SAMPLE_MM`` of the fastest robot's travel.
 
-**The waits** (:func:`synchronise`). The steps of a joint plan are taken in the plan's order
-(the joint schedule's); each robot's step starts when the robot is free and is delayed (a
-``Dwell`` before it) for as long as its motion would meet another robot's. A robot standing
-in the way after its last step, with nothing more to do before then, first goes back to its
-home (where its tip started, at that height). What one step does to the workstation is
-simulated once, in the plan's order.
+**The waits** (:func:`synchronise`). Each robot does its steps in the plan's order; a step
+handling a kit, kit tray or part, or changing what is on a work table or in a box, waits for
+the steps before it, of other robots, that handle the same. Of the robots' next steps, the
+one that can start first is interpreted next (so the interpreter sees the workstation as the
+step will find it) and simulated once; it starts when its robot is free, delayed (a ``Dwell``
+before it) for as long as its robot's boxes would meet another robot's, waiting, moving or
+resting after it. A robot resting in the way, with nothing more to do until then, first
+moves aside along its way home (where its tip started, at that height), as far as it must.
 """
 
 from __future__ import annotations
@@ -50,7 +52,7 @@ from kitpipe.viewer.evaluate import Evaluation, TraceSink, check_counts
 from kitpipe.viewer.motion import ROBOT_MAX_SPEED, target
 from kitpipe.viewer.scoring import DEFAULT_SCORING, Scoring
 from kitpipe.viewer.simulation import PhaseOneMetrics, Simulator
-from kitpipe.viewer.world import World
+from kitpipe.viewer.world import Thing, World
 
 if TYPE_CHECKING:
     from kitpipe.interpreter.settings import MotionSettings
@@ -68,7 +70,7 @@ TOUCH_MM = 0.25
 #: how far apart (mm) the synchroniser keeps the robots' boxes, at least (what a wait rounded
 #: to the microsecond moves them is far less)
 MARGIN_MM = 1.0
-#: how many times one step may be delayed or another robot sent home before giving up
+#: how many times one step may be delayed or another robot moved aside before giving up
 MAX_TRIES = 400
 
 _MOVES = (MoveTo, MoveStraightTo, MoveThroughTo)
@@ -258,14 +260,14 @@ class _Robots:
         self.sims: dict[str, Simulator] = {}
         self.tracks: dict[str, _Track] = {}
         self.home: dict[str, tuple[float, float, float]] = {}  # where each tip starts (mm)
-        shared: dict[str, object] = {}
+        shared: dict[str, Thing] = {}  # the parts trays with parts dissolved, by any robot
         #: the shapes and end effectors' sizes (and the sweeper when collisions are checked)
         self.checker = CollisionChecker.of(init, world)
         self._current = ""
         for name in robots:
             self._use(name)
             sim = Simulator(world, self.goal_world, tolerance_mm=tolerance_mm, timing=timing)
-            sim.dissolved = shared  # type: ignore[assignment]
+            sim.dissolved = shared
             if collisions:
                 sim.collisions = CollisionChecker.of(init, world)
             self.sims[name] = sim

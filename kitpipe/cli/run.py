@@ -1,13 +1,16 @@
 """``kitpipe run``: the main job, from a goal to a scored robot program.
 
-    kitpipe run [WORKSTATION] [--order DESIGN=N | --goal FILE] [--planner NAME | --plan FILE]
-                [--db URL] [--out DIR] [--format text|xml] [--json] [--view [--host H] [--port P]]
+    kitpipe run [WORKSTATION] [--order DESIGN=N | --goal FILE] [--robots N]
+                [--planner NAME | --plan FILE] [--db URL] [--out DIR] [--format text|xml] [--json]
+                [--view [--host H] [--port P]]
                 [--closed-loop [--faults KINDS [--fault-count N]] [--fault K:O:A] [--seed S]]
 
 Without arguments it runs the embedded default: NIST's a2b1c1 workstation, one kit. Files go to
 ``--out`` (default ``kitpipe-out/`` in the current folder). With ``--view`` the browser viewer
 then serves the generated program (127.0.0.1:8080 unless ``--host``/``--port`` say otherwise;
-Ctrl-C stops it). Exit code 0 when the program meets the goal (every goal object where the goal
+Ctrl-C stops it). ``--robots N`` plans for the workstation's first N robots: one program per
+robot, synchronised with waits, evaluated together (and all animated with ``--view``).
+Exit code 0 when the program meets the goal (every goal object where the goal
 wants it, no error), 1 when it does not (status ``goal_not_met``, the objects named), the
 planner finds no plan, or a closed-loop run cannot recover from a fault (status
 ``unrecoverable``, the reason given), 2 on usage errors, 3 on bad input.
@@ -61,7 +64,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--timeout", type=real, default=60.0, metavar="S", help="planner limit (s)")
     parser.add_argument("--json", action="store_true", help="print report.json's content")
     parser.add_argument(
-        "--view", action="store_true", help="then open the generated program in the viewer"
+        "--view",
+        action="store_true",
+        help="then open the generated program (every robot's, with --robots) in the viewer",
     )
     parser.add_argument(
         "--closed-loop",
@@ -96,8 +101,6 @@ def run(args: argparse.Namespace) -> int:
     faulty = args.faults is not None or args.fault
     if faulty and not args.closed_loop:
         raise UsageError("faults are injected in a closed-loop run: add --closed-loop")
-    if args.robots > 1 and args.view:
-        raise UsageError("--view shows one program; several robots' are in report.html")
     if args.closed_loop and args.view:
         raise UsageError(
             "--view replays a written program; a closed-loop run's depends on its faults "

@@ -136,6 +136,13 @@ def test_gripper_time_is_the_evaluators() -> None:
     assert GRIPPER_ACTION_S == simulation.GRIPPER_ACTION_TIME
 
 
+def test_clearance_is_the_interpreters() -> None:
+    from kitpipe.interpreter.settings import MotionSettings
+    from kitpipe.planners.schedule import CLEARANCE_M
+
+    assert MotionSettings().clearance_m == CLEARANCE_M
+
+
 def test_plan_command_with_two_robots(capsys: pytest.CaptureFixture[str]) -> None:
     from kitpipe.cli import main
 

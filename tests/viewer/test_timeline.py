@@ -109,6 +109,29 @@ def test_generated_robots_on_three_designs(seed: int, robots: int) -> None:
     check_joint(ws, " ".join(f"{d}=1" for d in ws.kit_designs), crossed=crossed)
 
 
+def test_two_robots_take_at_most_055_of_one_on_ten_kits() -> None:
+    """The issue's aim, as the evaluator measures it: two_robots with a 10-kit order, the
+    synchronised programs against the first robot alone (``kitpipe run --robots 1``)."""
+    from kitpipe.ontology.edit import first_robots
+    from kitpipe.pipeline.chain import interpret
+
+    ws = two_robots()
+    goal, programs, _, _ = joint(ws, "kit_design_a2b1c1=10")
+    together = evaluate_together(list(programs.items()), ws, goal.state)
+    assert together.goal_met and together.evaluation.metrics.collisions == 0
+    alone = first_robots(ws, 1)
+    goal1 = order_goal(alone, parse_order(["kit_design_a2b1c1=10"]))
+    task = build_task(alone, goal1)
+    output, _, _ = plan_task(task, workstation=alone, goal=goal1)
+    from kitpipe.planners.results import PlanResult
+
+    result = PlanResult(output.status, "kitting", output.steps, valid=True)
+    program = interpret(task, result, MemoryStore(alone), workstation=alone, goal=goal1).program
+    one = evaluate(program.commands, alone, goal1.state)
+    assert one.goal_met
+    assert together.makespan_s <= 0.55 * one.metrics.total_execution_time_s
+
+
 def test_waits_keep_the_robots_apart() -> None:
     """Without their waits the same programs meet: the waits are what keeps them apart."""
     ws = two_robots()
@@ -245,3 +268,11 @@ def test_run_with_two_robots(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     assert [r["robot"] for r in one["robots"]] == ["robot_1"]
     assert main(["run", "two_robots", "--robots", "3", "--out", str(tmp_path / "x")]) != 0
     assert "the workstation has 2 robot(s)" in capsys.readouterr().err
+    # what run --view serves: every robot's program, on one timeline
+    from kitpipe.pipeline.run import run_job
+    from kitpipe.viewer.playback import JointPlayback
+
+    report = run_job("two_robots", order={"kit_design_a2b1c1": 1}, robots=2, out_dir=tmp_path / "v")
+    assert isinstance(report.playback, JointPlayback)
+    written = [load_program(tmp_path / "v" / f"program-{r}.crcl") for r in ("robot_1", "robot_2")]
+    assert report.playback.count == sum(len(p.commands) for p in written)
