@@ -26,7 +26,7 @@ from kitpipe.status import JobStatus
 from kitpipe.viewer.collisions import Collision, CollisionChecker
 from kitpipe.viewer.motion import ROBOT_MAX_SPEED
 from kitpipe.viewer.scoring import DEFAULT_SCORING, Scoring
-from kitpipe.viewer.simulation import PhaseOneMetrics, Simulator
+from kitpipe.viewer.simulation import Counters, PhaseOneMetrics, Simulator
 from kitpipe.viewer.world import BASIC, MOVABLE, TINYVAL, Thing, World, distance
 
 TraceSink = Callable[[dict[str, object]], None]
@@ -119,7 +119,7 @@ def _key(thing: Thing) -> str | None:
     return None
 
 
-class Counts(Protocol):
+class Counts(Counters, Protocol):
     """What the goal check reads of a simulation that has run: its worlds and settings, and
     its first-phase counters (a ``Simulator``, or several robots' summed:
     ``kitpipe.viewer.timeline``)."""
@@ -128,17 +128,6 @@ class Counts(Protocol):
     goal: World
     tolerance: float
     compat: bool
-    action: int
-    other: int
-    range_errors: int
-    sequence_errors: int
-    gripper_errors: int
-    parse_errors: int
-    motion_errors: int
-    tool_errors: int
-    distance: float  # mm
-    time: float  # s
-    useless: int
 
     def metrics(self) -> PhaseOneMetrics: ...
 

@@ -18,7 +18,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from itertools import islice
-from typing import Any, NoReturn
+from typing import Any, NoReturn, Protocol
 
 from kitpipe.crcl.model import (
     CloseGripper,
@@ -119,6 +119,40 @@ class PhaseOneMetrics:
             + self.tool_change_errors
             + self.motion_errors
         )
+
+
+class Counters(Protocol):
+    """A simulation's first-phase counters (a ``Simulator``'s, or several robots' summed)."""
+
+    action: int
+    other: int
+    distance: float  # mm
+    time: float  # s
+    useless: int
+    range_errors: int
+    parse_errors: int
+    sequence_errors: int
+    gripper_errors: int
+    tool_errors: int
+    motion_errors: int
+
+
+def counted_metrics(c: Counters, collisions: int | None) -> PhaseOneMetrics:
+    """The first-phase metrics of the counters ``c`` (``collisions``: None, not checked)."""
+    return PhaseOneMetrics(
+        action_commands_executed=c.action,
+        other_commands_executed=c.other,
+        total_robot_distance_m=c.distance / 1000.0,
+        total_execution_time_s=c.time,
+        useless_commands=c.useless,
+        range_errors=c.range_errors,
+        parse_errors=c.parse_errors,
+        command_sequence_errors=c.sequence_errors,
+        gripper_use_errors=c.gripper_errors,
+        tool_change_errors=c.tool_errors,
+        motion_errors=c.motion_errors,
+        collisions=collisions,
+    )
 
 
 def _raise_at(cmd: Command, exc: RecursionError | EvaluationError) -> NoReturn:
@@ -458,20 +492,8 @@ class Simulator:
 
     def metrics(self) -> PhaseOneMetrics:
         """The first-phase metrics so far."""
-        return PhaseOneMetrics(
-            action_commands_executed=self.action,
-            other_commands_executed=self.other,
-            total_robot_distance_m=self.distance / 1000.0,
-            total_execution_time_s=self.time,
-            useless_commands=self.useless,
-            range_errors=self.range_errors,
-            parse_errors=self.parse_errors,
-            command_sequence_errors=self.sequence_errors,
-            gripper_use_errors=self.gripper_errors,
-            tool_change_errors=self.tool_errors,
-            motion_errors=self.motion_errors,
-            collisions=None if self.collisions is None else len(self.collisions.found),
-        )
+        found = None if self.collisions is None else len(self.collisions.found)
+        return counted_metrics(self, found)
 
     # ================================================================ simple commands
     def _init_canon(self, cmd: Command) -> None:

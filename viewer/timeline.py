@@ -51,7 +51,7 @@ from kitpipe.viewer.collisions import NARROW_EFFECTOR_MM, Collision, CollisionCh
 from kitpipe.viewer.evaluate import Evaluation, TraceSink, check_counts
 from kitpipe.viewer.motion import ROBOT_MAX_SPEED, target
 from kitpipe.viewer.scoring import DEFAULT_SCORING, Scoring
-from kitpipe.viewer.simulation import PhaseOneMetrics, Simulator
+from kitpipe.viewer.simulation import PhaseOneMetrics, Simulator, counted_metrics
 from kitpipe.viewer.world import Thing, World
 
 if TYPE_CHECKING:
@@ -537,20 +537,7 @@ class _Totals:
         self._collisions = sum(len(s.collisions.found) for s in sims if s.collisions)
 
     def metrics(self) -> PhaseOneMetrics:
-        return PhaseOneMetrics(
-            action_commands_executed=self.action,
-            other_commands_executed=self.other,
-            total_robot_distance_m=self.distance / 1000.0,
-            total_execution_time_s=self.time,
-            useless_commands=self.useless,
-            range_errors=self.range_errors,
-            parse_errors=self.parse_errors,
-            command_sequence_errors=self.sequence_errors,
-            gripper_use_errors=self.gripper_errors,
-            tool_change_errors=self.tool_errors,
-            motion_errors=self.motion_errors,
-            collisions=self._collisions,
-        )
+        return counted_metrics(self, self._collisions)
 
 
 # ---------------------------------------------------------------------------- synchronising
