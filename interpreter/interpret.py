@@ -475,17 +475,20 @@ class _Interpreter:
     def _candidates(
         self, view: StateView, step: PlanStep, point: Vec3, also: str | None = None
     ) -> list[Candidate]:
-        """What lies at ``point`` for the rules (and ``also``), what the robot carries left out.
+        """What lies at ``point`` for the rules (and ``also``), what any robot carries left out
+        (another robot holding something there moves it away first: the synchroniser keeps
+        the robots apart).
 
-        Their poses are those the obstacle boxes were made from: only what the robot carries
+        Their poses are those the obstacle boxes were made from: only what the robots carry
         moves, and it is read again when it is released.
         """
         self._obstacles(view, set())  # the index is read once, then kept up to date
         reach = self.units.per_mm
         x, y, _ = point
+        carried = {n for r in self.robots.values() if r.carrying for n in r.carrying.names}
         names = [
             name
-            for name in self.obstacles.index.names_near(point, reach, self._carried_names())
+            for name in self.obstacles.index.names_near(point, reach, carried)
             if (box := self.obstacles.index.box(name)) is not None
             and box.low[0] - reach <= x <= box.high[0] + reach
             and box.low[1] - reach <= y <= box.high[1] + reach

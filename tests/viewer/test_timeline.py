@@ -276,3 +276,25 @@ def test_run_with_two_robots(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     assert isinstance(report.playback, JointPlayback)
     written = [load_program(tmp_path / "v" / f"program-{r}.crcl") for r in ("robot_1", "robot_2")]
     assert report.playback.count == sum(len(p.commands) for p in written)
+
+
+def test_another_planners_plan_for_two_robots() -> None:
+    """Fast Downward's plan names both robots in its own order: synchronised all the same, the
+    robots never meet and every kit is built (a kit tray the plan puts on a table and leaves
+    there is the plan's doing: the goal check names it)."""
+    from kitpipe.pipeline.solve import kitting_problem, solve_pddl
+
+    ws = two_robots()
+    goal = order_goal(ws, parse_order(["kit_design_a2b1c1=2"]))
+    kitting = kitting_problem(ws, goal, variant="classical")
+    result = solve_pddl(kitting.pddl, planner="fast-downward", timeout_s=120)
+    assert result.status.has_plan and result.valid, result.describe()
+    plan = ontology_plan(kitting.task, result)
+    assert {s.arg("robot") for s in plan if "robot" in s.params} == {"robot_1", "robot_2"}
+    programs, warnings = synchronise(plan, MemoryStore(ws), ws, goal)
+    assert [w for w in warnings if w.startswith("step ")] == []
+    joint = evaluate_together(list(programs.items()), ws, goal.state)
+    assert joint.robot_collisions == ()
+    kinds = {c.name: c.kind for c in joint.evaluation.checks}
+    assert all(kinds[n] == "KitTray" for n in joint.evaluation.not_located)
+    assert all(c.located for c in joint.evaluation.checks if c.kind in ("Kit", "Part"))
