@@ -22,7 +22,8 @@ one that can start first is interpreted next (so the interpreter sees the workst
 step will find it) and simulated once; it starts when its robot is free, delayed (a ``Dwell``
 before it) for as long as its robot's boxes would meet another robot's, waiting, moving or
 resting after it. A robot resting in the way, with nothing more to do until then, first
-moves aside along its way home (where its tip started, at that height), as far as it must.
+moves aside along its way home (where its tip started, at that height), as far as it must, or,
+when the robots have crossed, away from the other's step.
 """
 
 from __future__ import annotations
@@ -717,6 +718,8 @@ def _first_clash(
 
 #: how far along its way home a robot in another's way tries to stop, in turn
 ASIDE = (0.25, 0.5, 0.75, 1.0)
+#: how far (mm) a robot whose way home is blocked tries to go away from the other's step
+AWAY_MM = (250.0, 500.0, 1000.0)
 
 
 def _send_home(
@@ -726,14 +729,21 @@ def _send_home(
     free: dict[str, float],
     clear_of: tuple[FloatArray, ...] | None = None,
 ) -> float | None:
-    """Send a robot from where it rests toward its home, as soon as its way meets no other
-    robot's (waiting where it is until then): as far as it must go for its boxes there to meet
-    none of ``clear_of`` (another robot's boxes over its next step; None: all the way). The
-    commands are added to its ``program``; how far it went (a fraction of the way), None if
-    its way meets a robot resting there."""
+    """Send a robot from where it rests out of another's way, as soon as its way meets no
+    other robot's (waiting where it is until then). It goes toward its home, as far as it must
+    for its boxes there to meet none of ``clear_of`` (another robot's boxes over its next
+    step; None: all the way home); if every such way meets a robot resting there, away from
+    that step instead. The commands are added to its ``program``; how far it went (a fraction
+    of its way home; 0 when it went away), None if it found no way."""
     sim = robots.sims[name]
-    fraction = _aside(robots, name, clear_of)
-    home = _go_home(robots, name, fraction)
+    place = next(
+        (p for p in _aside_places(robots, name, clear_of) if _way_is_open(robots, name, p, free)),
+        None,
+    )
+    if place is None:
+        return None
+    point, fraction = place
+    home = _go_to(robots, name, point)
     part = _Track(top=robots.tracks[name].top)
     saved, robots.tracks[name] = robots.tracks[name], part
     before = sim.time
@@ -760,38 +770,77 @@ def _send_home(
     return fraction
 
 
-def _aside(robots: _Robots, name: str, clear_of: tuple[FloatArray, ...] | None) -> float:
-    """How far along its way home (a fraction of it, from ``ASIDE``) a robot goes to meet
-    none of the boxes ``clear_of``."""
-    if clear_of is None:
-        return 1.0
+def _aside_places(
+    robots: _Robots, name: str, clear_of: tuple[FloatArray, ...] | None
+) -> list[tuple[tuple[float, float, float], float]]:
+    """Where a robot may go out of another's way, in the order to try, each with the fraction
+    of its way home it is (0: away from the other's step): along its way home (``ASIDE``),
+    then away from the middle of the other's step (``AWAY_MM``); those where its boxes meet
+    ``clear_of`` left out, but its home (None: its home alone). Each at the height of its
+    home, or where it is if higher."""
     sim = robots.sims[name]
     now, home = np.array(sim.now), np.array(robots.home[name])
     z = max(now[2], home[2])
+    if clear_of is None:
+        return [((float(home[0]), float(home[1]), float(z)), 1.0)]
+    places = [(now + f * (home - now), f) for f in ASIDE]
+    middle = (clear_of[0][:, :2].mean(axis=0) + clear_of[1][:, :2].mean(axis=0)) / 2
+    away = now[:2] - middle
+    if np.linalg.norm(away) > 1e-9:
+        away /= np.linalg.norm(away)
+        places += [(np.array([*(now[:2] + d * away), z]), 0.0) for d in AWAY_MM]
     size = robots.size(name)
-    for fraction in ASIDE[:-1]:
-        x, y, _ = now + fraction * (home - now)
+    out = []
+    for p, fraction in places:
+        point = (float(p[0]), float(p[1]), float(z))
         rest = _Track(top=robots.tracks[name].top)
-        rest.add(0.0, (float(x), float(y), float(z)), size, None)
-        boxes = rest.boxes(np.zeros(len(clear_of[0])))
-        hit, _ = _meets(boxes, clear_of, pad=MARGIN_MM)
-        if not hit.any():
-            return fraction
-    return 1.0
+        rest.add(0.0, point, size, None)
+        hit, _ = _meets(rest.boxes(np.zeros(len(clear_of[0]))), clear_of, pad=MARGIN_MM)
+        if not hit.any() or fraction == 1.0:
+            out.append((point, fraction))
+    return out
 
 
-def _go_home(robots: _Robots, name: str, fraction: float = 1.0) -> list[Command]:
-    """The commands taking a robot's tip straight up to its home's height, then across to its
-    home (or ``fraction`` of the way there), keeping its axes."""
+def _way_is_open(
+    robots: _Robots,
+    name: str,
+    place: tuple[tuple[float, float, float], float],
+    free: dict[str, float],
+) -> bool:
+    """Whether a robot's way up and across to ``place`` (as ``_go_to`` goes, at its speed),
+    set off once the robots moving in it have passed, meets no robot resting in it."""
     sim = robots.sims[name]
-    start, end = np.array(sim.now), np.array(robots.home[name])
-    home = tuple(float(v) for v in start + fraction * (end - start))
+    now = sim.now
+    point = place[0]
+    up = (now[0], now[1], point[2])
+    speed = sim.speed or ROBOT_MAX_SPEED / 10.0
+    size = robots.size(name)
+    way = _Track(top=robots.tracks[name].top)
+    t = 0.0
+    way.add(t, now, size, None)
+    for a, b in ((now, up), (up, point)):
+        t += math.dist(a, b) / speed
+        way.add(t, b, size, None)
+    start = free[name]
+    for _ in range(MAX_TRIES):
+        clash = _first_clash(robots, name, way, 0.0, start, free)
+        if clash is None:
+            return True
+        if clash[2]:
+            return False
+        start = clash[1]
+    return False
+
+
+def _go_to(robots: _Robots, name: str, point: tuple[float, float, float]) -> list[Command]:
+    """The commands taking a robot's tip straight up to ``point``'s height, then across to
+    it (mm), keeping its axes."""
+    sim = robots.sims[name]
     now = sim.now
     f = sim.length_factor
-    z = max(now[2], robots.home[name][2])
     x_axis, z_axis = sim.now_x, sim.now_z
     poses = [
-        CrclPose((now[0] / f, now[1] / f, z / f), z_axis, x_axis),
-        CrclPose((home[0] / f, home[1] / f, z / f), z_axis, x_axis),
+        CrclPose((now[0] / f, now[1] / f, point[2] / f), z_axis, x_axis),
+        CrclPose((point[0] / f, point[1] / f, point[2] / f), z_axis, x_axis),
     ]
     return [MoveThroughTo(tuple(poses))]

@@ -49,19 +49,11 @@ def joint(ws: Workstation, order: str) -> tuple[Goal, dict, list[str], object]:
     return goal, programs, warnings, plan
 
 
-def check_joint(ws: Workstation, order: str, *, crossed: bool = False) -> None:
+def check_joint(ws: Workstation, order: str) -> None:
     """The programs synchronised and evaluated together: no collision, the goal met, each
-    program valid alone. ``crossed``: a workstation where the plan makes the robots cross,
-    which waits may not undo: the synchroniser says which step, and whatever meeting follows
-    makes the goal not met (the truth told, not hidden)."""
+    program valid alone."""
     goal, programs, warnings, steps = joint(ws, order)
     warnings = [w for w in warnings if w.startswith("step ")]  # the synchroniser's
-    if crossed:
-        assert warnings
-        result = evaluate_together(list(programs.items()), ws, goal.state)
-        assert not (result.goal_met and result.robot_collisions)
-        assert result.evaluation.metrics.motion_errors >= len(result.robot_collisions)
-        return
     assert warnings == []
     assert len(programs) >= 2
     result = evaluate_together(list(programs.items()), ws, goal.state)
@@ -100,13 +92,33 @@ def test_generated_workstations_with_two_robots(seed: int) -> None:
 
 @pytest.mark.parametrize(("seed", "robots"), [(0, 2), (1, 2), (2, 3), (3, 3)])
 def test_generated_robots_on_three_designs(seed: int, robots: int) -> None:
-    """Vacuum and finger grippers, three designs, a kit of each, 2 or 3 robots."""
+    """Vacuum and finger grippers, three designs, a kit of each, 2 or 3 robots (seed 1 makes
+    the robots cross: the one in the way moves away from the other's step)."""
     base = load_workstation(resolve_workstation("three_designs"))
     ws = add_robots(base, robots, seed=seed).workstation
-    # seed 1: the plan has robot_1 pass robot_2, whose way home then meets robot_1 (the
-    # planner keeps robots apart only at the objects they work at)
-    crossed = (seed, robots) == (1, 2)
-    check_joint(ws, " ".join(f"{d}=1" for d in ws.kit_designs), crossed=crossed)
+    check_joint(ws, " ".join(f"{d}=1" for d in ws.kit_designs))
+
+
+@pytest.mark.parametrize(
+    ("name", "kits", "seed", "robots"),
+    [
+        ("a2b1c1", 1, 0, 2),
+        ("a2b1c1", 1, 1, 2),
+        ("a2b1c1", 1, 2, 3),
+        ("three_designs", 1, 3, 2),
+        ("three_designs", 1, 4, 3),
+        ("large", 2, 2, 2),
+        ("large", 3, 5, 2),
+    ],
+)
+def test_varied_workstations_with_more_robots(name: str, kits: int, seed: int, robots: int) -> None:
+    """Test method 1 (every station turned and moved), then robots added."""
+    from kitpipe.examples.vary import Variation, vary_workstation
+
+    base = load_workstation(resolve_workstation(name))
+    varied = vary_workstation(base, Variation(seed=seed)).workstation
+    ws = add_robots(varied, robots, seed=seed).workstation
+    check_joint(ws, " ".join(f"{d}={kits}" for d in ws.kit_designs))
 
 
 def test_two_robots_take_at_most_055_of_one_on_ten_kits() -> None:
