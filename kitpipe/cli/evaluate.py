@@ -72,7 +72,10 @@ def run(args: argparse.Namespace) -> int:
     if several_programs(args.commands, init):
         return _together(args, init, goal, scoring)
     if args.report:
-        raise UsageError("--report is for several robots' programs (kitpipe render --report)")
+        raise UsageError(
+            "--report is for several robots' programs (kitpipe run writes one program's "
+            "report.html)"
+        )
     args.commands = args.commands[0]
     with contextlib.ExitStack() as stack:
         sink = None

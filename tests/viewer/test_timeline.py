@@ -242,6 +242,8 @@ def test_evaluate_command_with_two_programs(
     assert "two programs for robot_1" in capsys.readouterr().err
     assert main([*bad, "--commands", f"robot_9={paths[0]}", "--commands", paths[1]]) != 0
     assert "robot_9 is not a robot" in capsys.readouterr().err
+    assert main([*bad, "--commands", paths[0], "--report", str(tmp_path / "one.html")]) != 0
+    assert "kitpipe run writes one program's report.html" in capsys.readouterr().err
 
 
 def test_run_with_two_robots(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
